@@ -1,0 +1,243 @@
+//! `aerial depth`: a streaming JSON Lines front end to the optical-depth integrators.
+//!
+//! One output line per input line, in order, written as soon as it is known; memory is
+//! bounded by the longest accepted line ([`MAX_LINE_BYTES`]), not by the stream's length.
+
+use aerial::density::DensityModel;
+use aerial::scatter::transmittance;
+use aerial::{DVec3, Ray};
+use serde::{Deserialize, Serialize};
+use std::io::{self, BufRead, ErrorKind, Write};
+use std::process::ExitCode;
+
+/// Lines longer than this are answered with an error (and skipped) instead of being read.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// One query line.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Query {
+    model: DensityModel,
+    origin: [f64; 3],
+    direction: [f64; 3],
+    /// Distance along the unit direction; omitted or null: unbounded.
+    #[serde(default)]
+    t_end: Option<f64>,
+    #[serde(default)]
+    method: Option<String>,
+    /// Transmittance tolerance of the error-bounded method (ignored by exact ones).
+    #[serde(default)]
+    epsilon: Option<f64>,
+}
+
+/// One answer line.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum Answer {
+    Depth {
+        /// τ, or null when infinite.
+        tau: Option<f64>,
+        transmittance: f64,
+        evaluations: u64,
+    },
+    Error {
+        error: String,
+    },
+}
+
+/// The methods `depth` knows by name, and whether this build serves them.
+const METHODS: [&str; 5] = ["closed_form", "bounded", "march", "fixed", "reference"];
+
+fn answer(query: Query) -> Result<Answer, String> {
+    let ray = Ray::new(DVec3::from(query.origin), DVec3::from(query.direction))
+        .map_err(|e| e.to_string())?;
+    let t_end = match query.t_end {
+        None => f64::INFINITY,
+        Some(t) if t >= 0.0 => t,
+        Some(t) => return Err(format!("`t_end` must be ≥ 0 or null, got {t}")),
+    };
+    if let Some(eps) = query.epsilon
+        && !(eps > 0.0 && eps < 1.0)
+    {
+        return Err(format!("`epsilon` must be in (0, 1), got {eps}"));
+    }
+    let method = query.method.as_deref().unwrap_or("closed_form");
+    let (tau, evaluations) = match method {
+        "closed_form" => (
+            query
+                .model
+                .closed_form_optical_depth(&ray, t_end)
+                .map_err(|e| e.to_string())?,
+            0,
+        ),
+        m if METHODS.contains(&m) => {
+            return Err(format!(
+                "method `{m}` is not available in this version of aerial; use `closed_form`"
+            ));
+        }
+        m => {
+            return Err(format!(
+                "unknown method `{m}`; expected one of {}",
+                METHODS.map(|m| format!("`{m}`")).join(", ")
+            ));
+        }
+    };
+    Ok(Answer::Depth {
+        tau: tau.is_finite().then_some(tau),
+        transmittance: transmittance(tau),
+        evaluations,
+    })
+}
+
+/// Parses and answers one line (without its terminator).
+fn answer_line(line: &[u8]) -> Result<Answer, String> {
+    let text = std::str::from_utf8(line)
+        .map_err(|e| format!("not valid UTF-8 (byte {})", e.valid_up_to()))?;
+    if text.trim().is_empty() {
+        return Err("empty line; expected a JSON object".into());
+    }
+    let query: Query = serde_json::from_str(text).map_err(|e| json_error_message(&e))?;
+    answer(query)
+}
+
+/// serde_json's message with its position rewritten as a column of this line.
+fn json_error_message(e: &serde_json::Error) -> String {
+    let text = e.to_string();
+    let message = text
+        .rsplit_once(" at line ")
+        .map_or(text.as_str(), |(message, _)| message);
+    let kind = match e.classify() {
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => "invalid JSON: ",
+        _ => "",
+    };
+    format!("{kind}{message} (column {})", e.column())
+}
+
+/// Reads the next line into `buf` (terminator removed); returns `Ok(None)` at end of input
+/// and `Ok(Some(false))` for a line over [`MAX_LINE_BYTES`], which is skipped.
+fn next_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> io::Result<Option<bool>> {
+    buf.clear();
+    let mut seen_any = false;
+    let mut too_long = false;
+    loop {
+        let chunk = match input.fill_buf() {
+            Ok(c) => c,
+            Err(e) if e.kind() == ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if chunk.is_empty() {
+            return Ok(seen_any.then_some(!too_long));
+        }
+        seen_any = true;
+        let (part, done) = match chunk.iter().position(|&b| b == b'\n') {
+            Some(i) => (&chunk[..i], Some(i + 1)),
+            None => (chunk, None),
+        };
+        if !too_long {
+            if buf.len() + part.len() > MAX_LINE_BYTES {
+                too_long = true;
+                buf.clear();
+            } else {
+                buf.extend_from_slice(part);
+            }
+        }
+        let used = done.unwrap_or(chunk.len());
+        input.consume(used);
+        if done.is_some() {
+            if buf.last() == Some(&b'\r') {
+                buf.pop();
+            }
+            return Ok(Some(!too_long));
+        }
+    }
+}
+
+/// Runs `aerial depth` over `input`, writing answers to `output`.
+pub fn run(mut input: impl BufRead, output: impl Write) -> ExitCode {
+    let mut output = io::BufWriter::new(output);
+    let mut buf = Vec::new();
+    let mut any_error = false;
+    let mut line_number = 0u64;
+    loop {
+        let line = match next_line(&mut input, &mut buf) {
+            Ok(Some(line)) => line,
+            Ok(None) => break,
+            Err(e) => {
+                eprintln!("aerial depth: cannot read standard input: {e}");
+                return ExitCode::FAILURE;
+            }
+        };
+        line_number += 1;
+        let result = if line {
+            answer_line(&buf)
+        } else {
+            Err(format!("line longer than {MAX_LINE_BYTES} bytes"))
+        };
+        let answer = result.unwrap_or_else(|message| {
+            any_error = true;
+            Answer::Error {
+                error: format!("line {line_number}: {message}"),
+            }
+        });
+        let written = serde_json::to_writer(&mut output, &answer)
+            .map_err(io::Error::from)
+            .and_then(|()| output.write_all(b"\n"))
+            // Answer promptly when the caller waits for us (nothing more buffered to read).
+            .and_then(|()| match input.fill_buf() {
+                Ok(rest) if !rest.is_empty() => Ok(()),
+                _ => output.flush(),
+            });
+        match written {
+            Ok(()) => {}
+            // A closed stdout (`| head`) is the reader saying it has seen enough.
+            Err(e) if e.kind() == ErrorKind::BrokenPipe => return ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("aerial depth: cannot write standard output: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    match output.flush() {
+        Err(e) if e.kind() != ErrorKind::BrokenPipe => {
+            eprintln!("aerial depth: cannot write standard output: {e}");
+            ExitCode::FAILURE
+        }
+        _ if any_error => ExitCode::FAILURE,
+        _ => ExitCode::SUCCESS,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lines_of(input: &[u8]) -> Vec<Option<Vec<u8>>> {
+        let mut reader = io::BufReader::with_capacity(7, input);
+        let mut buf = Vec::new();
+        let mut out = Vec::new();
+        while let Some(ok) = next_line(&mut reader, &mut buf).unwrap() {
+            out.push(ok.then(|| buf.clone()));
+        }
+        out
+    }
+
+    #[test]
+    fn splits_lines_across_small_buffers_and_handles_crlf_and_no_final_newline() {
+        assert_eq!(
+            lines_of(b"abc\r\n\nlonger line here\nlast"),
+            vec![
+                Some(b"abc".to_vec()),
+                Some(vec![]),
+                Some(b"longer line here".to_vec()),
+                Some(b"last".to_vec())
+            ]
+        );
+    }
+
+    #[test]
+    fn overlong_lines_are_flagged_and_skipped() {
+        let mut input = vec![b'x'; MAX_LINE_BYTES + 1];
+        input.extend_from_slice(b"\nok\n");
+        assert_eq!(lines_of(&input), vec![None, Some(b"ok".to_vec())]);
+    }
+}

@@ -1,0 +1,128 @@
+use std::fmt;
+
+/// A model parameter that breaks a rule; names the model, the field and the rule.
+///
+/// `field` is a path into the model's parameters, such as `falloff`, `radii[3]` or
+/// `layers[1].falloff` for a layer of a sum.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("`{field}` {rule} (in {model})")]
+pub struct ModelError {
+    /// The model kind whose parameter is wrong, e.g. `"exponential_mist"`.
+    pub model: &'static str,
+    /// Path of the offending field.
+    pub field: String,
+    /// The rule the field breaks.
+    pub rule: Rule,
+}
+
+impl ModelError {
+    pub(crate) fn new(model: &'static str, field: &str, rule: Rule) -> Self {
+        Self {
+            model,
+            field: field.to_owned(),
+            rule,
+        }
+    }
+
+    /// The same error seen from an enclosing list, e.g. `falloff` → `layers[2].falloff`.
+    pub(crate) fn within(mut self, list: &str, index: usize) -> Self {
+        self.field = format!("{list}[{index}].{}", self.field);
+        self
+    }
+}
+
+/// The validation rules of the density models.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Rule {
+    /// Must be a finite number.
+    NotFinite {
+        /// The value given.
+        value: f64,
+    },
+    /// Must be ≥ 0.
+    Negative {
+        /// The value given.
+        value: f64,
+    },
+    /// Must be > 0.
+    NotPositive {
+        /// The value given.
+        value: f64,
+    },
+    /// Must be a non-zero vector.
+    ZeroVector,
+    /// Must exceed another field.
+    NotAbove {
+        /// The value given.
+        value: f64,
+        /// The field it must exceed.
+        other: &'static str,
+        /// That field's value.
+        bound: f64,
+    },
+    /// Must be strictly greater than the previous element of its list.
+    NotIncreasing {
+        /// The value given.
+        value: f64,
+        /// The previous element.
+        previous: f64,
+    },
+    /// Must not exceed the previous element of its list.
+    Increasing {
+        /// The value given.
+        value: f64,
+        /// The previous element.
+        previous: f64,
+    },
+    /// A list must have this many elements.
+    WrongLength {
+        /// The length given.
+        len: usize,
+        /// The length required.
+        expected: usize,
+        /// The list whose length sets it.
+        other: &'static str,
+    },
+    /// A list needs at least this many elements.
+    TooFew {
+        /// The length given.
+        len: usize,
+        /// The minimum.
+        min: usize,
+    },
+}
+
+impl fmt::Display for Rule {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Rule::NotFinite { value } => write!(f, "must be a finite number, got {value}"),
+            Rule::Negative { value } => write!(f, "must be ≥ 0, got {value}"),
+            Rule::NotPositive { value } => write!(f, "must be > 0, got {value}"),
+            Rule::ZeroVector => write!(f, "must be a non-zero vector"),
+            Rule::NotAbove {
+                value,
+                other,
+                bound,
+            } => write!(f, "must be > `{other}` ({bound}), got {value}"),
+            Rule::NotIncreasing { value, previous } => write!(
+                f,
+                "must be strictly greater than the previous element ({previous}), got {value}"
+            ),
+            Rule::Increasing { value, previous } => write!(
+                f,
+                "must not exceed the previous element ({previous}): densities are non-increasing in r, got {value}"
+            ),
+            Rule::WrongLength {
+                len,
+                expected,
+                other,
+            } => write!(
+                f,
+                "must have as many elements as `{other}` ({expected}), got {len}"
+            ),
+            Rule::TooFew { len, min } => {
+                write!(f, "must have at least {min} element(s), got {len}")
+            }
+        }
+    }
+}

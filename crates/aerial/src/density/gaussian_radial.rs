@@ -1,0 +1,54 @@
+use super::{Density, ModelError, check};
+use glam::DVec3;
+
+/// Radial Gaussian atmosphere: σ = A·e^(−B·r²), r = |x − c|.
+///
+/// A (`density`) is σ at the centre, per unit length; B (`falloff`) is per unit length
+/// squared, so 1/√B is the length scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaussianRadial {
+    density: f64,
+    falloff: f64,
+    center: DVec3,
+}
+
+const NAME: &str = "gaussian_radial";
+
+impl GaussianRadial {
+    /// σ = `density`·e^(−`falloff`·|x − `center`|²).
+    ///
+    /// # Errors
+    /// `density` not finite or < 0; `falloff` not finite or ≤ 0; `center` not finite.
+    pub fn new(density: f64, falloff: f64, center: DVec3) -> Result<Self, ModelError> {
+        Ok(Self {
+            density: check::non_negative(NAME, "density", density)?,
+            falloff: check::positive(NAME, "falloff", falloff)?,
+            center: check::finite_point(NAME, "center", center)?,
+        })
+    }
+
+    /// A: σ at the centre.
+    pub fn density_value(&self) -> f64 {
+        self.density
+    }
+    /// B: the falloff, per unit length squared.
+    pub fn falloff(&self) -> f64 {
+        self.falloff
+    }
+    /// The centre c.
+    pub fn center(&self) -> DVec3 {
+        self.center
+    }
+    /// σ as a function of the distance `r` from the centre.
+    #[inline]
+    pub fn density_at_radius(&self, r: f64) -> f64 {
+        self.density * (-self.falloff * r * r).exp()
+    }
+}
+
+impl Density for GaussianRadial {
+    #[inline]
+    fn density(&self, point: DVec3) -> f64 {
+        self.density * (-self.falloff * (point - self.center).length_squared()).exp()
+    }
+}

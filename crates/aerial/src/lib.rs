@@ -1,0 +1,42 @@
+//! # aerial
+//!
+//! Atmospheric models after Musgrave, Gritz & Worley, "Atmospheric Models" (chapter 18 of
+//! *Texturing & Modeling: A Procedural Approach*), with the chapter's misprints corrected and
+//! its numerics taken to full double precision.
+//!
+//! The crate is organised by the chapter's three elements:
+//!
+//! 1. [`density`] — *where the air is*: density models σ(x) ≥ 0 (extinction per unit length).
+//! 2. [`depth`] — *how much air a ray crosses*: optical depth τ = ∫ σ(o + t·d) dt, exact in
+//!    closed form where the model allows it.
+//! 3. [`scatter`] — *what the air does to colour*: Beer's law T = e^(−τ) and the chapter's
+//!    "minimal Rayleigh" RGB haze.
+//!
+//! Conventions: right-handed world, z up; all maths in `f64`; a [`Ray`] has a unit direction
+//! and `t` is distance along it; colours are linear RGB. Units are the caller's own: a
+//! density is per unit length, a falloff per unit length (or per unit length squared for the
+//! Gaussian), and τ is dimensionless.
+//!
+//! ```
+//! use aerial::{density::{DensityModel, ExponentialMist}, Ray};
+//! use glam::DVec3;
+//!
+//! let mist = DensityModel::from(ExponentialMist::new(0.02, 0.5)?);
+//! let ray = Ray::new(DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.0, 1.0, 0.0))?;
+//! // Horizontal ray at altitude 1 through σ = 0.02·e^(−0.5·z): τ = 0.02·e^(−0.5)·100.
+//! let tau = mist.closed_form_optical_depth(&ray, 100.0)?;
+//! assert!((tau - 2.0 * (-0.5f64).exp()).abs() < 1e-15);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod density;
+pub mod depth;
+mod ray;
+pub mod scatter;
+pub mod special;
+
+pub use glam::DVec3;
+pub use ray::{Ray, RayError};

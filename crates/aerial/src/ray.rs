@@ -1,0 +1,116 @@
+use glam::DVec3;
+
+/// A ray with a unit-length direction; `t` measures distance along it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    origin: DVec3,
+    direction: DVec3,
+}
+
+/// Why a [`Ray`] could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum RayError {
+    /// The origin has a NaN or infinite component.
+    #[error("ray origin must be finite, got {0:?}")]
+    NonFiniteOrigin([f64; 3]),
+    /// The direction has a NaN or infinite component.
+    #[error("ray direction must be finite, got {0:?}")]
+    NonFiniteDirection([f64; 3]),
+    /// The direction is the zero vector (or so small that it cannot be normalised).
+    #[error("ray direction must be non-zero, got {0:?}")]
+    ZeroDirection([f64; 3]),
+}
+
+impl Ray {
+    /// A ray from `origin` along `direction`, which is normalised here.
+    ///
+    /// # Errors
+    /// [`RayError`] when a component is not finite or the direction is zero.
+    pub fn new(origin: DVec3, direction: DVec3) -> Result<Self, RayError> {
+        if !origin.is_finite() {
+            return Err(RayError::NonFiniteOrigin(origin.to_array()));
+        }
+        let direction = unit_vector(direction).map_err(|e| match e {
+            UnitVectorError::NonFinite => RayError::NonFiniteDirection(direction.to_array()),
+            UnitVectorError::Zero => RayError::ZeroDirection(direction.to_array()),
+        })?;
+        Ok(Self { origin, direction })
+    }
+
+    /// The ray's origin.
+    #[inline]
+    pub fn origin(&self) -> DVec3 {
+        self.origin
+    }
+
+    /// The ray's unit direction.
+    #[inline]
+    pub fn direction(&self) -> DVec3 {
+        self.direction
+    }
+
+    /// The point at distance `t` along the ray, `origin + t·direction`.
+    #[inline]
+    pub fn at(&self, t: f64) -> DVec3 {
+        self.origin + t * self.direction
+    }
+
+    /// The same line traversed the other way from the point at `t`: `reversed_at(t).at(s)`
+    /// is `self.at(t − s)`.
+    pub fn reversed_at(&self, t: f64) -> Self {
+        Self {
+            origin: self.at(t),
+            direction: -self.direction,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum UnitVectorError {
+    NonFinite,
+    Zero,
+}
+
+/// `v / |v|`, computed without overflow or underflow for any finite non-zero `v`
+/// (the vector is first scaled by its largest component).
+pub(crate) fn unit_vector(v: DVec3) -> Result<DVec3, UnitVectorError> {
+    if !v.is_finite() {
+        return Err(UnitVectorError::NonFinite);
+    }
+    let scale = v.abs().max_element();
+    if scale == 0.0 {
+        return Err(UnitVectorError::Zero);
+    }
+    let w = v / scale;
+    Ok(w / w.length())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalises_tiny_and_huge_directions_without_underflow_or_overflow() {
+        for scale in [1e-320, 1e-300, 1.0, 1e300, f64::MAX / 8.0] {
+            let ray = Ray::new(DVec3::ZERO, DVec3::new(3.0, 0.0, 4.0) * scale).unwrap();
+            let d = ray.direction();
+            assert!((d - DVec3::new(0.6, 0.0, 0.8)).length() < 1e-15, "{scale}: {d}");
+        }
+    }
+
+    #[test]
+    fn rejects_zero_and_non_finite_input() {
+        assert_eq!(
+            Ray::new(DVec3::ZERO, DVec3::ZERO),
+            Err(RayError::ZeroDirection([0.0; 3]))
+        );
+        assert!(matches!(
+            Ray::new(DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 1.0)),
+            Err(RayError::NonFiniteDirection(_))
+        ));
+        assert!(matches!(
+            Ray::new(DVec3::new(f64::INFINITY, 0.0, 0.0), DVec3::X),
+            Err(RayError::NonFiniteOrigin(_))
+        ));
+    }
+}

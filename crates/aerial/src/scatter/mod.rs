@@ -1,0 +1,18 @@
+//! What optical depth does to colour (the chapter's third element).
+//!
+//! [`transmittance`] is Beer's law; [`Haze`] is the chapter's "minimal Rayleigh" model, in
+//! which τ becomes an RGB vector by per-channel extinction ratios and the extinguished
+//! light is replaced by a fixed atmosphere colour.
+
+mod haze;
+
+pub use haze::{Haze, HazeError};
+
+/// Beer's law: T = e^(−τ) for τ ≥ 0 (T = 0 for τ = +∞).
+#[inline]
+pub fn transmittance(tau: f64) -> f64 {
+    (-tau).exp()
+}
+
+/// A linear-RGB colour (Rec. 709 primaries), components in the scene's radiometric units.
+pub type Rgb = glam::DVec3;

@@ -1,0 +1,50 @@
+//! The error-function family used by the closed forms.
+//!
+//! These are thin, named wrappers so that the choice of implementation is made in one
+//! place. `erf`/`erfc` come from `libm` (the FreeBSD msun algorithms, < 1 ulp); the scaled
+//! complementary error function erfcx(x) = e^(x²)·erfc(x), which no libm offers, comes from
+//! `pxfm` (see `docs/special-functions.md` for the comparison behind this choice).
+
+/// The error function erf(x) = (2/√π)·∫₀ˣ e^(−t²) dt.
+#[inline]
+pub fn erf(x: f64) -> f64 {
+    libm::erf(x)
+}
+
+/// The complementary error function erfc(x) = 1 − erf(x), accurate where erf(x) → 1.
+#[inline]
+pub fn erfc(x: f64) -> f64 {
+    libm::erfc(x)
+}
+
+/// The scaled complementary error function erfcx(x) = e^(x²)·erfc(x).
+///
+/// Decreasing, erfcx(0) = 1, erfcx(x) ~ 1/(x·√π) as x → ∞ (no underflow where erfc
+/// would), erfcx(+∞) = 0; overflows to +∞ for x below about −26.6.
+#[inline]
+pub fn erfcx(x: f64) -> f64 {
+    pxfm::f_erfcx(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values from mpmath at 30 digits (`erfc(x)*exp(x**2)`), independent of pxfm.
+    #[test]
+    fn erfcx_matches_mpmath_values() {
+        let cases = [
+            (0.0, 1.0),
+            (0.5, 0.615_690_344_192_925_874_9),
+            (1.0, 0.427_583_576_155_807_004_4),
+            (5.0, 0.110_704_637_733_068_626_4),
+            (30.0, 0.018_795_888_861_416_751_5),
+            (1e10, 5.641_895_835_477_562_869e-11),
+        ];
+        for (x, want) in cases {
+            let got = erfcx(x);
+            assert!(((got - want) / want).abs() < 4e-16, "erfcx({x}) = {got}, want {want}");
+        }
+        assert_eq!(erfcx(f64::INFINITY), 0.0);
+    }
+}
