@@ -6,8 +6,10 @@
 
 mod closed_form;
 mod gauss_legendre;
+mod method;
 
 pub use closed_form::ClosedForm;
+pub use method::{Estimate, Method};
 
 use crate::Ray;
 use crate::density::DensityModel;
@@ -22,6 +24,19 @@ pub enum DepthError {
         model: &'static str,
         /// Where it sits inside sums, e.g. `layers[1]`; empty at top level.
         path: String,
+    },
+    /// The method is named but not served by this version of the library.
+    #[error("method `{0}` is not available in this version of aerial; use `closed_form`")]
+    Unavailable(&'static str),
+    /// A method parameter is out of its range.
+    #[error("`{field}` {rule}, got {value}")]
+    BadParameter {
+        /// The parameter's name.
+        field: &'static str,
+        /// The range it must lie in.
+        rule: &'static str,
+        /// The value given.
+        value: f64,
     },
 }
 
@@ -67,15 +82,16 @@ impl DensityModel {
                 for (i, layer) in sum.layers().iter().enumerate() {
                     tau += layer
                         .closed_form_optical_depth_between(ray, t_start, t_end)
-                        .map_err(|DepthError::NoClosedForm { model, path }| {
-                            DepthError::NoClosedForm {
+                        .map_err(|e| match e {
+                            DepthError::NoClosedForm { model, path } => DepthError::NoClosedForm {
                                 model,
                                 path: if path.is_empty() {
                                     format!("layers[{i}]")
                                 } else {
                                     format!("layers[{i}].{path}")
                                 },
-                            }
+                            },
+                            other => other,
                         })?;
                 }
                 Ok(tau)

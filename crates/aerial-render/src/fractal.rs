@@ -1,0 +1,1 @@
+//! Musgrave fractals (fBm, ridged and hybrid multifractals) over gradient noise.

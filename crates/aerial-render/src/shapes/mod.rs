@@ -1,0 +1,32 @@
+//! Shapes: what camera and shadow rays hit.
+
+pub mod terrain;
+
+use crate::Rgb;
+use aerial::{DVec3, Ray};
+
+/// Where a ray meets a surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Distance along the (unit-direction) ray.
+    pub t: f64,
+    /// The hit point, `ray.at(t)`.
+    pub point: DVec3,
+    /// Unit shading normal. Two-sided shapes (walls, planes) return it facing the ray
+    /// (`normal · direction ≤ 0`).
+    pub normal: DVec3,
+    /// Diffuse albedo at the hit, linear RGB in [0, 1].
+    pub albedo: Rgb,
+}
+
+/// A surface that rays can hit.
+pub trait Shape: Send + Sync {
+    /// The nearest hit with `t_min < t < t_max` (`t_max` may be `f64::INFINITY`).
+    fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit>;
+
+    /// Whether any hit exists with `t_min < t < t_max` (shadow rays). Shapes override
+    /// this when an early exit is cheaper than finding the nearest hit.
+    fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        self.intersect(ray, t_min, t_max).is_some()
+    }
+}

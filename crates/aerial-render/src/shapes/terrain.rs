@@ -1,0 +1,1 @@
+//! Fractal terrain: a heightfield with a min–max quadtree.
