@@ -30,6 +30,9 @@
 //! ```
 
 #![forbid(unsafe_code)]
+// `!(a > b)` is used on purpose: it is true when either side is NaN, which is how the
+// validators and integrators reject NaN input without a separate test.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 #![warn(missing_docs)]
 
 pub mod density;

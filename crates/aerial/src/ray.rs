@@ -94,7 +94,10 @@ mod tests {
         for scale in [1e-320, 1e-300, 1.0, 1e300, f64::MAX / 8.0] {
             let ray = Ray::new(DVec3::ZERO, DVec3::new(3.0, 0.0, 4.0) * scale).unwrap();
             let d = ray.direction();
-            assert!((d - DVec3::new(0.6, 0.0, 0.8)).length() < 1e-15, "{scale}: {d}");
+            assert!(
+                (d - DVec3::new(0.6, 0.0, 0.8)).length() < 1e-15,
+                "{scale}: {d}"
+            );
         }
     }
 

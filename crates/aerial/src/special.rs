@@ -43,7 +43,10 @@ mod tests {
         ];
         for (x, want) in cases {
             let got = erfcx(x);
-            assert!(((got - want) / want).abs() < 4e-16, "erfcx({x}) = {got}, want {want}");
+            assert!(
+                ((got - want) / want).abs() < 4e-16,
+                "erfcx({x}) = {got}, want {want}"
+            );
         }
         assert_eq!(erfcx(f64::INFINITY), 0.0);
     }

@@ -30,7 +30,12 @@ impl ExponentialMist {
     ///
     /// # Errors
     /// As [`new`](Self::new), and `up` zero or not finite, `base` not finite.
-    pub fn with_plane(density: f64, falloff: f64, up: DVec3, base: f64) -> Result<Self, ModelError> {
+    pub fn with_plane(
+        density: f64,
+        falloff: f64,
+        up: DVec3,
+        base: f64,
+    ) -> Result<Self, ModelError> {
         let density = check::non_negative(NAME, "density", density)?;
         let falloff = check::positive(NAME, "falloff", falloff)?;
         let up = unit_vector(check::finite_point(NAME, "up", up)?).map_err(|e| match e {

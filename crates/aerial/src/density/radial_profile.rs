@@ -23,7 +23,11 @@ impl RadialProfile {
     pub fn new(center: DVec3, radii: Vec<f64>, densities: Vec<f64>) -> Result<Self, ModelError> {
         let center = check::finite_point(NAME, "center", center)?;
         if radii.is_empty() {
-            return Err(ModelError::new(NAME, "radii", Rule::TooFew { len: 0, min: 1 }));
+            return Err(ModelError::new(
+                NAME,
+                "radii",
+                Rule::TooFew { len: 0, min: 1 },
+            ));
         }
         if densities.len() != radii.len() {
             return Err(ModelError::new(

@@ -84,8 +84,7 @@ impl TryFrom<ModelSpec> for DensityModel {
         Ok(match spec {
             ModelSpec::Homogeneous(s) => Homogeneous::new(s.density)?.into(),
             ModelSpec::ExponentialMist(s) => {
-                ExponentialMist::with_plane(s.density, s.falloff, DVec3::from(s.up), s.base)?
-                    .into()
+                ExponentialMist::with_plane(s.density, s.falloff, DVec3::from(s.up), s.base)?.into()
             }
             ModelSpec::GaussianRadial(s) => {
                 GaussianRadial::new(s.density, s.falloff, DVec3::from(s.center))?.into()
@@ -124,7 +123,9 @@ impl TryFrom<ModelSpec> for DensityModel {
                     .layers
                     .into_iter()
                     .enumerate()
-                    .map(|(i, layer)| DensityModel::try_from(layer).map_err(|e| e.within("layers", i)))
+                    .map(|(i, layer)| {
+                        DensityModel::try_from(layer).map_err(|e| e.within("layers", i))
+                    })
                     .collect::<Result<Vec<_>, _>>()?;
                 Sum::new(layers)?.into()
             }
@@ -178,8 +179,9 @@ mod tests {
 
     #[test]
     fn reads_the_documented_example_and_round_trips() {
-        let m = parse(r#"{"kind":"gaussian_radial","density":3.0,"falloff":200.0,"center":[0,0,0]}"#)
-            .unwrap();
+        let m =
+            parse(r#"{"kind":"gaussian_radial","density":3.0,"falloff":200.0,"center":[0,0,0]}"#)
+                .unwrap();
         assert_eq!(
             m,
             GaussianRadial::new(3.0, 200.0, DVec3::ZERO).unwrap().into()
@@ -190,12 +192,16 @@ mod tests {
 
     #[test]
     fn applies_defaults() {
-        let m = parse(r#"{"kind":"exponential_radial","density":3,"falloff":200,"radius":1}"#)
-            .unwrap();
-        let DensityModel::ExponentialRadial(m) = m else { panic!() };
+        let m =
+            parse(r#"{"kind":"exponential_radial","density":3,"falloff":200,"radius":1}"#).unwrap();
+        let DensityModel::ExponentialRadial(m) = m else {
+            panic!()
+        };
         assert_eq!(m.max_radius(), 1.0 + 40.0 / 200.0);
         let m = parse(r#"{"kind":"exponential_mist","density":1,"falloff":2}"#).unwrap();
-        let DensityModel::ExponentialMist(m) = m else { panic!() };
+        let DensityModel::ExponentialMist(m) = m else {
+            panic!()
+        };
         assert_eq!((m.up(), m.base()), (DVec3::Z, 0.0));
     }
 
@@ -220,8 +226,13 @@ mod tests {
         let e = parse(r#"{"kind":"exponential_mist","density":1,"falloff":1,"up":[0,0,0]}"#)
             .unwrap_err();
         assert!(e.contains("`up` must be a non-zero vector"), "{e}");
-        let e = parse(r#"{"kind":"exponential_radial","density":1,"falloff":1,"radius":2,"max_radius":1}"#)
-            .unwrap_err();
-        assert!(e.contains("`max_radius` must be > `radius` (2), got 1"), "{e}");
+        let e = parse(
+            r#"{"kind":"exponential_radial","density":1,"falloff":1,"radius":2,"max_radius":1}"#,
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("`max_radius` must be > `radius` (2), got 1"),
+            "{e}"
+        );
     }
 }

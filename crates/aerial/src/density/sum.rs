@@ -14,7 +14,11 @@ impl Sum {
     /// `layers` is empty.
     pub fn new(layers: Vec<DensityModel>) -> Result<Self, ModelError> {
         if layers.is_empty() {
-            return Err(ModelError::new("sum", "layers", Rule::TooFew { len: 0, min: 1 }));
+            return Err(ModelError::new(
+                "sum",
+                "layers",
+                Rule::TooFew { len: 0, min: 1 },
+            ));
         }
         Ok(Self { layers })
     }

@@ -9,7 +9,7 @@
 use super::gauss_legendre;
 use crate::Ray;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
-use crate::special::{erf, erfcx};
+use crate::special::{erf, erfc, erfcx};
 
 /// Models whose optical depth has a closed form.
 pub trait ClosedForm {
@@ -93,14 +93,18 @@ impl ClosedForm for GaussianRadial {
     /// τ = A·√π/(2√B)·e^(−B·r_c²)·[erf(x_e) − erf(x_s)].
     ///
     /// Evaluated in one of four forms so that nothing cancels, underflows or overflows:
-    /// - a short segment (√B·L ≤ 1 and √B·L·|x_mid| ≤ 1, where the integrand varies by at
-    ///   most a factor e^1.25): the 8-point Gauss–Legendre rule, whose error for such an
-    ///   entire integrand is below 1e−16 relatively;
-    /// - both ends beyond the closest approach (0 ≤ x_s): with erfc = e^(−x²)·erfcx,
-    ///   A·√π/(2√B)·e^(−B·r_s²)·[erfcx(x_s) − e^(−B·L·(p_s + p_e))·erfcx(x_e)], where the
-    ///   bracket keeps at least 63 % of its leading term once the short case is excluded;
-    /// - both ends before it: the mirror image;
-    /// - the closest approach inside: erf(x_e) + erf(−x_s), a sum of positive terms.
+    /// - the closest approach inside the segment (x_s < 0 < x_e): erf(x_e) + erf(−x_s), a
+    ///   sum of positive terms, accurate even for tiny segments;
+    /// - both ends on one side, at distances q_n ≤ q_f from the closest approach
+    ///   (x_n = √B·q_n ≥ 0): erfc(x_n) − erfc(x_f). The difference keeps a fraction
+    ///   g ≈ √B·L·(2/√π)/erfcx(x_n) ≥ √B·L·(1.128 + 2·x_n)·(1 − small) of its leading
+    ///   term, so its relative error is ~ulp/g;
+    ///   - g ≤ 0.05 (a short segment, where the integrand e^(−x²) varies by less than 5 %):
+    ///     the 4-point Gauss–Legendre rule instead, relative error < 10⁻¹⁷;
+    ///   - far out (x_n ≥ 20 or B·r_c² ≥ 600, where erfc or e^(−B·r_c²) would underflow):
+    ///     the scaled form e^(−B·r_n²)·[erfcx(x_n) − e^(−B·L·(q_n + q_f))·erfcx(x_f)];
+    ///   - the far term is dropped once it is below 2⁻⁶⁰ of the near one
+    ///     (x_f² − x_n² > 42).
     fn optical_depth_between(&self, ray: &Ray, t_start: f64, t_end: f64) -> f64 {
         let a = self.density_value();
         if !(t_end > t_start) || a == 0.0 {
@@ -114,35 +118,42 @@ impl ClosedForm for GaussianRadial {
         let rc2 = (v - beta * d).length_squared();
         let length = t_end - t_start;
         let (p_start, p_end) = (beta + t_start, beta + t_end);
-
-        let k_len = k * length;
-        let p_mid = beta + 0.5 * (t_start + t_end);
-        if k_len <= 1.0 && k_len * (k * p_mid).abs() <= 1.0 {
-            let half = 0.5 * length;
-            return a * gauss_legendre::integrate8(p_mid, half, |p| (-b * p.mul_add(p, rc2)).exp());
-        }
-
         let scale = a * (0.5 * core::f64::consts::PI.sqrt()) / k;
-        let (x_start, x_end) = (k * p_start, k * p_end);
-        if x_start >= 0.0 || x_end <= 0.0 {
-            // Same side of the closest approach: q_near ≤ q_far are the distances from it.
-            let (q_near, q_far) = if x_start >= 0.0 {
-                (p_start, p_end)
-            } else {
-                (-p_end, -p_start)
-            };
+
+        if p_start < 0.0 && p_end > 0.0 {
+            return scale * (-b * rc2).exp() * (erf(k * p_end) + erf(-k * p_start));
+        }
+        // Same side: q_near ≤ q_far are the distances from the closest approach.
+        let (q_near, q_far) = if p_start >= 0.0 {
+            (p_start, p_end)
+        } else {
+            (-p_end, -p_start)
+        };
+        let (x_near, x_far) = (k * q_near, k * q_far);
+        let k_len = k * length;
+        if k_len * (1.13 + 2.0 * x_near) <= 0.05 {
+            let mid = 0.5 * (q_near + q_far);
+            return a * gauss_legendre::integrate4(mid, 0.5 * length, |q| {
+                (-b * q.mul_add(q, rc2)).exp()
+            });
+        }
+        // x_f² − x_n² = B·L·(q_n + q_f) without cancellation.
+        let exponent_gap = k_len * (x_near + x_far);
+        let far_matters = exponent_gap <= 42.0;
+        if x_near < 20.0 && b * rc2 < 600.0 {
+            let far = if far_matters { erfc(x_far) } else { 0.0 };
+            scale * (-b * rc2).exp() * (erfc(x_near) - far)
+        } else {
             let lead = (-b * q_near.mul_add(q_near, rc2)).exp();
             if lead == 0.0 {
                 return 0.0;
             }
-            let far = if q_far == f64::INFINITY {
-                0.0
+            let far = if far_matters {
+                (-exponent_gap).exp() * erfcx(x_far)
             } else {
-                (-b * length * (q_near + q_far)).exp() * erfcx(k * q_far)
+                0.0
             };
-            scale * lead * (erfcx(k * q_near) - far)
-        } else {
-            scale * (-b * rc2).exp() * (erf(x_end) + erf(-x_start))
+            scale * lead * (erfcx(x_near) - far)
         }
     }
 }

@@ -1,20 +1,21 @@
 //! Gauss–Legendre rules on [−1, 1], nodes and weights from mpmath at 40 digits
-//! (Newton's method on Pₙ; see `tools/reference/gauss_legendre.py`).
+//! (Newton's method on Pₙ; `python3 tools/reference/gauss_legendre.py 4`).
 
-/// The 8-point rule's positive nodes and their weights; the rule is symmetric.
-/// Exact for polynomials of degree ≤ 15.
-pub const GL8: [(f64, f64); 4] = [
-    (0.960_289_856_497_536_231_68, 0.101_228_536_290_376_259_15),
-    (0.796_666_477_413_626_739_59, 0.222_381_034_453_374_470_54),
-    (0.525_532_409_916_328_985_82, 0.313_706_645_877_887_287_34),
-    (0.183_434_642_495_649_804_94, 0.362_683_783_378_361_982_97),
+/// The 4-point rule's positive nodes and their weights; the rule is symmetric.
+/// Exact for polynomials of degree ≤ 7. For f = e^(a·z) on [−1, 1] its relative error is
+/// about 2.9·10⁻⁷·a⁸ (the Gauss remainder f⁽⁸⁾(ξ)·2⁹(4!)⁴/(9·(8!)³)), below 10⁻¹⁷ for
+/// |a| ≤ 0.05.
+#[allow(clippy::excessive_precision)] // 20 digits as printed by mpmath; rounding is the compiler's.
+pub const GL4: [(f64, f64); 2] = [
+    (0.861_136_311_594_052_575_22, 0.347_854_845_137_453_857_37),
+    (0.339_981_043_584_856_264_8, 0.652_145_154_862_546_142_63),
 ];
 
-/// ∫ f over [mid − half, mid + half] by the 8-point rule.
+/// ∫ f over [mid − half, mid + half] by the 4-point rule.
 #[inline]
-pub fn integrate8(mid: f64, half: f64, f: impl Fn(f64) -> f64) -> f64 {
+pub fn integrate4(mid: f64, half: f64, f: impl Fn(f64) -> f64) -> f64 {
     let mut sum = 0.0;
-    for (node, weight) in GL8 {
+    for (node, weight) in GL4 {
         let dx = half * node;
         sum += weight * (f(mid - dx) + f(mid + dx));
     }
@@ -26,12 +27,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn weights_sum_to_two_and_rule_is_exact_for_degree_fifteen() {
-        let total: f64 = GL8.iter().map(|(_, w)| 2.0 * w).sum();
+    fn weights_sum_to_two_and_rule_is_exact_for_degree_seven() {
+        let total: f64 = GL4.iter().map(|(_, w)| 2.0 * w).sum();
         assert!((total - 2.0).abs() < 4e-16);
-        // ∫₀¹ x¹⁴ dx = 1/15 (degree 14 even part) and ∫₋₁¹ x¹⁵ = 0, closed forms.
-        let got = integrate8(0.5, 0.5, |x| x.powi(14));
-        assert!((got - 1.0 / 15.0).abs() < 1e-16, "{got}");
-        assert!(integrate8(0.0, 1.0, |x| x.powi(15)).abs() < 1e-16);
+        // Closed forms: ∫₀¹ x⁶ dx = 1/7, ∫₋₁¹ x⁷ dx = 0, and ∫₀¹ x⁸ dx = 1/9 is NOT exact.
+        let got = integrate4(0.5, 0.5, |x| x.powi(6));
+        assert!((got - 1.0 / 7.0).abs() < 1e-16, "{got}");
+        assert!(integrate4(0.0, 1.0, |x| x.powi(7)).abs() < 1e-16);
+        assert!((integrate4(0.5, 0.5, |x| x.powi(8)) - 1.0 / 9.0).abs() > 1e-6);
+    }
+
+    #[test]
+    fn error_on_a_slowly_varying_exponential_is_below_1e_17() {
+        // ∫₋₁¹ e^(a·z) dz = 2·sinh(a)/a in closed form.
+        let a = 0.05f64;
+        let got = integrate4(0.0, 1.0, |z| (a * z).exp());
+        let want = 2.0 * a.sinh() / a;
+        assert!(((got - want) / want).abs() < 1e-16, "{got} vs {want}");
     }
 }

@@ -62,7 +62,13 @@ impl Haze {
     /// Per-channel transmittance T_c = e^(−k_c·τ) of a path of optical depth `tau` ≥ 0
     /// (0·∞ is taken as 0: a channel with k_c = 0 is not extinguished).
     pub fn transmittance(&self, tau: f64) -> Rgb {
-        let channel = |k: f64| if k == 0.0 { 1.0 } else { transmittance(k * tau) };
+        let channel = |k: f64| {
+            if k == 0.0 {
+                1.0
+            } else {
+                transmittance(k * tau)
+            }
+        };
         Rgb::new(
             channel(self.extinction.x),
             channel(self.extinction.y),
@@ -141,14 +147,19 @@ mod tests {
             0.5,
         ];
         assert!((got - Rgb::from(want)).abs().max_element() < 1e-16, "{got}");
-        assert_eq!(haze.composite(surface, f64::INFINITY), Rgb::new(0.2, 0.4, 0.5));
+        assert_eq!(
+            haze.composite(surface, f64::INFINITY),
+            Rgb::new(0.2, 0.4, 0.5)
+        );
         assert_eq!(haze.composite(surface, 0.0), surface);
     }
 
     #[test]
     fn rejects_negative_or_non_finite_parameters() {
         assert_eq!(
-            Haze::new(Rgb::ONE, Rgb::new(1.0, -1.0, 0.0)).unwrap_err().field,
+            Haze::new(Rgb::ONE, Rgb::new(1.0, -1.0, 0.0))
+                .unwrap_err()
+                .field,
             "extinction"
         );
         assert!(Haze::new(Rgb::splat(f64::NAN), Rgb::ONE).is_err());

@@ -1,0 +1,146 @@
+//! `aerial depth` run as a real process: answers against closed forms worked by hand,
+//! one output line per input line in order, per-line errors, exit status.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn run_depth(input: &[u8]) -> (Vec<serde_json::Value>, i32) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
+        .arg("depth")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start aerial");
+    child.stdin.take().unwrap().write_all(input).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let lines = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("every output line is JSON"))
+        .collect();
+    (lines, out.status.code().unwrap())
+}
+
+#[test]
+fn answers_each_line_in_order_with_hand_worked_values() {
+    // Homogeneous: τ = A·t = 0.1·5; the direction (1,1,1) is normalised so t is distance.
+    // Level mist at altitude 1: τ = A·e^(−B)·t = 0.02·e^(−0.5)·100.
+    // Gaussian through the centre, unbounded: τ = A·√π/√B = 3·√π/√200.
+    let input = br#"{"model":{"kind":"homogeneous","density":0.1},"origin":[0,0,0],"direction":[1,1,1],"t_end":5}
+{"model":{"kind":"exponential_mist","density":0.02,"falloff":0.5},"origin":[0,0,1],"direction":[0,3,0],"t_end":100,"method":"closed_form","epsilon":0.001}
+{"model":{"kind":"gaussian_radial","density":3,"falloff":200,"center":[0,0,0]},"origin":[0,-2,0],"direction":[0,1,0],"t_end":null}
+"#;
+    let (lines, status) = run_depth(input);
+    assert_eq!(status, 0);
+    let expected = [
+        0.5,
+        2.0 * (-0.5f64).exp(),
+        3.0 * std::f64::consts::PI.sqrt() / 200f64.sqrt(),
+    ];
+    assert_eq!(lines.len(), 3);
+    for (line, want) in lines.iter().zip(expected) {
+        let tau = line["tau"].as_f64().unwrap();
+        assert!((tau - want).abs() <= 4e-16 * want, "{line} vs {want}");
+        let t = line["transmittance"].as_f64().unwrap();
+        assert!((t - (-want).exp()).abs() <= 1e-15, "{line}");
+        assert_eq!(line["evaluations"], 0);
+    }
+}
+
+#[test]
+fn infinite_depth_is_null_with_zero_transmittance() {
+    let input = br#"{"model":{"kind":"exponential_mist","density":1,"falloff":1},"origin":[0,0,0],"direction":[1,0,-0.1]}"#;
+    let (lines, status) = run_depth(input);
+    assert_eq!(status, 0);
+    assert_eq!(
+        lines[0],
+        serde_json::json!({"tau": null, "transmittance": 0.0, "evaluations": 0})
+    );
+}
+
+#[test]
+fn bad_lines_get_an_error_naming_the_line_and_the_stream_goes_on() {
+    let good = r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"t_end":2}"#;
+    let bad = [
+        ("not json", "invalid JSON"),
+        ("", "empty line"),
+        (
+            r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0]}"#,
+            "missing field `direction`",
+        ),
+        (
+            r#"{"model":{"kind":"homogeneous","density":-1},"origin":[0,0,0],"direction":[1,0,0]}"#,
+            "`density` must be ≥ 0, got -1",
+        ),
+        (
+            r#"{"model":{"kind":"fog"},"origin":[0,0,0],"direction":[1,0,0]}"#,
+            "unknown variant `fog`",
+        ),
+        (
+            r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[0,0,0]}"#,
+            "direction must be non-zero",
+        ),
+        (
+            r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"t_end":-1}"#,
+            "`t_end` must be ≥ 0",
+        ),
+        (
+            r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"method":"magic"}"#,
+            "unknown method `magic`",
+        ),
+        (
+            r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"colour":1}"#,
+            "unknown field `colour`",
+        ),
+        (
+            r#"{"model":{"kind":"exponential_radial","density":1,"falloff":1,"radius":1},"origin":[0,0,0],"direction":[1,0,0]}"#,
+            "no closed-form optical depth",
+        ),
+    ];
+    let mut input = String::new();
+    for (line, _) in &bad {
+        input.push_str(line);
+        input.push('\n');
+        input.push_str(good);
+        input.push('\n');
+    }
+    let (lines, status) = run_depth(input.as_bytes());
+    assert_eq!(status, 1, "any error line makes the exit status 1");
+    assert_eq!(lines.len(), 2 * bad.len());
+    for (i, (_, wanted)) in bad.iter().enumerate() {
+        let error = lines[2 * i]["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{}", lines[2 * i]));
+        assert!(
+            error.starts_with(&format!("line {}: ", 2 * i + 1)),
+            "{error}"
+        );
+        assert!(error.contains(wanted), "{error} should contain {wanted}");
+        assert_eq!(
+            lines[2 * i + 1]["tau"],
+            2.0,
+            "the stream goes on after an error"
+        );
+    }
+}
+
+#[test]
+fn invalid_utf8_is_a_line_error() {
+    let (lines, status) = run_depth(b"\xff\xfe\n");
+    assert_eq!(status, 1);
+    assert!(lines[0]["error"].as_str().unwrap().contains("UTF-8"));
+}
+
+#[test]
+fn the_committed_example_file_answers_every_line() {
+    let input = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/queries.jsonl"
+    ))
+    .unwrap();
+    let (lines, status) = run_depth(&input);
+    assert_eq!(status, 0);
+    assert_eq!(lines.len(), input.iter().filter(|&&b| b == b'\n').count());
+    assert!(lines.iter().all(|l| l.get("tau").is_some()));
+}
