@@ -5,7 +5,8 @@
 use aerial::density::{ExponentialMist, GaussianRadial, Homogeneous};
 use aerial::depth::ClosedForm;
 use aerial::{DVec3, Ray};
-use criterion::{BatchSize, Criterion, Throughput, black_box, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
 
 const BATCH: usize = 1024;
 
