@@ -32,6 +32,7 @@ mod tests {
 
     /// Values from mpmath at 30 digits (`erfc(x)*exp(x**2)`), independent of pxfm.
     #[test]
+    #[allow(clippy::excessive_precision)] // mpmath digits kept as printed
     fn erfcx_matches_mpmath_values() {
         let cases = [
             (0.0, 1.0),

@@ -1,0 +1,85 @@
+//! Every closed-form optical depth against independent high-precision values: mpmath at
+//! 60+ digits (`tools/reference/closed_form_reference.py`, committed output in
+//! `tests/data/closed_form_reference.jsonl`), computed from the exact double inputs with
+//! its own algebra and cross-checked there against numerical quadrature.
+//!
+//! Contract under test: relative error ≤ 1e−12 everywhere; +∞ exactly where τ is infinite;
+//! 0 only where the true τ is below ~1e−300; never NaN.
+
+use aerial::density::DensityModel;
+use aerial::{DVec3, Ray};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+#[derive(Deserialize)]
+struct Case {
+    name: String,
+    model: DensityModel,
+    origin: [f64; 3],
+    direction: [f64; 3],
+    t_end: Option<f64>,
+    tau: String,
+}
+
+const DATA: &str = include_str!("data/closed_form_reference.jsonl");
+const TOLERANCE: f64 = 1e-12;
+/// Below this the contract allows underflow to 0 or subnormal imprecision.
+const UNDERFLOW: f64 = 1e-300;
+
+#[test]
+fn closed_forms_match_mpmath_to_1e_minus_12() {
+    let mut worst: BTreeMap<String, (f64, String, usize)> = BTreeMap::new();
+    let mut failures = Vec::new();
+    for line in DATA.lines() {
+        let case: Case = serde_json::from_str(line).expect("reference line parses");
+        let family = case.name.split('/').next().unwrap().to_owned();
+        let ray = Ray::new(DVec3::from(case.origin), DVec3::from(case.direction)).unwrap();
+        let t_end = case.t_end.unwrap_or(f64::INFINITY);
+        let got = case
+            .model
+            .closed_form_optical_depth(&ray, t_end)
+            .expect("reference models have closed forms");
+        let entry = worst.entry(family).or_insert((0.0, String::new(), 0));
+        entry.2 += 1;
+        let ok = match case.tau.as_str() {
+            "inf" => got == f64::INFINITY,
+            text => {
+                let want: f64 = text.parse().unwrap();
+                if want == f64::INFINITY {
+                    // Finite but beyond f64::MAX: the correctly rounded result is +∞.
+                    got == f64::INFINITY
+                } else if got.is_nan()
+                    || got == f64::INFINITY && want.is_finite() && want < f64::MAX
+                {
+                    false
+                } else if want < UNDERFLOW {
+                    got < 1e3 * UNDERFLOW
+                } else {
+                    let rel = ((got - want) / want).abs();
+                    if rel > entry.0 {
+                        *entry = (rel, case.name.clone(), entry.2);
+                    }
+                    rel <= TOLERANCE
+                }
+            }
+        };
+        if !ok {
+            failures.push(format!("{}: got {got:e}, want {}", case.name, case.tau));
+        }
+    }
+    for (family, (rel, name, count)) in &worst {
+        println!("{family:>18}: {count:>5} cases, worst relative error {rel:.2e} ({name})");
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases outside the contract:\n{}",
+        failures.len(),
+        DATA.lines().count(),
+        failures
+            .iter()
+            .take(40)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+}
