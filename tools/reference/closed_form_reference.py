@@ -11,12 +11,15 @@ homogeneous, exponential_mist, gaussian_radial and sum.  Every input double is w
 with repr() and so round-trips exactly; the reference treats those doubles as exact
 rationals (dot products are formed exactly with fractions.Fraction) and normalises the
 direction d and the mist's `up` exactly in mpmath.  Values below 1e-300 (some far below
-the f64 range) and above f64::MAX (descending mist rays) are written as computed.
+the f64 range) and above f64::MAX (long descending mist rays) are written as computed;
+parsed as f64 they become 0 and inf.
 
 Run:  python3 tools/reference/closed_form_reference.py [--out PATH] [--jobs N]
 Deterministic: a fixed seed drives Python's Mersenne Twister through random() only,
 and every transcendental used to build inputs goes through mpmath, so the file does not
-depend on the platform's libm.  About 5-10 minutes on one core (--jobs uses more).
+depend on the platform's libm (--jobs does not change the output).  About 1-2 minutes on
+one core.  Random input doubles are rounded to 7-9 significant decimals before use (they
+are still exact doubles; this only keeps the file near 3 MB).
 
 Formulas (dhat = d/|d|, T = t_end, all evaluated at >= 60 digits):
   homogeneous      sigma = A.  tau = A*T;  T = inf: inf if A > 0, 0 if A = 0.
@@ -68,9 +71,10 @@ AGREE_DIGITS = 40  # required agreement between them
 QUAD_DPS = 45
 QUAD_DIGITS = 20  # required agreement of the quadrature cross-check
 QUAD_PER_FAMILY = 100  # random finite cases per family checked by quadrature
-N_RANDOM = {"homogeneous": 2500, "exponential_mist": 2700, "gaussian_radial": 2700, "sum": 2600}
-SIG = 10  # significant digits kept in random input doubles (keeps the file small)
-KAPPA_EPS_MAX = 4e-13  # drop cases whose f64 conditioning alone exceeds this
+N_RANDOM = {"homogeneous": 2500, "exponential_mist": 2560, "gaussian_radial": 2580, "sum": 2530}
+SIG = 7  # significant digits kept in random input doubles (keeps the file small)
+SIG_POS = 9  # ... in constructed origins, centres and bases
+KAPPA_EPS_MAX = 3e-13  # drop cases whose f64 conditioning alone exceeds this
 EPS = 2.0**-53
 DBL_MAX = sys.float_info.max
 FAMILIES = ["homogeneous", "exponential_mist", "gaussian_radial", "sum"]
@@ -306,6 +310,9 @@ def tau_model(m, o, d, t):
     raise ValueError(k)
 
 
+RAISED = [0]  # how often tau_at had to raise the precision (per process)
+
+
 def tau_at(q, dps):
     """tau of a rational case at `dps` digits, raising the precision when cancelling."""
     while True:
@@ -313,6 +320,7 @@ def tau_at(q, dps):
             with mp.workdps(dps):
                 return +tau_model(q["model"], q["origin"], q["direction"], q["t_end"])
         except Cancelled as c:
+            RAISED[0] += 1
             dps += c.need + 20
 
 
@@ -339,7 +347,7 @@ def sigma_and_points(m, o, dh, T):
 
         lam = B * sum(uh[i] * dh[i] for i in range(3))
         if lam != 0:
-            tm, w = (mpf(0) if lam > 0 else T), 1 / abs(lam)
+            tm, w = (mpf(0) if lam > 0 else T), 1 / abs(lam)  # the maximum is at an end
             for j in range(-3, 10):
                 pts += [tm + w * 2**j, tm - w * 2**j]
         return s, pts
@@ -354,6 +362,7 @@ def sigma_and_points(m, o, dh, T):
     tm = min(max(ts, mpf(0)), T)
     off = abs(tm - ts)
     w = min(L, 1 / (2 * B * off)) / 4 if off > 0 else L / 4
+    pts.append(tm)
     for j in range(0, 80):
         dt = w * 2**j
         pts += [tm + dt, tm - dt]
@@ -376,7 +385,16 @@ def tau_quad(q):
             sig.append(s)
             pts += [x for x in p if 0 < x < T]
         pts = sorted(set(pts))
-        return mpmath.quad(lambda t: sum(s(t) for s in sig), pts)
+        # mpmath.quad stops on an *absolute* error estimate, so integrate on [0, 1] a
+        # function scaled to max 1 (the maximum of each layer's sigma is at a break point).
+        S = max(sum(s(t) for s in sig) for t in pts)
+        f = lambda x: sum(s(T * x) for s in sig) / S
+        xs = [p / T for p in pts]
+        try:
+            r = mpmath.quad(f, xs)
+        except ZeroDivisionError:  # mpmath's error estimate divides by log10|difference|
+            r = mpmath.quad(f, xs, method="gauss-legendre")
+        return r * S * T
 
 
 # ----------------------------------------------------------------------------------------
@@ -471,7 +489,7 @@ def mist_origin(up, base, h, L, spread=20.0):
     o = scalef(b + h, uh)
     o = addf(o, scalef(U(-spread, spread) * L, p1))
     o = addf(o, scalef(U(-spread, spread) * L, p2))
-    return vshort(o, 12)
+    return vshort(o, SIG_POS)
 
 
 def mist_direction(up, z, s, exact_sign=1.0):
@@ -547,7 +565,7 @@ def gauss_model(A=None, B=None):
 def place(c, e, rc, beta):
     """Origin with v = o - c = rc*p + beta*e (p a random unit vector normal to e)."""
     p = perp_unit(e)
-    return vshort(addf(c, addf(scalef(rc, p), scalef(beta, e))), 12)
+    return vshort(addf(c, addf(scalef(rc, p), scalef(beta, e))), SIG_POS)
 
 
 def gen_gauss():
@@ -560,15 +578,14 @@ def gen_gauss():
         cat = "random"
         q = rnd()
         rr = 0.0 if q < 0.06 else (U(0, 40) * L if q < 0.55 else pow10(U(-3, log10f(40))) * L)
-        o = list(c) if rr == 0.0 else vshort(addf(c, scalef(rr, rand_unit())), 12)
+        o = list(c) if rr == 0.0 else vshort(addf(c, scalef(rr, rand_unit())), SIG_POS)
         t = sample_t(L)
     elif r < 0.38:
         cat = "through_centre"
         rr = U(0, 40) * L
-        o = vshort(addf(c, scalef(rr, rand_unit())), 12)
+        o = vshort(addf(c, scalef(rr, rand_unit())), SIG_POS)
         v = [o[i] - c[i] for i in range(3)]
         inward = coin(0.75)
-        e = normf(v)
         d = scalef(-s if inward else s, v)
         t = short(rr) if inward and coin(0.15) else sample_t(L)
         return cat, m, o, vshort(d, 17), t
@@ -596,7 +613,7 @@ def gen_gauss():
     else:
         cat = "large_rc"
         o = place(c, e, U(5, 30) * L, U(-40, 40) * L)
-    if t is None and cat not in ("crossing",) and cat in ("grazing", "outward_same_side", "large_rc"):
+    if cat in ("grazing", "outward_same_side", "large_rc"):
         t = sample_t(L)
     return cat, m, o, vshort(scalef(s, e)), t
 
@@ -624,21 +641,26 @@ def gen_sum():
         ks = [pick(kinds) for _ in range(n)]
         if len(set(ks)) > 1 or coin(0.15):
             break
+    AB = [(rand_density(), rand_falloff()) for _ in ks]
+    Ls = [1.0 / B if k == "exponential_mist" else 1.0 / sqrtf(B)
+          for k, (A, B) in zip(ks, AB) if k != "homogeneous"]
+    # origin on the scale of the narrowest layer (a far larger |o| would only make the
+    # case ill-conditioned in f64, and it would be dropped)
+    o_scale = min(Ls) * pow10(U(-1, 1.5)) if Ls and coin(0.8) else pow10(U(-3, 2))
+    o = vshort(scalef(o_scale, rand_unit()))
     e = rand_unit()
-    o = vshort(scalef(pow10(U(-3, 2)), rand_unit()))
     d = vshort(scalef(dir_scale(), e))
     e = normf(d)
     layers, scales = [], []
-    for k in ks:
+    for k, (A, B) in zip(ks, AB):
         if k == "homogeneous":
-            layers.append({"kind": k, "density": 0.0 if coin(0.15) else rand_density()})
+            layers.append({"kind": k, "density": 0.0 if coin(0.15) else A})
             continue
-        A, B = rand_density(), rand_falloff()
         if k == "exponential_mist":
             L = 1.0 / B
             up = gen_up()
             uh = normf(up_vector(up))
-            base = short(dotf(uh, o) - gen_alt(L), 12)
+            base = short(dotf(uh, o) - gen_alt(L), SIG_POS)
             mm = {"kind": k, "density": A, "falloff": B}
             if up is not None:
                 mm["up"] = up
@@ -648,7 +670,7 @@ def gen_sum():
             p = perp_unit(e)
             rc = pick([0.0, U(0, 3), U(0, 10), U(5, 30)]) * L
             beta = U(-40, 40) * L
-            c = vshort(subf(o, addf(scalef(rc, p), scalef(beta, e))), 12)
+            c = vshort(subf(o, addf(scalef(rc, p), scalef(beta, e))), SIG_POS)
             mm = {"kind": k, "density": A, "falloff": B, "center": c}
         layers.append(mm)
         scales.append(L)
@@ -819,9 +841,10 @@ def fmt_tau(x):
 def evaluate(job):
     fam, idx, cat, model, o, d, t, do_quad = job
     q = to_q({"model": model, "origin": o, "direction": d, "t_end": t})
+    RAISED[0] = 0
     lo = tau_at(q, P_LO)
     hi = tau_at(q, P_HI)
-    res = {"family": fam, "idx": idx, "cat": cat}
+    res = {"family": fam, "idx": idx, "cat": cat, "raised": RAISED[0] > 0}
     if mpmath.isinf(hi) or hi == 0:
         assert lo == hi, (fam, idx, lo, hi)
         res.update(digits=math.inf, kappa=0.0)
@@ -846,13 +869,14 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=DEFAULT_OUT)
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--fraction", type=float, default=1.0, help="scale the random case counts (testing only)")
     args = ap.parse_args()
     t0 = time.time()
 
     jobs = []
     for fam in FAMILIES:
         cases = EDGES[fam]()
-        cases += [GENS[fam]() for _ in range(N_RANDOM[fam])]
+        cases += [GENS[fam]() for _ in range(int(N_RANDOM[fam] * args.fraction))]
         finite = [i for i, c in enumerate(cases) if c[4] is not None and c[4] > 0]
         qset = set(i for i, c in enumerate(cases) if c[0].startswith("edge") and i in finite and i % 3 == 0)
         rand_finite = [i for i in finite if not cases[i][0].startswith("edge")]
@@ -873,7 +897,8 @@ def main():
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     stats = {f: {"written": 0, "dropped": 0, "inf": 0, "zero": 0, "below_1e-300": 0,
                  "above_f64_max": 0, "unbounded": 0, "min_digits": math.inf, "max_kappa": 0.0,
-                 "quad_n": 0, "quad_min_digits": math.inf, "cats": {}, "dropped_cats": {}}
+                 "quad_n": 0, "quad_min_digits": math.inf, "cats": {}, "dropped_cats": {},
+                 "raised": 0, "t": {}, "kappa_hist": [0, 0, 0]}
              for f in FAMILIES}
     counters = {f: 0 for f in FAMILIES}
     bad = []
@@ -898,6 +923,11 @@ def main():
             st["min_digits"] = min(st["min_digits"], res["digits"])
             st["max_kappa"] = max(st["max_kappa"], res["kappa"])
             st["unbounded"] += t is None
+            st["raised"] += res["raised"]
+            tc = "null" if t is None else "0" if t == 0 else "other"
+            st["t"][tc] = st["t"].get(tc, 0) + 1
+            ke = res["kappa"] * EPS
+            st["kappa_hist"][0 if ke <= 1e-14 else 1 if ke <= 1e-13 else 2] += 1
             rng_ = res["tau_float_range"]
             if rng_ != "normal":
                 st[rng_] += 1
@@ -919,6 +949,10 @@ def main():
         print(f"  {f}: categories {dict(sorted(stats[f]['cats'].items()))}")
         if stats[f]["dropped_cats"]:
             print(f"  {f}: dropped (kappa*eps > {KAPPA_EPS_MAX:g}) {dict(sorted(stats[f]['dropped_cats'].items()))}")
+    for f in FAMILIES:
+        s = stats[f]
+        print(f"  {f}: t_end {dict(sorted(s['t'].items()))}; kappa*eps <=1e-14 / <=1e-13 / <={KAPPA_EPS_MAX:g}:"
+              f" {s['kappa_hist']}; precision raised for erfc cancellation in {s['raised']} cases")
     nq = sum(s["quad_n"] for s in stats.values())
     qmin = min(s["quad_min_digits"] for s in stats.values())
     print(f"quadrature cross-check: {nq} cases, worst agreement {qmin:.1f} digits "
