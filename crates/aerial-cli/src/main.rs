@@ -1,6 +1,8 @@
 //! `aerial`: the command-line front end of the aerial library.
 
 mod depth;
+mod render;
+mod scenes;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -9,8 +11,9 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(name = "aerial", version, about)]
 struct Cli {
+    /// With no command at all, `aerial` renders the default built-in scene to `aerial.png`.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -23,11 +26,21 @@ enum Command {
     /// Output: {"tau": number|null, "transmittance": number, "evaluations": n}
     ///         or {"error": "line N: ..."}; exit status 1 if any line was an error.
     Depth,
+    /// Render a scene (a TOML file or a built-in name) to PNG or EXR.
+    Render(render::RenderArgs),
+    /// List the built-in scenes; `aerial scenes show NAME` prints one's TOML.
+    Scenes {
+        #[command(subcommand)]
+        command: Option<scenes::ScenesCommand>,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Depth => depth::run(std::io::stdin().lock(), std::io::stdout().lock()),
+        Some(Command::Depth) => depth::run(std::io::stdin().lock(), std::io::stdout().lock()),
+        Some(Command::Render(args)) => render::run(args),
+        Some(Command::Scenes { command }) => scenes::run(command),
+        None => render::run(render::RenderArgs::default_render()),
     }
 }

@@ -1,13 +1,33 @@
 //! # aerial-render
 //!
 //! A small ray tracer that puts the [`aerial`] atmospheric models to work on the chapter's
-//! scenes. Like pbrt, it keeps its parts apart: [`shapes`] (what rays hit), lights,
-//! the camera, the atmosphere integrator that applies the `aerial` models along each camera
-//! ray, the film, and scene files that describe all of them.
+//! scenes. Like pbrt, it keeps its parts apart: [`shapes`] (what rays hit), [`light`]s,
+//! the [`camera`], the [`atmosphere`] that applies the `aerial` models along each camera
+//! ray, the [`render`] loop and its film, [`output`] files, and [`scene`] files that
+//! describe all of them.
+//!
+//! ```
+//! use aerial_render::{render::RenderOptions, scene::builtin};
+//!
+//! let mut scene = builtin::find("planes").unwrap().scene()?;
+//! scene.image.width = 32;
+//! scene.image.height = 18;
+//! let (film, stats) = scene.render(&RenderOptions::default())?;
+//! assert_eq!(film.pixels.len(), 32 * 18);
+//! assert_eq!(stats.camera_rays, 32 * 18 * u64::from(scene.image.samples));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 #![forbid(unsafe_code)]
 
+pub mod atmosphere;
+pub mod camera;
 pub mod fractal;
+pub mod light;
+pub mod output;
+pub mod render;
+pub mod sampler;
+pub mod scene;
 pub mod shapes;
 
 /// Linear RGB colour (Rec. 709 primaries).

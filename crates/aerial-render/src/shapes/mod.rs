@@ -1,6 +1,13 @@
 //! Shapes: what camera and shadow rays hit.
 
+mod plane;
+mod sphere;
 pub mod terrain;
+mod wall;
+
+pub use plane::Plane;
+pub use sphere::Sphere;
+pub use wall::Wall;
 
 use crate::Rgb;
 use aerial::{DVec3, Ray};

@@ -1,0 +1,138 @@
+//! The pinhole camera: maps a point on the film to a primary ray.
+
+use aerial::{DVec3, Ray};
+
+/// A pinhole camera at `position` looking at `look_at`, with vertical field of view `fov`.
+///
+/// Film coordinates run from (0, 0) at the top-left corner of the image to
+/// (`width`, `height`) at the bottom-right, in pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    position: DVec3,
+    /// Unit view direction.
+    forward: DVec3,
+    /// Right vector scaled to half the film width at unit distance.
+    right: DVec3,
+    /// Up vector scaled to half the film height at unit distance.
+    up: DVec3,
+    width: f64,
+    height: f64,
+}
+
+/// Why a [`Camera`] could not be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CameraError {
+    /// `look_at` coincides with `position`.
+    #[error("`look_at` must differ from `position`")]
+    NoViewDirection,
+    /// `up` is zero or parallel to the view direction.
+    #[error("`up` must be non-zero and not parallel to the view direction (look_at − position)")]
+    BadUp,
+    /// `fov` outside (0, 180) degrees.
+    #[error("`fov` must be in (0, 180) degrees, got {0}")]
+    BadFov(f64),
+    /// A zero image dimension.
+    #[error("the image must be at least 1×1 pixels")]
+    EmptyImage,
+}
+
+impl Camera {
+    /// A camera for a `width`×`height` pixel image; `fov` is the vertical field of view in
+    /// degrees. Inputs are assumed finite (the scene reader checks that).
+    ///
+    /// # Errors
+    /// [`CameraError`] for a degenerate view.
+    pub fn new(
+        position: DVec3,
+        look_at: DVec3,
+        up: DVec3,
+        fov: f64,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, CameraError> {
+        if width == 0 || height == 0 {
+            return Err(CameraError::EmptyImage);
+        }
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(CameraError::BadFov(fov));
+        }
+        let forward = (look_at - position)
+            .try_normalize()
+            .ok_or(CameraError::NoViewDirection)?;
+        let right = forward
+            .cross(up)
+            .try_normalize()
+            .ok_or(CameraError::BadUp)?;
+        let true_up = right.cross(forward);
+        let half_h = (fov.to_radians() / 2.0).tan();
+        let half_w = half_h * f64::from(width) / f64::from(height);
+        Ok(Self {
+            position,
+            forward,
+            right: right * half_w,
+            up: true_up * half_h,
+            width: f64::from(width),
+            height: f64::from(height),
+        })
+    }
+
+    /// The camera's position.
+    pub fn position(&self) -> DVec3 {
+        self.position
+    }
+
+    /// The unit view direction.
+    pub fn forward(&self) -> DVec3 {
+        self.forward
+    }
+
+    /// The primary ray through film point (`x`, `y`) in pixels (pixel (i, j) covers
+    /// [i, i+1) × [j, j+1); its centre is (i + ½, j + ½)).
+    pub fn ray(&self, x: f64, y: f64) -> Ray {
+        let u = 2.0 * x / self.width - 1.0;
+        let v = 1.0 - 2.0 * y / self.height;
+        let dir = self.forward + u * self.right + v * self.up;
+        // The direction is finite and non-zero: forward is a unit vector orthogonal to the
+        // film plane, so no film point maps to zero.
+        Ray::new(self.position, dir).expect("camera rays are finite and non-zero")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centre_ray_looks_at_the_target_and_corners_span_the_fov() {
+        let cam = Camera::new(DVec3::ZERO, DVec3::Y * 10.0, DVec3::Z, 90.0, 200, 100).unwrap();
+        let c = cam.ray(100.0, 50.0);
+        assert!((c.direction() - DVec3::Y).length() < 1e-15);
+        // Top edge centre: 45° up.
+        let top = cam.ray(100.0, 0.0).direction();
+        assert!((top - DVec3::new(0.0, 1.0, 1.0).normalize()).length() < 1e-15);
+        // Right edge centre: aspect 2 → tan = 2.
+        let right = cam.ray(200.0, 50.0).direction();
+        assert!((right - DVec3::new(2.0, 1.0, 0.0).normalize()).length() < 1e-15);
+    }
+
+    #[test]
+    fn rejects_degenerate_views() {
+        let p = DVec3::ZERO;
+        assert_eq!(
+            Camera::new(p, p, DVec3::Z, 45.0, 1, 1),
+            Err(CameraError::NoViewDirection)
+        );
+        assert_eq!(
+            Camera::new(p, DVec3::Z, DVec3::Z, 45.0, 1, 1),
+            Err(CameraError::BadUp)
+        );
+        assert_eq!(
+            Camera::new(p, DVec3::Y, DVec3::Z, 180.0, 1, 1),
+            Err(CameraError::BadFov(180.0))
+        );
+        assert_eq!(
+            Camera::new(p, DVec3::Y, DVec3::Z, 45.0, 0, 1),
+            Err(CameraError::EmptyImage)
+        );
+    }
+}

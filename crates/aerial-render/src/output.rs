@@ -1,0 +1,208 @@
+//! Image files: PNG (8-bit sRGB, dithered) and OpenEXR (linear 32-bit float), written
+//! atomically — to a temporary file in the destination's folder, then renamed over it — so
+//! an interrupted or failed write never leaves a partial file behind.
+
+use crate::render::Film;
+use crate::sampler::PixelRng;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// The file formats the renderer writes, chosen by extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// `.png`: 8-bit sRGB with triangular dither.
+    Png,
+    /// `.exr`: linear RGB, 32-bit float.
+    Exr,
+}
+
+/// Why an image could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The extension names no format we write.
+    #[error("cannot tell the image format of `{0}`: the file name must end in .png or .exr")]
+    UnknownFormat(PathBuf),
+    /// Input/output failure.
+    #[error("could not write `{path}`: {source}")]
+    Io {
+        /// The destination.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The encoder failed.
+    #[error("could not encode `{path}`: {message}")]
+    Encode {
+        /// The destination.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
+impl Format {
+    /// The format named by `path`'s extension (case-insensitive).
+    ///
+    /// # Errors
+    /// [`OutputError::UnknownFormat`].
+    pub fn of(path: &Path) -> Result<Self, OutputError> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("png") => Ok(Self::Png),
+            Some("exr") => Ok(Self::Exr),
+            _ => Err(OutputError::UnknownFormat(path.to_owned())),
+        }
+    }
+}
+
+/// The sRGB transfer function of a linear value in [0, 1].
+#[inline]
+pub fn srgb_encode(linear: f32) -> f32 {
+    let c = linear.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The inverse of [`srgb_encode`].
+#[inline]
+pub fn srgb_decode(encoded: f32) -> f32 {
+    if encoded <= 0.040_45 {
+        encoded / 12.92
+    } else {
+        ((encoded + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// 8-bit sRGB bytes of the film, row-major RGB, with a triangular (TPDF) dither of ±1 code
+/// value seeded per pixel, so that smooth haze gradients do not band and the result is the
+/// same on every run.
+pub fn to_srgb8(film: &Film) -> Vec<u8> {
+    let mut out = Vec::with_capacity(film.pixels.len() * 3);
+    for y in 0..film.height {
+        for x in 0..film.width {
+            let mut rng = PixelRng::new(0x5EED_D17E, x, y, 1);
+            for c in film.get(x, y) {
+                let v = srgb_encode(c) * 255.0;
+                let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
+                // Exact black and white stay exact: no dither at the ends of the range.
+                let q = if v <= 0.0 || v >= 255.0 {
+                    v
+                } else {
+                    v + dither
+                };
+                out.push(q.round().clamp(0.0, 255.0) as u8);
+            }
+        }
+    }
+    out
+}
+
+/// Writes `film` to `path` in the format its extension names, atomically.
+///
+/// # Errors
+/// [`OutputError`]; the destination is then untouched.
+pub fn write_image(film: &Film, path: &Path) -> Result<(), OutputError> {
+    let format = Format::of(path)?;
+    let io = |source| OutputError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".aerial-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(io)?;
+    match format {
+        Format::Png => {
+            let bytes = to_srgb8(film);
+            let mut w = BufWriter::new(tmp.as_file_mut());
+            let encoder = image::codecs::png::PngEncoder::new(&mut w);
+            image::ImageEncoder::write_image(
+                encoder,
+                &bytes,
+                film.width,
+                film.height,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| OutputError::Encode {
+                path: path.to_owned(),
+                message: e.to_string(),
+            })?;
+            w.flush().map_err(io)?;
+        }
+        Format::Exr => {
+            use exr::prelude::*;
+            let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+                let [r, g, b] = film.pixels[y * film.width as usize + x];
+                (r, g, b)
+            });
+            let image = Image::from_channels((film.width as usize, film.height as usize), channels);
+            image
+                .write()
+                .to_buffered(BufWriter::new(tmp.as_file_mut()))
+                .map_err(|e| OutputError::Encode {
+                    path: path.to_owned(),
+                    message: e.to_string(),
+                })?;
+        }
+    }
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trips() {
+        for i in 0..=100 {
+            let v = i as f32 / 100.0;
+            assert!((srgb_decode(srgb_encode(v)) - v).abs() < 1e-6);
+        }
+        assert_eq!(srgb_encode(-1.0), 0.0);
+        assert_eq!(srgb_encode(2.0), 1.0);
+    }
+
+    #[test]
+    fn dither_is_within_one_code_value_and_keeps_black_and_white() {
+        let film = Film {
+            width: 64,
+            height: 1,
+            pixels: (0..64)
+                .map(|i| [0.0, 1.0, srgb_decode(i as f32 / 63.0)])
+                .collect(),
+        };
+        let bytes = to_srgb8(&film);
+        for (i, px) in bytes.chunks(3).enumerate() {
+            assert_eq!((px[0], px[1]), (0, 255));
+            let exact = i as f32 / 63.0 * 255.0;
+            assert!(
+                (f32::from(px[2]) - exact).abs() <= 1.5,
+                "{i}: {} vs {exact}",
+                px[2]
+            );
+        }
+    }
+
+    #[test]
+    fn rejects_unknown_extensions() {
+        assert!(matches!(
+            Format::of(Path::new("a.jpg")),
+            Err(OutputError::UnknownFormat(_))
+        ));
+        assert_eq!(Format::of(Path::new("A.PNG")).unwrap(), Format::Png);
+    }
+}

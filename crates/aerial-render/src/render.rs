@@ -1,0 +1,279 @@
+//! The integrator and the film: one radiance estimate per sample, stratified and jittered
+//! within each pixel, rendered in tiles on a rayon thread pool.
+
+use crate::Rgb;
+use crate::atmosphere::composite_all;
+use crate::camera::Camera;
+use crate::sampler::{PixelRng, sample_offset, strata};
+use crate::scene::Scene;
+use crate::shapes::Hit;
+use aerial::Ray;
+use aerial::depth::DepthError;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Tile edge in pixels: small enough to balance two threads on a small image, large enough
+/// that scheduling costs nothing.
+pub const TILE: u32 = 16;
+
+/// A linear-RGB image, row-major from the top-left pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width·height` linear RGB values, after exposure.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl Film {
+    /// The pixel at column `x`, row `y`.
+    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
+        self.pixels[(y * self.width + x) as usize]
+    }
+}
+
+/// What a render cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RenderStats {
+    /// Primary rays traced (width·height·samples).
+    pub camera_rays: u64,
+    /// Shadow rays traced toward lights.
+    pub shadow_rays: u64,
+    /// Wall-clock time of the render.
+    pub elapsed: Duration,
+}
+
+impl RenderStats {
+    /// All rays traced.
+    pub fn rays(&self) -> u64 {
+        self.camera_rays + self.shadow_rays
+    }
+
+    /// Rays per second of wall-clock time.
+    pub fn rays_per_second(&self) -> f64 {
+        self.rays() as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+}
+
+/// How to run a render (not what to render: that is the [`Scene`]).
+#[derive(Clone, Copy, Default)]
+pub struct RenderOptions<'a> {
+    /// Worker threads; `None`: rayon's default (one per core).
+    pub threads: Option<usize>,
+    /// Called with the number of pixels just finished, from worker threads.
+    pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+}
+
+/// Why a render failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// An optical depth could not be computed.
+    #[error("atmosphere: {0}")]
+    Depth(#[from] DepthError),
+    /// The thread pool could not be built.
+    #[error("could not start {threads} render threads: {source}")]
+    Threads {
+        /// Threads asked for.
+        threads: usize,
+        /// Why.
+        source: rayon::ThreadPoolBuildError,
+    },
+    /// A bad image size.
+    #[error("image size {width}×{height} is not allowed: each side must be 1 to 65536 pixels")]
+    Size {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+    },
+}
+
+/// Per-ray counters, summed over tiles.
+#[derive(Clone, Copy, Default)]
+struct Counts {
+    camera: u64,
+    shadow: u64,
+}
+
+impl Scene {
+    /// The nearest hit along `ray` over all objects.
+    pub fn nearest_hit(&self, ray: &Ray) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for object in &self.objects {
+            let t_max = best.map_or(f64::INFINITY, |h| h.t);
+            if let Some(h) = object.intersect(ray, 0.0, t_max) {
+                best = Some(h);
+            }
+        }
+        best
+    }
+
+    /// Whether the light in unit direction `toward` is blocked from `point` on a surface
+    /// with normal `normal` (the shadow ray starts a little off the surface).
+    pub fn in_shadow(
+        &self,
+        point: aerial::DVec3,
+        normal: aerial::DVec3,
+        toward: aerial::DVec3,
+    ) -> bool {
+        let eps = 1e-7 * (1.0 + point.abs().max_element());
+        let Ok(ray) = Ray::new(point + normal * eps, toward) else {
+            return false;
+        };
+        self.objects
+            .iter()
+            .any(|o| o.occludes(&ray, eps, f64::INFINITY))
+    }
+
+    /// Surface colour at a hit: albedo × (ambient + Σ lights·max(0, n·l)·visible).
+    fn shade(&self, hit: &Hit, counts: &mut Counts) -> Rgb {
+        let mut irradiance = self.ambient;
+        for light in &self.lights {
+            let cos = hit.normal.dot(light.direction());
+            if cos <= 0.0 {
+                continue;
+            }
+            counts.shadow += 1;
+            if !self.in_shadow(hit.point, hit.normal, light.direction()) {
+                irradiance += light.radiance() * cos;
+            }
+        }
+        hit.albedo * irradiance
+    }
+
+    /// The colour seen along a primary ray, before exposure: the shaded surface (or the
+    /// background) composited through every atmosphere up to the hit (or to infinity).
+    ///
+    /// # Errors
+    /// An optical depth failed.
+    pub fn radiance(&self, ray: &Ray) -> Result<Rgb, DepthError> {
+        self.radiance_counted(ray, &mut Counts::default())
+    }
+
+    fn radiance_counted(&self, ray: &Ray, counts: &mut Counts) -> Result<Rgb, DepthError> {
+        counts.camera += 1;
+        let (surface, t_end) = match self.nearest_hit(ray) {
+            Some(hit) => (self.shade(&hit, counts), hit.t),
+            None => (self.background, f64::INFINITY),
+        };
+        composite_all(&self.atmospheres, ray, t_end, surface)
+    }
+
+    /// The camera for this scene's image size.
+    pub fn camera(&self) -> Camera {
+        self.camera_for(self.image.width, self.image.height)
+    }
+
+    /// The camera for another image size (the view is the same; the aspect follows the size).
+    pub fn camera_for(&self, width: u32, height: u32) -> Camera {
+        let v = &self.view;
+        Camera::new(
+            v.position,
+            v.look_at,
+            v.up,
+            v.fov,
+            width.max(1),
+            height.max(1),
+        )
+        .expect("the view was checked when the scene was read")
+    }
+
+    /// Renders the scene at its [`image`](Scene::image) settings.
+    ///
+    /// # Errors
+    /// [`RenderError`].
+    pub fn render(&self, options: &RenderOptions<'_>) -> Result<(Film, RenderStats), RenderError> {
+        let start = Instant::now();
+        let (width, height) = (self.image.width, self.image.height);
+        if !(1..=65536).contains(&width) || !(1..=65536).contains(&height) {
+            return Err(RenderError::Size { width, height });
+        }
+        let run = || self.render_tiles(width, height, options);
+        let (pixels, counts) = match options.threads {
+            None => run()?,
+            Some(threads) => rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|source| RenderError::Threads { threads, source })?
+                .install(run)?,
+        };
+        let stats = RenderStats {
+            camera_rays: counts.camera,
+            shadow_rays: counts.shadow,
+            elapsed: start.elapsed(),
+        };
+        Ok((
+            Film {
+                width,
+                height,
+                pixels,
+            },
+            stats,
+        ))
+    }
+
+    fn render_tiles(
+        &self,
+        width: u32,
+        height: u32,
+        options: &RenderOptions<'_>,
+    ) -> Result<(Vec<[f32; 3]>, Counts), RenderError> {
+        let camera = self.camera_for(width, height);
+        let (tx, ty) = (width.div_ceil(TILE), height.div_ceil(TILE));
+        let tiles: Vec<(Vec<[f32; 3]>, Counts)> = (0..tx * ty)
+            .into_par_iter()
+            .map(|i| {
+                let (x0, y0) = ((i % tx) * TILE, (i / tx) * TILE);
+                let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
+                let tile = self.render_tile(&camera, x0..x1, y0..y1)?;
+                if let Some(progress) = options.progress {
+                    progress(u64::from((x1 - x0) * (y1 - y0)));
+                }
+                Ok(tile)
+            })
+            .collect::<Result<_, DepthError>>()?;
+        let mut pixels = vec![[0.0f32; 3]; (width * height) as usize];
+        let mut counts = Counts::default();
+        for (i, (tile, c)) in tiles.into_iter().enumerate() {
+            let i = i as u32;
+            let (x0, y0) = ((i % tx) * TILE, (i / tx) * TILE);
+            let w = (x0 + TILE).min(width) - x0;
+            for (row, chunk) in tile.chunks_exact(w as usize).enumerate() {
+                let start = ((y0 + row as u32) * width + x0) as usize;
+                pixels[start..start + w as usize].copy_from_slice(chunk);
+            }
+            counts.camera += c.camera;
+            counts.shadow += c.shadow;
+        }
+        Ok((pixels, counts))
+    }
+
+    fn render_tile(
+        &self,
+        camera: &Camera,
+        xs: std::ops::Range<u32>,
+        ys: std::ops::Range<u32>,
+    ) -> Result<(Vec<[f32; 3]>, Counts), DepthError> {
+        let samples = self.image.samples.max(1);
+        let grid = strata(samples);
+        let scale = self.image.exposure / f64::from(samples);
+        let mut counts = Counts::default();
+        let mut out = Vec::with_capacity(xs.len() * ys.len());
+        for y in ys {
+            for x in xs.clone() {
+                let mut rng = PixelRng::new(self.image.seed, x, y, 0);
+                let mut sum = Rgb::ZERO;
+                for i in 0..samples {
+                    let (u, v) = sample_offset(i, grid, &mut rng);
+                    let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
+                    sum += self.radiance_counted(&ray, &mut counts)?;
+                }
+                let c = (sum * scale).as_vec3();
+                out.push([c.x, c.y, c.z]);
+            }
+        }
+        Ok((out, counts))
+    }
+}

@@ -1,0 +1,51 @@
+//! The built-in scenes: the chapter's figures, as TOML embedded in the binary.
+
+use super::{Scene, SceneError};
+
+/// A built-in scene.
+#[derive(Clone, Copy, Debug)]
+pub struct Builtin {
+    /// Its name on the command line.
+    pub name: &'static str,
+    /// One line about it.
+    pub about: &'static str,
+    /// The scene file.
+    pub toml: &'static str,
+}
+
+impl Builtin {
+    /// The scene, read from its embedded TOML.
+    ///
+    /// # Errors
+    /// Only if the embedded file is broken (the tests read every built-in).
+    pub fn scene(&self) -> Result<Scene, SceneError> {
+        Scene::from_toml(self.toml, &format!("builtin:{}", self.name))
+    }
+}
+
+/// The name of the scene rendered when none is given.
+pub const DEFAULT: &str = "planes";
+
+/// Every built-in scene, the default first.
+pub const SCENES: &[Builtin] = &[
+    Builtin {
+        name: "planes",
+        about: "Figure 18.5: a black and a white wall receding into exponential mist; black turns blue, white orange",
+        toml: include_str!("../../scenes/planes.toml"),
+    },
+    Builtin {
+        name: "planet",
+        about: "Figure 18.4: a planet seen from space in a radial Gaussian atmosphere, colour perspective toward the limb",
+        toml: include_str!("../../scenes/planet.toml"),
+    },
+    Builtin {
+        name: "mandala",
+        about: "Figure 18.1: no light at all; planetary atmospheres with the extinction order reversed, a red-gold haze",
+        toml: include_str!("../../scenes/mandala.toml"),
+    },
+];
+
+/// The built-in scene called `name`.
+pub fn find(name: &str) -> Option<&'static Builtin> {
+    SCENES.iter().find(|s| s.name == name)
+}

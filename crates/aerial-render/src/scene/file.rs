@@ -1,0 +1,604 @@
+//! Reading scene files: TOML with every value checked, and errors that point at
+//! `file:line:col` and name the key.
+//!
+//! The document is parsed once into a spanned tree ([`DeTable`]); the fixed sections are
+//! read with serde from it, while the tagged lists (`[[object]]` by `kind`, and
+//! `[atmosphere]`) are dispatched by hand so that every error inside them keeps the span
+//! of its own value.
+
+use super::values::{Albedo, Color, Count, Direction, Finite3, NonNegative, Positive};
+use super::{ImageSettings, Scene, View};
+use crate::Rgb;
+use crate::atmosphere::Atmosphere;
+use crate::camera::{Camera, CameraError};
+use crate::light::DistantLight;
+use crate::shapes::{Plane, Shape, Sphere, Wall};
+use aerial::DVec3;
+use aerial::density::DensityModel;
+use aerial::depth::{DepthError, Method};
+use aerial::scatter::Haze;
+use serde::Deserialize;
+use serde::de::IgnoredAny;
+use std::ops::Range;
+use std::path::PathBuf;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue, ValueDeserializer};
+
+/// A scene file that cannot be rendered: where, which key, and what is wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{file}:{line}:{column}: {}{message}", key_prefix(.key))]
+pub struct SceneError {
+    /// The file (or `builtin:NAME`).
+    pub file: String,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column, in characters.
+    pub column: usize,
+    /// Dotted path of the offending key, e.g. `object[2].radius`; empty at top level.
+    pub key: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+fn key_prefix(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("`{key}`: ")
+    }
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `src`.
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(src.len());
+    let before = src.get(..offset).unwrap_or(src);
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[line_start..].chars().count() + 1)
+}
+
+fn join(prefix: &str, key: &str) -> String {
+    match (prefix.is_empty(), key.is_empty()) {
+        (true, _) => key.to_owned(),
+        (_, true) => prefix.to_owned(),
+        _ if key.starts_with('[') => format!("{prefix}{key}"),
+        _ => format!("{prefix}.{key}"),
+    }
+}
+
+struct Ctx<'a> {
+    src: &'a str,
+    file: &'a str,
+}
+
+impl Ctx<'_> {
+    fn error(&self, span: Range<usize>, key: &str, message: impl Into<String>) -> SceneError {
+        let (line, column) = line_col(self.src, span.start);
+        SceneError {
+            file: self.file.to_owned(),
+            line,
+            column,
+            key: key.to_owned(),
+            message: message.into(),
+        }
+    }
+
+    /// A serde error from reading `value` (whose key is `prefix`). When the error carries
+    /// only the span of the whole value (errors raised after buffering, as in the
+    /// library's tagged models), the key named in backquotes in the message is looked up
+    /// inside the value to point at it exactly.
+    fn serde(
+        &self,
+        e: toml::de::Error,
+        prefix: &str,
+        value: Option<&Spanned<DeValue<'_>>>,
+    ) -> SceneError {
+        let message = e.message().to_owned();
+        let keys = e.to_string();
+        let keys = keys
+            .strip_prefix(&message)
+            .and_then(|rest| rest.trim().strip_prefix("in `"))
+            .and_then(|rest| rest.strip_suffix('`'))
+            .unwrap_or("");
+        let mut key = join(prefix, keys);
+        let mut span = e
+            .span()
+            .or_else(|| value.map(Spanned::span))
+            .unwrap_or(0..0);
+        if let Some(v) = value
+            && keys.is_empty()
+            && span == v.span()
+            && let Some((path, inner)) =
+                backquoted(&message).find_map(|p| find_path(v, p).map(|s| (p, s)))
+        {
+            key = join(&key, path);
+            span = inner;
+        }
+        self.error(span, &key, message)
+    }
+
+    fn read<'de, T: Deserialize<'de>>(
+        &self,
+        value: Spanned<DeValue<'de>>,
+        key: &str,
+    ) -> Result<T, SceneError> {
+        let copy = value.clone();
+        T::deserialize(ValueDeserializer::from(value)).map_err(|e| self.serde(e, key, Some(&copy)))
+    }
+}
+
+/// The `backquoted` pieces of a message.
+fn backquoted(message: &str) -> impl Iterator<Item = &str> {
+    message.split('`').skip(1).step_by(2)
+}
+
+/// The span of the value at `path` (`layers[1].falloff`) inside `root`.
+fn find_path(root: &Spanned<DeValue<'_>>, path: &str) -> Option<Range<usize>> {
+    let mut node = root;
+    for part in path.split('.') {
+        let (name, indices) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        if !name.is_empty() {
+            node = node.get_ref().as_table()?.get(name)?;
+        }
+        for index in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            node = node
+                .get_ref()
+                .as_array()?
+                .get(index.parse::<usize>().ok()?)?;
+        }
+    }
+    Some(node.span())
+}
+
+// ---- The fixed sections, read by serde. ----------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Document {
+    #[serde(default)]
+    image: ImageSpec,
+    camera: CameraSpec,
+    #[serde(default)]
+    background: ColorSection<BlackDefault>,
+    #[serde(default)]
+    ambient: ColorSection<AmbientDefault>,
+    #[serde(default)]
+    light: Vec<LightSpec>,
+    // Read by hand (below); named here so that error messages list them.
+    #[serde(default)]
+    #[allow(dead_code)]
+    object: Option<IgnoredAny>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    atmosphere: Option<IgnoredAny>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ImageSpec {
+    #[serde(default = "default_width")]
+    width: Count<1, 65536>,
+    #[serde(default = "default_height")]
+    height: Count<1, 65536>,
+    #[serde(default = "default_samples")]
+    samples: Count<1, 4096>,
+    #[serde(default = "default_exposure")]
+    exposure: Positive,
+    #[serde(default)]
+    output: Option<Spanned<String>>,
+    #[serde(default)]
+    seed: u64,
+}
+
+fn default_width() -> Count<1, 65536> {
+    Count(ImageSettings::default().width)
+}
+fn default_height() -> Count<1, 65536> {
+    Count(ImageSettings::default().height)
+}
+fn default_samples() -> Count<1, 4096> {
+    Count(ImageSettings::default().samples)
+}
+fn default_exposure() -> Positive {
+    Positive(1.0)
+}
+
+impl Default for ImageSpec {
+    fn default() -> Self {
+        Self {
+            width: default_width(),
+            height: default_height(),
+            samples: default_samples(),
+            exposure: default_exposure(),
+            output: None,
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraSpec {
+    position: Spanned<Finite3>,
+    look_at: Spanned<Finite3>,
+    #[serde(default = "z_up")]
+    up: Spanned<Direction>,
+    #[serde(default = "default_fov")]
+    fov: Spanned<f64>,
+}
+
+fn z_up() -> Spanned<Direction> {
+    Spanned::new(0..0, Direction(DVec3::Z))
+}
+fn default_fov() -> Spanned<f64> {
+    Spanned::new(0..0, 45.0)
+}
+
+trait ColorDefault {
+    const COLOR: [f64; 3];
+}
+struct BlackDefault;
+impl ColorDefault for BlackDefault {
+    const COLOR: [f64; 3] = [0.0; 3];
+}
+struct AmbientDefault;
+impl ColorDefault for AmbientDefault {
+    const COLOR: [f64; 3] = [0.05; 3];
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[serde(bound = "")]
+struct ColorSection<D: ColorDefault> {
+    #[serde(default = "ColorSection::<D>::default_color")]
+    color: Color,
+    #[serde(skip)]
+    _default: std::marker::PhantomData<D>,
+}
+
+impl<D: ColorDefault> ColorSection<D> {
+    fn default_color() -> Color {
+        Color(DVec3::from(D::COLOR))
+    }
+}
+
+impl<D: ColorDefault> Default for ColorSection<D> {
+    fn default() -> Self {
+        Self {
+            color: Self::default_color(),
+            _default: std::marker::PhantomData,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum LightKind {
+    Distant,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightSpec {
+    #[allow(dead_code)]
+    kind: LightKind,
+    direction: Direction,
+    #[serde(default = "white")]
+    color: Color,
+    #[serde(default = "one")]
+    intensity: NonNegative,
+}
+
+fn white() -> Color {
+    Color(DVec3::ONE)
+}
+fn one() -> NonNegative {
+    NonNegative(1.0)
+}
+fn grey() -> Albedo {
+    Albedo(DVec3::splat(0.5))
+}
+fn origin() -> Finite3 {
+    Finite3(DVec3::ZERO)
+}
+fn z_dir() -> Direction {
+    Direction(DVec3::Z)
+}
+
+// ---- Objects, by kind. ---------------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlaneSpec {
+    #[serde(default = "origin")]
+    point: Finite3,
+    #[serde(default = "z_dir")]
+    normal: Direction,
+    #[serde(default = "grey")]
+    color: Albedo,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WallSpec {
+    corner: Finite3,
+    edge_u: Direction,
+    edge_v: Spanned<Direction>,
+    #[serde(default = "grey")]
+    color: Albedo,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SphereSpec {
+    #[serde(default = "origin")]
+    center: Finite3,
+    radius: Positive,
+    #[serde(default = "grey")]
+    color: Albedo,
+}
+
+const OBJECT_KINDS: &str = "`plane`, `wall`, `sphere` or `terrain`";
+
+// ---- Atmospheres. ---------------------------------------------------------------------
+
+/// Splits a tagged table into its `kind` (and the kind's span) and the other entries.
+fn untag<'a>(
+    ctx: &Ctx<'_>,
+    value: Spanned<DeValue<'a>>,
+    key: &str,
+    default_kind: Option<&str>,
+) -> Result<(String, Range<usize>, Spanned<DeValue<'a>>), SceneError> {
+    let span = value.span();
+    let DeValue::Table(mut table) = value.into_inner() else {
+        return Err(ctx.error(span, key, "must be a table"));
+    };
+    let (kind, kind_span) = match table.remove("kind") {
+        Some(kind) => {
+            let kind_span = kind.span();
+            match kind.get_ref().as_str() {
+                Some(s) => (s.to_owned(), kind_span),
+                None => return Err(ctx.error(kind_span, &join(key, "kind"), "must be a string")),
+            }
+        }
+        None => match default_kind {
+            Some(k) => (k.to_owned(), span.clone()),
+            None => return Err(ctx.error(span, key, "missing field `kind`")),
+        },
+    };
+    Ok((kind, kind_span, Spanned::new(span, DeValue::Table(table))))
+}
+
+/// The entries of a section that may be one table (`[atmosphere]`) or an array of
+/// tables (`[[atmosphere]]`), each with its key for messages.
+fn one_or_many<'a>(
+    ctx: &Ctx<'_>,
+    value: Spanned<DeValue<'a>>,
+    name: &str,
+) -> Result<Vec<(String, Spanned<DeValue<'a>>)>, SceneError> {
+    let span = value.span();
+    match value.into_inner() {
+        DeValue::Array(items) => Ok(items
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| (format!("{name}[{i}]"), v))
+            .collect()),
+        t @ DeValue::Table(_) => Ok(vec![(name.to_owned(), Spanned::new(span, t))]),
+        _ => Err(ctx.error(span, name, "must be a table or an array of tables")),
+    }
+}
+
+fn read_object(
+    ctx: &Ctx<'_>,
+    value: Spanned<DeValue<'_>>,
+    key: &str,
+) -> Result<Box<dyn Shape>, SceneError> {
+    let span = value.span();
+    let (kind, kind_span, rest) = untag(ctx, value, key, None)?;
+    Ok(match kind.as_str() {
+        "plane" => {
+            let s: PlaneSpec = ctx.read(rest, key)?;
+            Box::new(Plane::new(s.point.0, s.normal.0, s.color.0).expect("normal checked non-zero"))
+        }
+        "wall" => {
+            let s: WallSpec = ctx.read(rest, key)?;
+            match Wall::new(s.corner.0, s.edge_u.0, s.edge_v.get_ref().0, s.color.0) {
+                Some(w) => Box::new(w),
+                None => {
+                    return Err(ctx.error(
+                        s.edge_v.span(),
+                        &join(key, "edge_v"),
+                        "must not be parallel to `edge_u`",
+                    ));
+                }
+            }
+        }
+        "sphere" => {
+            let s: SphereSpec = ctx.read(rest, key)?;
+            Box::new(Sphere::new(s.center.0, s.radius.0, s.color.0).expect("radius checked > 0"))
+        }
+        "terrain" => {
+            let _ = (rest, span);
+            return Err(ctx.error(
+                kind_span,
+                &join(key, "kind"),
+                "terrain is not available yet",
+            ));
+        }
+        other => {
+            return Err(ctx.error(
+                kind_span,
+                &join(key, "kind"),
+                format!("unknown object kind `{other}`, expected {OBJECT_KINDS}"),
+            ));
+        }
+    })
+}
+
+fn read_atmosphere(
+    ctx: &Ctx<'_>,
+    value: Spanned<DeValue<'_>>,
+    key: &str,
+) -> Result<Atmosphere, SceneError> {
+    let span = value.span();
+    let DeValue::Table(table) = value.into_inner() else {
+        return Err(ctx.error(span, key, "must be a table"));
+    };
+    let mut model: Option<(DensityModel, Range<usize>)> = None;
+    let mut method: Option<(Method, Spanned<DeValue<'_>>)> = None;
+    let mut haze = Haze::default();
+    for (k, v) in table {
+        let name = k.get_ref().as_ref();
+        let field = join(key, name);
+        match name {
+            "model" => {
+                let s = v.span();
+                model = Some((ctx.read(v, &field)?, s));
+            }
+            "method" => {
+                let copy = v.clone();
+                let m: Method = ctx.read(v, &field)?;
+                method = Some((m, copy));
+            }
+            "scattering" => {
+                let (kind, kind_span, rest) = untag(ctx, v, &field, Some("haze"))?;
+                if kind != "haze" {
+                    return Err(ctx.error(
+                        kind_span,
+                        &join(&field, "kind"),
+                        format!("unknown scattering kind `{kind}`, expected `haze`"),
+                    ));
+                }
+                haze = ctx.read::<Haze>(rest, &field)?;
+            }
+            _ => {
+                return Err(ctx.error(
+                    k.span(),
+                    key,
+                    format!("unknown field `{name}`, expected `model`, `method` or `scattering`"),
+                ));
+            }
+        }
+    }
+    let Some((model, model_span)) = model else {
+        return Err(ctx.error(span, key, "missing field `model`"));
+    };
+    let (method, method_value) = match method {
+        Some((m, v)) => (m, Some(v)),
+        None => (Method::default(), None),
+    };
+    Atmosphere::new(model, method, haze).map_err(|e| {
+        let method_key = join(key, "method");
+        match (&e, &method_value) {
+            (DepthError::BadParameter { field, .. }, Some(v)) => {
+                let s = find_path(v, field).unwrap_or(v.span());
+                ctx.error(s, &join(&method_key, field), e.to_string())
+            }
+            (DepthError::NoClosedForm { .. }, None) => {
+                ctx.error(model_span, &join(key, "model"), e.to_string())
+            }
+            (_, Some(v)) => ctx.error(v.span(), &method_key, e.to_string()),
+            (_, None) => ctx.error(model_span, &join(key, "model"), e.to_string()),
+        }
+    })
+}
+
+// ---- The whole document. ----------------------------------------------------------------
+
+pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
+    let ctx = Ctx { src, file };
+    let root = DeTable::parse(src).map_err(|e| ctx.serde(e, "", None))?;
+    let root_span = root.span();
+    let mut table = root.into_inner();
+    let objects = table.remove("object");
+    let atmospheres = table.remove("atmosphere");
+    let doc = Document::deserialize(toml::de::Deserializer::from(Spanned::new(
+        root_span.clone(),
+        table,
+    )))
+    .map_err(|e| ctx.serde(e, "", None))?;
+
+    let image = ImageSettings {
+        width: doc.image.width.0,
+        height: doc.image.height.0,
+        samples: doc.image.samples.0,
+        exposure: doc.image.exposure.0,
+        output: match doc.image.output {
+            None => None,
+            Some(o) => {
+                let path = PathBuf::from(o.get_ref());
+                if let Err(e) = crate::output::Format::of(&path) {
+                    return Err(ctx.error(o.span(), "image.output", e.to_string()));
+                }
+                Some(path)
+            }
+        },
+        seed: doc.image.seed,
+    };
+
+    let cam = &doc.camera;
+    let view = View {
+        position: cam.position.get_ref().0,
+        look_at: cam.look_at.get_ref().0,
+        up: cam.up.get_ref().0,
+        fov: *cam.fov.get_ref(),
+    };
+    if let Err(e) = Camera::new(
+        view.position,
+        view.look_at,
+        view.up,
+        view.fov,
+        image.width,
+        image.height,
+    ) {
+        let (span, key) = match e {
+            CameraError::NoViewDirection => (cam.look_at.span(), "camera.look_at"),
+            CameraError::BadUp => (cam.up.span(), "camera.up"),
+            CameraError::BadFov(_) => (cam.fov.span(), "camera.fov"),
+            CameraError::EmptyImage => (0..0, "image"),
+        };
+        // A defaulted `up` has no span of its own: point at the camera section instead.
+        let span = if span == (0..0) {
+            cam.position.span()
+        } else {
+            span
+        };
+        return Err(ctx.error(span, key, e.to_string()));
+    }
+
+    let lights = doc
+        .light
+        .iter()
+        .map(|l| {
+            DistantLight::new(l.direction.0, l.color.0, l.intensity.0)
+                .expect("direction checked non-zero")
+        })
+        .collect();
+
+    let mut scene_objects = Vec::new();
+    if let Some(value) = objects {
+        for (key, v) in one_or_many(&ctx, value, "object")? {
+            scene_objects.push(read_object(&ctx, v, &key)?);
+        }
+    }
+    let mut scene_atmospheres = Vec::new();
+    if let Some(value) = atmospheres {
+        for (key, v) in one_or_many(&ctx, value, "atmosphere")? {
+            scene_atmospheres.push(read_atmosphere(&ctx, v, &key)?);
+        }
+    }
+
+    Ok(Scene {
+        name: file.to_owned(),
+        image,
+        view,
+        background: Rgb::from(doc.background.color.0),
+        ambient: Rgb::from(doc.ambient.color.0),
+        lights,
+        objects: scene_objects,
+        atmospheres: scene_atmospheres,
+    })
+}

@@ -1,0 +1,208 @@
+//! Scene-file errors name file:line:col and the key, with the library's validation rules.
+
+use aerial_render::scene::{Scene, SceneError};
+
+const CAMERA: &str = "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\n";
+
+fn error(body: &str) -> SceneError {
+    let src = format!("{CAMERA}{body}");
+    Scene::from_toml(&src, "bad.toml").expect_err(&src)
+}
+
+#[track_caller]
+fn check(body: &str, line: usize, column: usize, key: &str, message: &str) {
+    let e = error(body);
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with(&format!("bad.toml:{line}:{column}: ")),
+        "{shown}"
+    );
+    assert_eq!(e.key, key, "{shown}");
+    assert!(e.message.contains(message), "{shown}");
+}
+
+#[test]
+fn unknown_keys_are_errors_at_the_key() {
+    check("[foo]\nx = 1\n", 4, 2, "", "unknown field `foo`");
+    check(
+        "[image]\nwidht = 3\n",
+        5,
+        1,
+        "image",
+        "unknown field `widht`",
+    );
+    check(
+        "[[object]]\nkind = \"sphere\"\nradius = 1\nradus = 2\n",
+        7,
+        1,
+        "object[0]",
+        "unknown field `radus`",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 1, colour = 2 }\n",
+        5,
+        55,
+        "atmosphere.model.colour",
+        "unknown field `colour`",
+    );
+    check(
+        "[atmosphere]\nmodl = 1\n",
+        5,
+        1,
+        "atmosphere",
+        "unknown field `modl`",
+    );
+    check(
+        "[[object]]\nkind = \"cube\"\n",
+        5,
+        8,
+        "object[0].kind",
+        "unknown object kind `cube`",
+    );
+}
+
+#[test]
+fn wrong_types_are_errors_at_the_value() {
+    check(
+        "[image]\nwidth = \"wide\"\n",
+        5,
+        9,
+        "image.width",
+        "invalid type",
+    );
+    check(
+        "[[object]]\nkind = \"sphere\"\nradius = [1]\n",
+        6,
+        10,
+        "object[0].radius",
+        "invalid type",
+    );
+    check(
+        "[[object]]\nkind = \"sphere\"\nradius = 1\ncenter = [0, 0]\n",
+        7,
+        10,
+        "object[0].center",
+        "length 2",
+    );
+}
+
+#[test]
+fn invalid_values_are_errors_with_the_library_messages() {
+    check(
+        "[[object]]\nkind = \"sphere\"\nradius = -1\n",
+        6,
+        10,
+        "object[0].radius",
+        "> 0, got -1",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"exponential_mist\", density = 0.02, falloff = -0.5 }\n",
+        5,
+        64,
+        "atmosphere.model.falloff",
+        "`falloff` must be > 0, got -0.5",
+    );
+    check(
+        "[[atmosphere]]\nmodel = { kind = \"sum\", layers = [\n  { kind = \"homogeneous\", density = 1 },\n  { kind = \"homogeneous\", density = -1 } ] }\n",
+        7,
+        37,
+        "atmosphere[0].model.layers[1].density",
+        "`layers[1].density` must be ≥ 0, got -1",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 1 }\nscattering = { kind = \"haze\", extinction = [1, -2, 3] }\n",
+        6,
+        44,
+        "atmosphere.scattering.extinction",
+        "haze `extinction` must be finite and ≥ 0",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 1 }\nmethod = { kind = \"bounded\", epsilon = 2 }\n",
+        6,
+        40,
+        "atmosphere.method.epsilon",
+        "`epsilon` must be",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"exponential_radial\", density = 1, falloff = 1, radius = 1 }\n",
+        5,
+        9,
+        "atmosphere.model",
+        "no closed-form optical depth",
+    );
+    check(
+        "[[light]]\nkind = \"distant\"\ndirection = [0, 0, 0]\n",
+        6,
+        13,
+        "light.direction",
+        "non-zero",
+    );
+    check(
+        "[image]\nsamples = 0\n",
+        5,
+        11,
+        "image.samples",
+        "from 1 to 4096",
+    );
+    check(
+        "[image]\noutput = \"x.jpg\"\n",
+        5,
+        10,
+        "image.output",
+        ".png or .exr",
+    );
+    check(
+        "[[object]]\nkind = \"wall\"\ncorner = [0, 0, 0]\nedge_u = [1, 0, 0]\nedge_v = [2, 0, 0]\n",
+        8,
+        10,
+        "object[0].edge_v",
+        "parallel",
+    );
+    check(
+        "[background]\ncolor = [0, nan, 0]\n",
+        5,
+        9,
+        "background.color",
+        "finite channels",
+    );
+}
+
+#[test]
+fn camera_problems_point_at_the_camera_key() {
+    let e = Scene::from_toml(
+        "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 0, 1]\n",
+        "cam.toml",
+    )
+    .unwrap_err();
+    assert_eq!(
+        (e.line, e.column, e.key.as_str()),
+        (3, 11, "camera.look_at"),
+        "{e}"
+    );
+    let e = Scene::from_toml(
+        "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\nfov = 180\n",
+        "cam.toml",
+    )
+    .unwrap_err();
+    assert_eq!(
+        (e.line, e.column, e.key.as_str()),
+        (4, 7, "camera.fov"),
+        "{e}"
+    );
+    let e = Scene::from_toml("[image]\nwidth = 3\n", "cam.toml").unwrap_err();
+    assert!(e.message.contains("missing field `camera`"), "{e}");
+    let e = Scene::from_toml("[camera\n", "cam.toml").unwrap_err();
+    assert_eq!((e.line, e.column), (1, 8), "{e}");
+}
+
+#[test]
+fn a_bounded_method_that_is_not_there_yet_is_a_scene_error_not_a_panic() {
+    // Whether or not the library serves `bounded` yet, reading the scene must not panic,
+    // and an error (if any) points at the method.
+    let src = format!(
+        "{CAMERA}[atmosphere]\nmodel = {{ kind = \"homogeneous\", density = 1 }}\nmethod = {{ kind = \"bounded\" }}\n"
+    );
+    if let Err(e) = Scene::from_toml(&src, "m.toml") {
+        assert_eq!((e.line, e.key.as_str()), (6, "atmosphere.method"), "{e}");
+    }
+}
