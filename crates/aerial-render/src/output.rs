@@ -63,7 +63,10 @@ impl Format {
 #[inline]
 pub fn srgb_encode(linear: f32) -> f32 {
     let c = linear.clamp(0.0, 1.0);
-    if c <= 0.003_130_8 {
+    if c >= 1.0 {
+        // Exactly: the formula gives 1 − 2⁻²⁴ in f32.
+        1.0
+    } else if c <= 0.003_130_8 {
         12.92 * c
     } else {
         1.055 * c.powf(1.0 / 2.4) - 0.055

@@ -206,3 +206,51 @@ fn a_bounded_method_that_is_not_there_yet_is_a_scene_error_not_a_panic() {
         assert_eq!((e.line, e.key.as_str()), (6, "atmosphere.method"), "{e}");
     }
 }
+
+#[test]
+fn the_example_in_the_scene_format_document_reads() {
+    let doc = include_str!("../../../docs/scene-format.md");
+    let example = doc
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a toml example");
+    let scene = Scene::from_toml(example, "scene-format.md").unwrap();
+    assert_eq!(
+        (scene.image.width, scene.image.height, scene.image.samples),
+        (640, 360, 4)
+    );
+    assert_eq!(
+        (
+            scene.lights.len(),
+            scene.objects.len(),
+            scene.atmospheres.len()
+        ),
+        (1, 2, 1)
+    );
+}
+
+#[test]
+fn defaults_are_the_documented_ones() {
+    let scene = Scene::from_toml(CAMERA, "min.toml").unwrap();
+    assert_eq!(
+        (scene.image.width, scene.image.height, scene.image.samples),
+        (640, 360, 4)
+    );
+    assert_eq!(
+        (
+            scene.image.exposure,
+            scene.image.seed,
+            scene.image.output.clone()
+        ),
+        (1.0, 0, None)
+    );
+    assert_eq!(scene.view.fov, 45.0);
+    assert_eq!(scene.view.up, aerial::DVec3::Z);
+    assert_eq!(scene.background, aerial::DVec3::ZERO);
+    assert_eq!(scene.ambient, aerial::DVec3::splat(0.05));
+    let src = format!("{CAMERA}[atmosphere]\nmodel = {{ kind = \"homogeneous\", density = 1 }}\n");
+    let a = &Scene::from_toml(&src, "a.toml").unwrap().atmospheres[0];
+    assert_eq!(a.method, aerial::depth::Method::ClosedForm);
+    assert_eq!(a.haze, aerial::scatter::Haze::default());
+}

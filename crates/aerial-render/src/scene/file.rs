@@ -6,13 +6,13 @@
 //! `[atmosphere]`) are dispatched by hand so that every error inside them keeps the span
 //! of its own value.
 
-use super::values::{Albedo, Color, Count, Direction, Finite3, NonNegative, Positive};
+use super::values::{Albedo, Color, Count, Direction, Finite, Finite3, NonNegative, Positive};
 use super::{ImageSettings, Scene, View};
 use crate::Rgb;
 use crate::atmosphere::Atmosphere;
 use crate::camera::{Camera, CameraError};
 use crate::light::DistantLight;
-use crate::shapes::{Plane, Shape, Sphere, Wall};
+use crate::shapes::{Continents, Plane, Shape, Sphere, Wall};
 use aerial::DVec3;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
@@ -339,6 +339,48 @@ struct SphereSpec {
     radius: Positive,
     #[serde(default = "grey")]
     color: Albedo,
+    #[serde(default)]
+    continents: Option<ContinentsSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContinentsSpec {
+    #[serde(default = "land")]
+    land: Albedo,
+    #[serde(default = "sea")]
+    sea: Albedo,
+    #[serde(default = "ice")]
+    ice: Albedo,
+    #[serde(default = "two")]
+    scale: Positive,
+    #[serde(default)]
+    sea_level: Finite,
+    #[serde(default = "ice_line")]
+    ice_line: Finite,
+    #[serde(default = "six")]
+    octaves: Count<1, 16>,
+    #[serde(default)]
+    seed: u32,
+}
+
+fn land() -> Albedo {
+    Albedo(DVec3::new(0.25, 0.3, 0.12))
+}
+fn sea() -> Albedo {
+    Albedo(DVec3::new(0.02, 0.05, 0.12))
+}
+fn ice() -> Albedo {
+    Albedo(DVec3::splat(0.85))
+}
+fn two() -> Positive {
+    Positive(2.0)
+}
+fn ice_line() -> Finite {
+    Finite(0.9)
+}
+fn six() -> Count<1, 16> {
+    Count(6)
 }
 
 const OBJECT_KINDS: &str = "`plane`, `wall`, `sphere` or `terrain`";
@@ -418,7 +460,19 @@ fn read_object(
         }
         "sphere" => {
             let s: SphereSpec = ctx.read(rest, key)?;
-            Box::new(Sphere::new(s.center.0, s.radius.0, s.color.0).expect("radius checked > 0"))
+            let sphere =
+                Sphere::new(s.center.0, s.radius.0, s.color.0).expect("radius checked > 0");
+            Box::new(match s.continents {
+                None => sphere,
+                Some(c) => {
+                    let mut p =
+                        Continents::new(c.seed, c.octaves.0 as usize, c.land.0, c.sea.0, c.ice.0);
+                    p.scale = c.scale.0;
+                    p.sea_level = c.sea_level.0;
+                    p.ice_line = c.ice_line.0;
+                    sphere.with_pattern(p)
+                }
+            })
         }
         "terrain" => {
             let _ = (rest, span);

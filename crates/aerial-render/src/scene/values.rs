@@ -81,6 +81,23 @@ impl<'de> Deserialize<'de> for Albedo {
     }
 }
 
+/// A finite number.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Finite(pub f64);
+
+impl<'de> Deserialize<'de> for Finite {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if v.is_finite() {
+            Ok(Self(v))
+        } else {
+            Err(D::Error::custom(format!(
+                "must be a finite number, got {v}"
+            )))
+        }
+    }
+}
+
 /// A finite number > 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Positive(pub f64);

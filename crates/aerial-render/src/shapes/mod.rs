@@ -6,7 +6,7 @@ pub mod terrain;
 mod wall;
 
 pub use plane::Plane;
-pub use sphere::Sphere;
+pub use sphere::{Continents, Sphere};
 pub use wall::Wall;
 
 use crate::Rgb;

@@ -1,15 +1,74 @@
-//! A sphere.
+//! A sphere, plain or painted with procedural continents.
 
 use super::{Hit, Shape};
 use crate::Rgb;
 use aerial::{DVec3, Ray};
+use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
 
 /// The sphere |x − center| = radius; its normal points outward.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Sphere {
     center: DVec3,
     radius: f64,
     albedo: Rgb,
+    pattern: Option<Continents>,
+}
+
+/// A planet's paint: fBm over the unit sphere of directions decides land or sea, and the
+/// poles are ice.
+#[derive(Clone, Debug)]
+pub struct Continents {
+    noise: Fbm<Perlin>,
+    /// Albedo of the land.
+    pub land: Rgb,
+    /// Albedo of the sea.
+    pub sea: Rgb,
+    /// Albedo of the ice caps.
+    pub ice: Rgb,
+    /// Frequency of the noise on the unit sphere (larger: smaller continents).
+    pub scale: f64,
+    /// Noise value above which there is land (0 ≈ half land).
+    pub sea_level: f64,
+    /// |latitude| sine above which there is ice (1: no ice).
+    pub ice_line: f64,
+}
+
+impl Continents {
+    /// A pattern with `octaves` octaves of Perlin fBm seeded by `seed`.
+    pub fn new(seed: u32, octaves: usize, land: Rgb, sea: Rgb, ice: Rgb) -> Self {
+        Self {
+            noise: Fbm::<Perlin>::new(seed).set_octaves(octaves.clamp(1, 16)),
+            land,
+            sea,
+            ice,
+            scale: 2.0,
+            sea_level: 0.0,
+            ice_line: 0.9,
+        }
+    }
+
+    /// The albedo at unit normal `n` (the noise is 3-D, so the pattern has no seam).
+    pub fn albedo(&self, n: DVec3) -> Rgb {
+        let p = n * self.scale;
+        let h = self.noise.get([p.x, p.y, p.z]);
+        // A soft coast: blend over 0.02 in noise value.
+        let land = smoothstep(self.sea_level - 0.01, self.sea_level + 0.01, h);
+        // Land gets a little darker and greener with height.
+        let ground = self.land * (1.0 - 0.6 * (h - self.sea_level).clamp(0.0, 0.6));
+        let base = self.sea.lerp(ground, land);
+        let wobble = 0.04 * self.noise.get([p.x * 3.0 + 11.0, p.y * 3.0, p.z * 3.0]);
+        let ice = smoothstep(
+            self.ice_line - 0.02,
+            self.ice_line + 0.02,
+            n.z.abs() + wobble,
+        );
+        base.lerp(self.ice, ice)
+    }
+}
+
+fn smoothstep(a: f64, b: f64, x: f64) -> f64 {
+    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
 }
 
 impl Sphere {
@@ -19,7 +78,16 @@ impl Sphere {
             center,
             radius,
             albedo,
+            pattern: None,
         })
+    }
+
+    /// The same sphere painted with `pattern` instead of its plain albedo.
+    pub fn with_pattern(self, pattern: Continents) -> Self {
+        Self {
+            pattern: Some(pattern),
+            ..self
+        }
     }
 
     /// The two distances where the ray's line meets the sphere, nearest first.
@@ -45,11 +113,15 @@ impl Shape for Sphere {
         let t = if t0 > t_min { t0 } else { t1 };
         (t > t_min && t < t_max).then(|| {
             let point = ray.at(t);
+            let normal = (point - self.center) / self.radius;
             Hit {
                 t,
                 point,
-                normal: (point - self.center) / self.radius,
-                albedo: self.albedo,
+                normal,
+                albedo: self
+                    .pattern
+                    .as_ref()
+                    .map_or(self.albedo, |p| p.albedo(normal)),
             }
         })
     }
