@@ -16,6 +16,29 @@ pub struct Atmosphere {
     pub method: Method,
     /// What τ does to colour.
     pub haze: Haze,
+    /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
+    /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
+    reach: Option<(DVec3, f64)>,
+}
+
+/// Optical depths below this are skipped by the radial-Gaussian cull (k·τ is then far
+/// below f32 resolution of any colour for every sensible extinction ratio k).
+pub const NEGLIGIBLE_TAU: f64 = 1e-12;
+
+/// τ of a whole line through σ = A·e^(−B·r²) passing at distance r_c from the centre is
+/// A·√(π/B)·e^(−B·r_c²); the squared r_c beyond which that is below [`NEGLIGIBLE_TAU`].
+fn gaussian_reach(model: &DensityModel) -> Option<(DVec3, f64)> {
+    let DensityModel::GaussianRadial(g) = model else {
+        return None;
+    };
+    let (a, b) = (g.density_value(), g.falloff());
+    let total = a * (std::f64::consts::PI / b).sqrt();
+    let r2 = if total > NEGLIGIBLE_TAU {
+        (total / NEGLIGIBLE_TAU).ln() / b
+    } else {
+        0.0
+    };
+    r2.is_finite().then_some((g.center(), r2))
 }
 
 impl Atmosphere {
@@ -28,10 +51,12 @@ impl Atmosphere {
         method.validate()?;
         let probe = Ray::new(DVec3::ZERO, DVec3::new(0.0, 0.6, 0.8)).expect("unit probe");
         model.optical_depth(&probe, 1.0, &method)?;
+        let reach = gaussian_reach(&model);
         Ok(Self {
             model,
             method,
             haze,
+            reach,
         })
     }
 
@@ -50,6 +75,13 @@ impl Atmosphere {
     /// As [`DensityModel::optical_depth`].
     #[inline]
     pub fn composite(&self, ray: &Ray, t_end: f64, color: Rgb) -> Result<Rgb, DepthError> {
+        if let Some((center, r2)) = self.reach {
+            let v = ray.origin() - center;
+            let closest = v - ray.direction().dot(v) * ray.direction();
+            if closest.length_squared() > r2 {
+                return Ok(color);
+            }
+        }
         Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?))
     }
 }
@@ -71,4 +103,35 @@ pub fn composite_all(
         color = a.composite(ray, t_end, color)?;
     }
     Ok(color)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aerial::density::GaussianRadial;
+
+    #[test]
+    fn the_gaussian_cull_only_skips_negligible_depths() {
+        let model =
+            DensityModel::from(GaussianRadial::new(1.0, 25.0, DVec3::new(0.0, 0.0, 5.0)).unwrap());
+        let a = Atmosphere::new(model, Method::ClosedForm, Haze::default()).unwrap();
+        let (_, r2) = a.reach.unwrap();
+        for r in [
+            0.0,
+            0.5,
+            0.9 * r2.sqrt(),
+            0.999 * r2.sqrt(),
+            1.001 * r2.sqrt(),
+            2.0 * r2.sqrt(),
+        ] {
+            let ray = Ray::new(DVec3::new(r, -10.0, 5.0), DVec3::Y).unwrap();
+            let tau = a.optical_depth(&ray, f64::INFINITY).unwrap();
+            let culled = a.composite(&ray, f64::INFINITY, Rgb::ZERO).unwrap() == Rgb::ZERO;
+            if r * r > r2 {
+                assert!(culled && tau < NEGLIGIBLE_TAU, "r = {r}: τ = {tau}");
+            } else if tau > 1e-300 {
+                assert!(!culled, "r = {r}: τ = {tau}");
+            }
+        }
+    }
 }
