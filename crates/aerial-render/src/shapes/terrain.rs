@@ -1,1 +1,0 @@
-//! Fractal terrain: a heightfield with a min–max quadtree.
