@@ -110,10 +110,6 @@ struct Case {
     what: &'static str,
 }
 
-fn unit(v: DVec3) -> DVec3 {
-    v.normalize()
-}
-
 /// Camera-like rays (from above, grazing, near-vertical, exactly vertical, from below,
 /// from inside the extent under the ground, from outside the extent) and shadow-like rays
 /// (from just above a surface point towards a random light).
@@ -187,11 +183,11 @@ fn random_cases(terrain: &Terrain, rng: &mut Rng, count: usize) -> Vec<Case> {
             5 => {
                 let p = surface_point(rng);
                 let o = p - DVec3::Z * rng.range(0.01, 0.5);
-                let d = unit(DVec3::new(
+                let d = DVec3::new(
                     rng.range(-1.0, 1.0),
                     rng.range(-1.0, 1.0),
                     rng.range(-1.0, 1.0),
-                ));
+                );
                 Case {
                     ray: Ray::new(o, d).unwrap(),
                     t_min: 0.0,
