@@ -4,6 +4,7 @@
 //! bounded by the longest accepted line ([`MAX_LINE_BYTES`]), not by the stream's length.
 
 use aerial::density::DensityModel;
+use aerial::depth::{Estimate, Method};
 use aerial::scatter::transmittance;
 use aerial::{DVec3, Ray};
 use serde::{Deserialize, Serialize};
@@ -25,9 +26,95 @@ struct Query {
     t_end: Option<f64>,
     #[serde(default)]
     method: Option<String>,
-    /// Transmittance tolerance of the error-bounded method (ignored by exact ones).
+    /// Transmittance tolerance of the bounded methods (accepted and unused by
+    /// `closed_form`, which is exact).
     #[serde(default)]
     epsilon: Option<f64>,
+    /// Step count of `fixed`.
+    #[serde(default)]
+    steps: Option<u64>,
+    /// Step control of `march`.
+    #[serde(default)]
+    k: Option<f64>,
+    #[serde(default)]
+    min_step: Option<f64>,
+    #[serde(default)]
+    max_step: Option<f64>,
+    /// Relative tolerance of `reference`.
+    #[serde(default)]
+    rel_tol: Option<f64>,
+}
+
+impl Query {
+    /// The method named, with its parameters (defaults where omitted); parameters that
+    /// belong to another method are errors.
+    fn method(&self) -> Result<Method, String> {
+        let name = self.method.as_deref().unwrap_or("closed_form");
+        let given = [
+            ("epsilon", self.epsilon.is_some()),
+            ("steps", self.steps.is_some()),
+            ("k", self.k.is_some()),
+            ("min_step", self.min_step.is_some()),
+            ("max_step", self.max_step.is_some()),
+            ("rel_tol", self.rel_tol.is_some()),
+        ];
+        let (method, takes): (Method, &[&str]) = match name {
+            "closed_form" => (Method::ClosedForm, &["epsilon"]),
+            "bounded" => (
+                Method::Bounded {
+                    epsilon: self.epsilon.unwrap_or(Method::DEFAULT_EPSILON),
+                },
+                &["epsilon"],
+            ),
+            "bounded_chapter" => (
+                Method::BoundedChapter {
+                    epsilon: self.epsilon.unwrap_or(Method::DEFAULT_EPSILON),
+                },
+                &["epsilon"],
+            ),
+            "march" => {
+                let Method::March {
+                    k,
+                    min_step,
+                    max_step,
+                } = Method::CHAPTER_MARCH
+                else {
+                    unreachable!()
+                };
+                (
+                    Method::March {
+                        k: self.k.unwrap_or(k),
+                        min_step: self.min_step.unwrap_or(min_step),
+                        max_step: self.max_step.unwrap_or(max_step),
+                    },
+                    &["k", "min_step", "max_step"],
+                )
+            }
+            "fixed" => (
+                Method::Fixed {
+                    steps: self.steps.ok_or("method `fixed` needs `steps`")?,
+                },
+                &["steps"],
+            ),
+            "reference" => (
+                Method::Reference {
+                    rel_tol: self.rel_tol.unwrap_or(1e-12),
+                },
+                &["rel_tol"],
+            ),
+            other => {
+                return Err(format!(
+                    "unknown method `{other}`; expected one of {}",
+                    METHODS.map(|m| format!("`{m}`")).join(", ")
+                ));
+            }
+        };
+        if let Some((field, _)) = given.iter().find(|(f, set)| *set && !takes.contains(f)) {
+            return Err(format!("`{field}` does not apply to method `{name}`"));
+        }
+        method.validate().map_err(|e| e.to_string())?;
+        Ok(method)
+    }
 }
 
 /// One answer line.
@@ -45,8 +132,15 @@ enum Answer {
     },
 }
 
-/// The methods `depth` knows by name, and whether this build serves them.
-const METHODS: [&str; 5] = ["closed_form", "bounded", "march", "fixed", "reference"];
+/// The methods `depth` knows by name.
+const METHODS: [&str; 6] = [
+    "closed_form",
+    "bounded",
+    "bounded_chapter",
+    "march",
+    "fixed",
+    "reference",
+];
 
 fn answer(query: Query) -> Result<Answer, String> {
     let ray = Ray::new(DVec3::from(query.origin), DVec3::from(query.direction))
@@ -56,32 +150,17 @@ fn answer(query: Query) -> Result<Answer, String> {
         Some(t) if t >= 0.0 => t,
         Some(t) => return Err(format!("`t_end` must be ≥ 0 or null, got {t}")),
     };
-    if let Some(eps) = query.epsilon
+    let method = query.method()?;
+    if method == Method::ClosedForm
+        && let Some(eps) = query.epsilon
         && !(eps > 0.0 && eps < 1.0)
     {
         return Err(format!("`epsilon` must be in (0, 1), got {eps}"));
     }
-    let method = query.method.as_deref().unwrap_or("closed_form");
-    let (tau, evaluations) = match method {
-        "closed_form" => (
-            query
-                .model
-                .closed_form_optical_depth(&ray, t_end)
-                .map_err(|e| e.to_string())?,
-            0,
-        ),
-        m if METHODS.contains(&m) => {
-            return Err(format!(
-                "method `{m}` is not available in this version of aerial; use `closed_form`"
-            ));
-        }
-        m => {
-            return Err(format!(
-                "unknown method `{m}`; expected one of {}",
-                METHODS.map(|m| format!("`{m}`")).join(", ")
-            ));
-        }
-    };
+    let Estimate { tau, evaluations } = query
+        .model
+        .optical_depth(&ray, t_end, &method)
+        .map_err(|e| e.to_string())?;
     Ok(Answer::Depth {
         tau: tau.is_finite().then_some(tau),
         transmittance: transmittance(tau),

@@ -3,7 +3,9 @@
 //! These are thin, named wrappers so that the choice of implementation is made in one
 //! place. `erf`/`erfc` come from `libm` (the FreeBSD msun algorithms, < 1 ulp); the scaled
 //! complementary error function erfcx(x) = e^(x²)·erfc(x), which no libm offers, comes from
-//! `pxfm` (see `docs/special-functions.md` for the comparison behind this choice).
+//! `puruspe` (≤ 2 ulp for x ≥ 0, about the cost of one `exp`; see
+//! `docs/special-functions.md` for the comparison behind this choice). The integrators
+//! only call it with x ≥ 0.
 
 /// The error function erf(x) = (2/√π)·∫₀ˣ e^(−t²) dt.
 #[inline]
@@ -23,7 +25,7 @@ pub fn erfc(x: f64) -> f64 {
 /// would), erfcx(+∞) = 0; overflows to +∞ for x below about −26.6.
 #[inline]
 pub fn erfcx(x: f64) -> f64 {
-    pxfm::f_erfcx(x)
+    puruspe::erfcx(x)
 }
 
 #[cfg(test)]
@@ -50,5 +52,9 @@ mod tests {
             );
         }
         assert_eq!(erfcx(f64::INFINITY), 0.0);
+        assert!(
+            erfcx(f64::NAN).is_nan(),
+            "NaN propagates instead of panicking"
+        );
     }
 }

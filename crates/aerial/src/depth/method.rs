@@ -15,11 +15,42 @@ pub enum Method {
     /// Exact closed form (homogeneous, exponential mist, radial Gaussian and their sums).
     #[default]
     ClosedForm,
-    /// Error-bounded quadrature: transmittance within `epsilon` of the true one.
+    /// Certified second-order bracket ([`bounded`](super::bounded)): the returned
+    /// transmittance is within `epsilon` of the true one.
     Bounded {
-        /// Absolute tolerance on the transmittance e^(−τ); default 1/512.
+        /// Absolute tolerance on the transmittance e^(−τ), in [1e−9, 0.5]; default 1/512.
         #[cfg_attr(feature = "serde", serde(default = "default_epsilon"))]
         epsilon: f64,
+    },
+    /// The chapter's first-order bounded method ([`chapter`](super::chapter)), same
+    /// guarantee, more evaluations; fails rather than exceed its fixed storage.
+    BoundedChapter {
+        /// As for [`Method::Bounded`].
+        #[cfg_attr(feature = "serde", serde(default = "default_epsilon"))]
+        epsilon: f64,
+    },
+    /// The chapter's adaptive ray march; error measured, not promised.
+    March {
+        /// Step control: h = 1/(k·σ + 0.001); default 35.
+        #[cfg_attr(feature = "serde", serde(default = "default_k"))]
+        k: f64,
+        /// Smallest step, scene units; default 0.001.
+        #[cfg_attr(feature = "serde", serde(default = "default_min_step"))]
+        min_step: f64,
+        /// Largest step, scene units; default 1.
+        #[cfg_attr(feature = "serde", serde(default = "default_max_step"))]
+        max_step: f64,
+    },
+    /// The `steps`-step trapezoid rule; error measured, not promised.
+    Fixed {
+        /// Number of equal steps, ≥ 1.
+        steps: u64,
+    },
+    /// Adaptive Gauss–Legendre to a relative tolerance, for validation.
+    Reference {
+        /// Relative tolerance, in [1e−15, 0.1]; default 1e−12.
+        #[cfg_attr(feature = "serde", serde(default = "default_rel_tol"))]
+        rel_tol: f64,
     },
 }
 
@@ -27,17 +58,58 @@ pub enum Method {
 fn default_epsilon() -> f64 {
     Method::DEFAULT_EPSILON
 }
+#[cfg(feature = "serde")]
+fn default_k() -> f64 {
+    35.0
+}
+#[cfg(feature = "serde")]
+fn default_min_step() -> f64 {
+    0.001
+}
+#[cfg(feature = "serde")]
+fn default_max_step() -> f64 {
+    1.0
+}
+#[cfg(feature = "serde")]
+fn default_rel_tol() -> f64 {
+    1e-12
+}
+
+fn in_range(
+    field: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    rule: &'static str,
+) -> Result<(), DepthError> {
+    if value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(DepthError::BadParameter { field, rule, value })
+    }
+}
 
 impl Method {
-    /// The default transmittance tolerance of [`Method::Bounded`]: 1/512, below half a
+    /// The default transmittance tolerance of the bounded methods: 1/512, below half a
     /// step of 8-bit output.
     pub const DEFAULT_EPSILON: f64 = 1.0 / 512.0;
+
+    /// The chapter's march with its defaults k = 35, min_step = 0.001, max_step = 1.
+    pub const CHAPTER_MARCH: Method = Method::March {
+        k: 35.0,
+        min_step: 0.001,
+        max_step: 1.0,
+    };
 
     /// The method's name as written in its `"kind"` field.
     pub fn name(&self) -> &'static str {
         match self {
             Self::ClosedForm => "closed_form",
             Self::Bounded { .. } => "bounded",
+            Self::BoundedChapter { .. } => "bounded_chapter",
+            Self::March { .. } => "march",
+            Self::Fixed { .. } => "fixed",
+            Self::Reference { .. } => "reference",
         }
     }
 
@@ -48,14 +120,36 @@ impl Method {
     pub fn validate(&self) -> Result<(), DepthError> {
         match *self {
             Self::ClosedForm => Ok(()),
-            Self::Bounded { epsilon } if !(epsilon > 0.0 && epsilon < 1.0) => {
-                Err(DepthError::BadParameter {
-                    field: "epsilon",
-                    rule: "must be in (0, 1)",
-                    value: epsilon,
-                })
+            Self::Bounded { epsilon } | Self::BoundedChapter { epsilon } => {
+                in_range("epsilon", epsilon, 1e-9, 0.5, "must be in [1e-9, 0.5]")
             }
-            Self::Bounded { .. } => Ok(()),
+            Self::March {
+                k,
+                min_step,
+                max_step,
+            } => {
+                in_range("k", k, 0.0, f64::MAX, "must be finite and ≥ 0")?;
+                in_range(
+                    "min_step",
+                    min_step,
+                    f64::MIN_POSITIVE,
+                    f64::MAX,
+                    "must be finite and > 0",
+                )?;
+                in_range(
+                    "max_step",
+                    max_step,
+                    min_step,
+                    f64::MAX,
+                    "must be finite and ≥ min_step",
+                )
+            }
+            Self::Fixed { steps } => {
+                in_range("steps", steps as f64, 1.0, 1e9, "must be in [1, 10⁹]")
+            }
+            Self::Reference { rel_tol } => {
+                in_range("rel_tol", rel_tol, 1e-15, 0.1, "must be in [1e-15, 0.1]")
+            }
         }
     }
 }
@@ -65,7 +159,8 @@ impl Method {
 pub struct Estimate {
     /// τ ≥ 0 (+∞ for an infinitely deep path).
     pub tau: f64,
-    /// Density evaluations spent (0 for closed forms).
+    /// Density evaluations spent (0 for closed forms). For a sum, an evaluation of one
+    /// layer at one point counts as one.
     pub evaluations: u64,
 }
 
@@ -73,7 +168,8 @@ impl DensityModel {
     /// τ from t = 0 to `t_end` (`f64::INFINITY`: unbounded) by `method`.
     ///
     /// # Errors
-    /// The method's parameters are out of range, or the method cannot serve this model.
+    /// The method's parameters are out of range, the method cannot serve this model
+    /// (no closed form), or a bounded method could not certify its ε.
     pub fn optical_depth(
         &self,
         ray: &Ray,
@@ -81,12 +177,31 @@ impl DensityModel {
         method: &Method,
     ) -> Result<Estimate, DepthError> {
         method.validate()?;
-        match method {
+        if !(t_end >= 0.0) {
+            return Err(DepthError::BadParameter {
+                field: "t_end",
+                rule: "must be ≥ 0",
+                value: t_end,
+            });
+        }
+        match *method {
             Method::ClosedForm => Ok(Estimate {
                 tau: self.closed_form_optical_depth(ray, t_end)?,
                 evaluations: 0,
             }),
-            Method::Bounded { .. } => Err(DepthError::Unavailable("bounded")),
+            Method::Bounded { epsilon } => super::bounded::optical_depth(self, ray, t_end, epsilon),
+            Method::BoundedChapter { epsilon } => {
+                super::chapter::optical_depth(self, ray, t_end, epsilon)
+            }
+            Method::March {
+                k,
+                min_step,
+                max_step,
+            } => super::march::march(self, ray, t_end, k, min_step, max_step),
+            Method::Fixed { steps } => Ok(super::march::fixed(self, ray, t_end, steps)),
+            Method::Reference { rel_tol } => {
+                super::reference::optical_depth(self, ray, t_end, rel_tol)
+            }
         }
     }
 }

@@ -1,12 +1,23 @@
 //! Optical depth τ = ∫ σ(o + t·d) dt along a ray (the chapter's second element).
 //!
-//! [`ClosedForm`] is exact to within a few ulps for the models whose integral has a closed
-//! form (homogeneous, exponential mist, radial Gaussian, and sums of them). The
-//! [`DensityModel`] dispatchers report [`DepthError::NoClosedForm`] for the others.
+//! - [`ClosedForm`]: exact to a few ulps for the models whose integral has a closed form
+//!   (homogeneous, exponential mist, radial Gaussian, and sums of them).
+//! - [`bounded`]: any model, transmittance certified within ε, second-order bracket.
+//! - [`chapter`]: the chapter's bounded method (first order), for comparison.
+//! - [`march`]: the chapter's adaptive ray march and the fixed-step trapezoid.
+//! - [`reference`]: adaptive Gauss–Legendre to a relative tolerance, for validation.
+//!
+//! [`Method`] names one of them with its parameters, and
+//! [`DensityModel::optical_depth`] runs it.
 
+mod along;
+pub mod bounded;
+pub mod chapter;
 mod closed_form;
 mod gauss_legendre;
+pub mod march;
 mod method;
+pub mod reference;
 
 pub use closed_form::ClosedForm;
 pub use method::{Estimate, Method};
@@ -28,6 +39,22 @@ pub enum DepthError {
     /// The method is named but not served by this version of the library.
     #[error("method `{0}` is not available in this version of aerial; use `closed_form`")]
     Unavailable(&'static str),
+    /// A model flattens to more leaf layers than the numerical integrators hold.
+    #[error("the model has more than {max} layers, the most the numerical methods take")]
+    TooManyLayers {
+        /// The limit.
+        max: usize,
+    },
+    /// The method could not certify the requested tolerance within its budget.
+    #[error(
+        "could not meet epsilon = {epsilon:e} (best certified error {achieved:e}); raise epsilon or use `bounded`"
+    )]
+    EpsilonNotMet {
+        /// The tolerance asked for.
+        epsilon: f64,
+        /// The smallest certified error reached.
+        achieved: f64,
+    },
     /// A method parameter is out of its range.
     #[error("`{field}` {rule}, got {value}")]
     BadParameter {

@@ -1,0 +1,508 @@
+//! A model seen along one ray: its leaf layers gathered into groups that share a
+//! coordinate, and the group's range cut into pieces on which every layer is monotone
+//! with a known convexity.
+//!
+//! Radial layers with the same centre form one group and use the chapter's fold: with
+//! s = t − t_c measured from the ray's point of closest approach to the centre,
+//! r(s) = √(s² + r_c²) is symmetric in s, so the part of the ray before the closest
+//! approach is reflected onto s ≥ 0 and counted with weight 2 where it overlaps the part
+//! after it. On s ≥ 0 a density non-increasing in r is non-increasing in s. Planar layers
+//! (homogeneous fog, mists) form one group in the coordinate t itself. Evaluating a group
+//! at a point evaluates all its layers there and counts as one density evaluation.
+
+use crate::Ray;
+use crate::density::{
+    Density, DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, RadialProfile,
+};
+use arrayvec::ArrayVec;
+
+/// Most leaf layers an integrator flattens out of nested sums.
+pub const MAX_LAYERS: usize = 16;
+/// Most layers in one group (beyond, a new group with the same coordinate is opened).
+pub const MAX_GROUP: usize = 4;
+
+/// Per-layer values of a group at one point.
+pub type Values = [f64; MAX_GROUP];
+
+/// The shape of a layer's function on a piece, which decides the certified bracket.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shape {
+    /// Zero here (outside the layer's support, or no such layer).
+    Absent,
+    /// Constant.
+    Constant,
+    /// Convex (f'' ≥ 0): midpoint tangent below, chords above.
+    Convex,
+    /// Concave (f'' ≤ 0): chords below, midpoint tangent above.
+    Concave,
+    /// Only known to be monotone.
+    Monotone,
+}
+
+/// An interval [`lo`, `hi`] of a group's coordinate (t for the planar group, |s| for a
+/// radial one), counted `weight` times, with the shape of each layer on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Piece {
+    pub group: usize,
+    pub lo: f64,
+    pub hi: f64,
+    pub weight: f64,
+    pub shapes: [Shape; MAX_GROUP],
+}
+
+/// What lies beyond the pieces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Coverage {
+    /// The pieces plus a tail whose integral lies in [`tail_lo`, `tail_hi`].
+    Finite { tail_lo: f64, tail_hi: f64 },
+    /// τ is infinite (an unbounded ray through a density that never thins out).
+    Infinite,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Leaf<'a> {
+    Homogeneous(f64),
+    Mist(&'a ExponentialMist),
+    Gaussian(&'a GaussianRadial),
+    Exponential(&'a ExponentialRadial),
+    Profile(&'a RadialProfile),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Coord {
+    Planar,
+    Radial {
+        center: crate::DVec3,
+        /// β = d·(o − c): s = t + β.
+        beta: f64,
+        /// r_c², squared distance of closest approach.
+        rc2: f64,
+    },
+}
+
+/// Layers that share a coordinate along one ray.
+#[derive(Clone, Debug)]
+pub struct Group<'a> {
+    coord: Coord,
+    leaves: ArrayVec<Leaf<'a>, MAX_GROUP>,
+    ray: Ray,
+}
+
+/// How leaves are gathered into groups.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Grouping {
+    /// Radial layers by centre, all planar layers together.
+    ByCoordinate,
+    /// Radial layers by centre (their sum is still monotone), each planar layer alone (a
+    /// sum of mists with different `up` need not be monotone along the ray).
+    Monotone,
+}
+
+/// The groups of `model` along `ray`; `None` if nested sums hold more than
+/// [`MAX_LAYERS`] leaves.
+pub fn groups<'a>(
+    model: &'a DensityModel,
+    ray: &Ray,
+    grouping: Grouping,
+) -> Option<ArrayVec<Group<'a>, MAX_LAYERS>> {
+    let mut leaves = ArrayVec::<Leaf<'a>, MAX_LAYERS>::new();
+    if !collect(model, &mut leaves) {
+        return None;
+    }
+    let mut groups = ArrayVec::<Group<'a>, MAX_LAYERS>::new();
+    for leaf in leaves {
+        let coord = match leaf {
+            Leaf::Homogeneous(_) | Leaf::Mist(_) => Coord::Planar,
+            Leaf::Gaussian(m) => radial_coord(ray, m.center()),
+            Leaf::Exponential(m) => radial_coord(ray, m.center()),
+            Leaf::Profile(m) => radial_coord(ray, m.center()),
+        };
+        let joinable = |g: &Group<'_>| {
+            g.coord == coord
+                && !g.leaves.is_full()
+                && (grouping == Grouping::ByCoordinate || coord != Coord::Planar)
+        };
+        match groups.iter_mut().find(|g| joinable(g)) {
+            Some(g) => g.leaves.push(leaf),
+            None => {
+                let mut leaves = ArrayVec::new();
+                leaves.push(leaf);
+                groups.push(Group {
+                    coord,
+                    leaves,
+                    ray: *ray,
+                });
+            }
+        }
+    }
+    Some(groups)
+}
+
+fn collect<'a>(model: &'a DensityModel, out: &mut ArrayVec<Leaf<'a>, MAX_LAYERS>) -> bool {
+    let leaf = match model {
+        DensityModel::Sum(sum) => return sum.layers().iter().all(|m| collect(m, out)),
+        DensityModel::Homogeneous(m) => Leaf::Homogeneous(m.density_value()),
+        DensityModel::ExponentialMist(m) => Leaf::Mist(m),
+        DensityModel::GaussianRadial(m) => Leaf::Gaussian(m),
+        DensityModel::ExponentialRadial(m) => Leaf::Exponential(m),
+        DensityModel::RadialProfile(m) => Leaf::Profile(m),
+    };
+    out.try_push(leaf).is_ok()
+}
+
+fn radial_coord(ray: &Ray, center: crate::DVec3) -> Coord {
+    let v = ray.origin() - center;
+    let d = ray.direction();
+    let beta = d.dot(v);
+    Coord::Radial {
+        center,
+        beta,
+        rc2: (v - beta * d).length_squared(),
+    }
+}
+
+/// Where the integrators cut an unbounded Gaussian: B·(S² − s₀²) = this, so the part left
+/// out is below e^(−50) ≈ 2·10⁻²² of the density at s₀ (and is bounded analytically).
+pub const GAUSSIAN_TAIL_EXPONENT: f64 = 50.0;
+
+/// Relative half-width of the collar around an inflection point of the radial
+/// exponential, inside which only monotonicity is used.
+const COLLAR: f64 = 1e-9;
+
+impl Leaf<'_> {
+    /// σ at radius `r` (radial leaves) or at the point `p` (planar leaves).
+    #[inline]
+    fn radial(&self, r2: f64) -> f64 {
+        match *self {
+            Leaf::Gaussian(g) => g.density_value() * (-g.falloff() * r2).exp(),
+            Leaf::Exponential(e) => e.density_at_radius(r2.sqrt()),
+            Leaf::Profile(p) => p.density_at_radius(r2.sqrt()),
+            Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!("planar leaf"),
+        }
+    }
+
+    /// The end of the leaf's support in |s| (∞ for the Gaussian, 0 when the ray misses it).
+    fn support_end(&self, rc2: f64) -> f64 {
+        let r_max = match *self {
+            Leaf::Exponential(e) => e.max_radius(),
+            Leaf::Profile(p) => p.max_radius(),
+            _ => return f64::INFINITY,
+        };
+        (r_max * r_max - rc2).max(0.0).sqrt()
+    }
+
+    /// The inflection point of σ(√(s² + r_c²)) in s, for the leaves that have one.
+    fn inflection(&self, rc2: f64) -> Option<f64> {
+        match *self {
+            // f ∝ e^(−B·s²): f'' ≥ 0 ⟺ s ≥ 1/√(2B).
+            Leaf::Gaussian(g) => Some((0.5 / g.falloff()).sqrt()),
+            // f = A·e^(−B·(ρ − R)), ρ = √(s² + r_c²): f'' ≥ 0 ⟺ B·s²·ρ ≥ r_c², i.e. with
+            // s² = r_c²·η: η³ + η² ≥ c = 1/(B²·r_c²).
+            Leaf::Exponential(e) if rc2 > 0.0 => {
+                let b = e.falloff();
+                Some(rc2.sqrt() * inflection_eta(1.0 / (b * b * rc2)).sqrt())
+            }
+            _ => None,
+        }
+    }
+
+    /// The first place after `x` where the leaf's shape may change (radial leaves, |s|).
+    fn next_break(&self, x: f64, rc2: f64) -> f64 {
+        let mut next = f64::INFINITY;
+        let mut consider = |b: f64| {
+            if b > x && b < next {
+                next = b;
+            }
+        };
+        consider(self.support_end(rc2));
+        match *self {
+            Leaf::Gaussian(_) => consider(self.inflection(rc2).unwrap_or(f64::INFINITY)),
+            Leaf::Exponential(_) => {
+                if let Some(s) = self.inflection(rc2) {
+                    consider(s * (1.0 - COLLAR));
+                    consider(s * (1.0 + COLLAR));
+                }
+            }
+            Leaf::Profile(p) => {
+                // The first sample radius whose crossing lies beyond x.
+                let r_x2 = x * x + rc2;
+                let radii = p.radii();
+                let i = radii.partition_point(|&r| r * r <= r_x2);
+                if i < radii.len() {
+                    consider((radii[i] * radii[i] - rc2).max(0.0).sqrt());
+                }
+            }
+            Leaf::Homogeneous(_) | Leaf::Mist(_) => {}
+        }
+        next
+    }
+
+    /// The leaf's shape on a piece whose midpoint is `x` (radial, |s|).
+    fn radial_shape(&self, x: f64, rc2: f64) -> Shape {
+        if x >= self.support_end(rc2) {
+            return Shape::Absent;
+        }
+        match *self {
+            Leaf::Gaussian(_) => {
+                if x < self.inflection(rc2).unwrap_or(0.0) {
+                    Shape::Concave
+                } else {
+                    Shape::Convex
+                }
+            }
+            Leaf::Exponential(_) => match self.inflection(rc2) {
+                None => Shape::Convex,
+                Some(s) if x < s * (1.0 - COLLAR) => Shape::Concave,
+                Some(s) if x > s * (1.0 + COLLAR) => Shape::Convex,
+                Some(_) => Shape::Monotone,
+            },
+            Leaf::Profile(p) => {
+                // σ linear in r with slope ≤ 0 between samples and ρ convex in s: f is
+                // concave on each piece (linear where r_c = 0), constant below r₀.
+                let r = x.mul_add(x, rc2).sqrt();
+                let (radii, densities) = (p.radii(), p.densities());
+                if r <= radii[0] {
+                    return Shape::Constant;
+                }
+                let i = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+                if densities[i] == densities[i - 1] {
+                    Shape::Constant
+                } else {
+                    Shape::Concave
+                }
+            }
+            Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!("planar leaf"),
+        }
+    }
+}
+
+impl Group<'_> {
+    /// Number of layers in the group.
+    pub fn len(&self) -> usize {
+        self.leaves.len()
+    }
+
+    /// Each layer's σ at coordinate `x` (t for the planar group, |s| for radial ones).
+    #[inline]
+    pub fn eval(&self, x: f64) -> Values {
+        let mut out = [0.0; MAX_GROUP];
+        match self.coord {
+            Coord::Planar => {
+                let p = self.ray.at(x);
+                for (o, leaf) in out.iter_mut().zip(&self.leaves) {
+                    *o = match *leaf {
+                        Leaf::Homogeneous(a) => a,
+                        Leaf::Mist(m) => m.density(p),
+                        _ => unreachable!("radial leaf in the planar group"),
+                    };
+                }
+            }
+            Coord::Radial { rc2, .. } => {
+                let r2 = x.mul_add(x, rc2);
+                for (o, leaf) in out.iter_mut().zip(&self.leaves) {
+                    *o = leaf.radial(r2);
+                }
+            }
+        }
+        out
+    }
+
+    /// The group's total σ at coordinate `x`.
+    #[inline]
+    pub fn eval_sum(&self, x: f64) -> f64 {
+        self.eval(x)[..self.len()].iter().sum()
+    }
+
+    /// Calls `emit` with the pieces that cover the group over t ∈ [0, `t_end`]
+    /// (`t_end` may be +∞) and returns what lies beyond them. With `split_by_shape`
+    /// pieces are cut wherever a layer's shape may change; without it only at the fold
+    /// and every shape is [`Shape::Monotone`]. `gaussian_tail` is the exponent at which an
+    /// unbounded Gaussian is cut (see [`GAUSSIAN_TAIL_EXPONENT`]).
+    pub fn pieces(
+        &self,
+        index: usize,
+        t_end: f64,
+        split_by_shape: bool,
+        gaussian_tail: f64,
+        emit: &mut impl FnMut(Piece),
+    ) -> Coverage {
+        let nothing = Coverage::Finite {
+            tail_lo: 0.0,
+            tail_hi: 0.0,
+        };
+        if t_end == 0.0 {
+            return nothing;
+        }
+        let mut shapes = [Shape::Absent; MAX_GROUP];
+        match self.coord {
+            Coord::Planar => {
+                let (mut t_cut, mut any) = (0.0f64, false);
+                for (shape, leaf) in shapes.iter_mut().zip(&self.leaves) {
+                    let (density, z_d_falloff) = match *leaf {
+                        Leaf::Homogeneous(a) => (a, 0.0),
+                        Leaf::Mist(m) => (
+                            m.density_value(),
+                            m.up().dot(self.ray.direction()) * m.falloff(),
+                        ),
+                        _ => unreachable!(),
+                    };
+                    if density == 0.0 {
+                        continue;
+                    }
+                    any = true;
+                    *shape = if z_d_falloff == 0.0 {
+                        Shape::Constant
+                    } else if split_by_shape {
+                        Shape::Convex
+                    } else {
+                        Shape::Monotone
+                    };
+                    if t_end == f64::INFINITY {
+                        if z_d_falloff <= 0.0 {
+                            return Coverage::Infinite;
+                        }
+                        // Upward to infinity: two scale lengths along the ray, then the
+                        // exact tail ∫_T^∞ σ dt = σ(T)/(B·z_d).
+                        t_cut = t_cut.max(2.0 / z_d_falloff);
+                    }
+                }
+                if !any {
+                    return nothing;
+                }
+                let end = if t_end.is_finite() { t_end } else { t_cut };
+                emit(Piece {
+                    group: index,
+                    lo: 0.0,
+                    hi: end,
+                    weight: 1.0,
+                    shapes,
+                });
+                if t_end.is_finite() {
+                    return nothing;
+                }
+                let values = self.eval(end);
+                let mut tail = 0.0;
+                for (leaf, value) in self.leaves.iter().zip(values) {
+                    if let Leaf::Mist(m) = *leaf
+                        && m.density_value() > 0.0
+                    {
+                        tail += value / (m.falloff() * m.up().dot(self.ray.direction()));
+                    }
+                }
+                Coverage::Finite {
+                    tail_lo: tail,
+                    tail_hi: tail,
+                }
+            }
+            Coord::Radial { beta, rc2, .. } => {
+                let support = self
+                    .leaves
+                    .iter()
+                    .map(|l| l.support_end(rc2))
+                    .fold(0.0, f64::max);
+                let (a, mut b) = (beta.max(-support), (beta + t_end).min(support));
+                let mut tail_hi = 0.0;
+                if b == f64::INFINITY {
+                    // Unbounded Gaussian layers: cut where each has fallen by e^(−tail),
+                    // bound the rest by the Mills ratio ∫_S^∞ e^(−B·s²) ds ≤ e^(−B·S²)/(2BS).
+                    let s0 = a.max(0.0);
+                    let s_cut = self
+                        .leaves
+                        .iter()
+                        .filter_map(|l| match *l {
+                            Leaf::Gaussian(g) => {
+                                Some((s0 * s0 + gaussian_tail / g.falloff()).sqrt())
+                            }
+                            _ => None,
+                        })
+                        .fold(0.0, f64::max);
+                    b = s_cut;
+                    let r2 = s_cut.mul_add(s_cut, rc2);
+                    for leaf in &self.leaves {
+                        if let Leaf::Gaussian(g) = *leaf {
+                            tail_hi += leaf.radial(r2) / (2.0 * g.falloff() * s_cut);
+                        }
+                    }
+                }
+                if !(a < b) {
+                    return Coverage::Finite {
+                        tail_lo: 0.0,
+                        tail_hi,
+                    };
+                }
+                let mut folded = |lo: f64, hi: f64, weight: f64| {
+                    let mut x = lo;
+                    while x < hi {
+                        let next = if split_by_shape {
+                            self.leaves
+                                .iter()
+                                .map(|l| l.next_break(x, rc2))
+                                .fold(hi, f64::min)
+                        } else {
+                            hi
+                        };
+                        let mid = 0.5 * (x + next);
+                        for (shape, leaf) in shapes.iter_mut().zip(&self.leaves) {
+                            *shape = match leaf.radial_shape(mid, rc2) {
+                                Shape::Absent => Shape::Absent,
+                                _ if !split_by_shape => Shape::Monotone,
+                                s => s,
+                            };
+                        }
+                        emit(Piece {
+                            group: index,
+                            lo: x,
+                            hi: next,
+                            weight,
+                            shapes,
+                        });
+                        x = next;
+                    }
+                };
+                if a < 0.0 && b > 0.0 {
+                    let (near, far) = ((-a).min(b), (-a).max(b));
+                    folded(0.0, near, 2.0);
+                    folded(near, far, 1.0);
+                } else if b <= 0.0 {
+                    folded(-b, -a, 1.0);
+                } else {
+                    folded(a, b, 1.0);
+                }
+                Coverage::Finite {
+                    tail_lo: 0.0,
+                    tail_hi,
+                }
+            }
+        }
+    }
+}
+
+/// The positive root of η³ + η² = c, by Newton's method from an upper bound (the cubic is
+/// increasing and convex for η > 0, so the iterates decrease monotonically to the root).
+fn inflection_eta(c: f64) -> f64 {
+    let mut eta = c.sqrt().min(c.cbrt());
+    for _ in 0..100 {
+        let g = eta * eta * (eta + 1.0) - c;
+        let dg = eta * (3.0 * eta + 2.0);
+        let next = eta - g / dg;
+        if !(next < eta) {
+            break;
+        }
+        eta = next;
+    }
+    eta
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inflection_root_solves_the_cubic() {
+        for c in [1e-30, 1e-12, 1e-3, 1.0, 2.0, 1e3, 1e12, 1e30] {
+            let eta = inflection_eta(c);
+            let g = eta * eta * (eta + 1.0);
+            assert!(((g - c) / c).abs() < 1e-14, "c = {c}: η = {eta}, g = {g}");
+        }
+    }
+}
