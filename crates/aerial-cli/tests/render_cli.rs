@@ -21,7 +21,7 @@ fn scenes_lists_the_builtins_and_shows_their_toml() {
     let out = aerial(dir.path(), &["scenes"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let list = String::from_utf8(out.stdout).unwrap();
-    for name in ["planes", "planet", "mandala"] {
+    for name in ["planes", "landscape", "planet", "mandala"] {
         assert!(
             list.lines().any(|l| l.starts_with(name)),
             "{name} missing from\n{list}"
@@ -205,4 +205,20 @@ fn scene_file_errors_name_file_line_and_column_and_write_nothing() {
         ["bad.toml"],
         "nothing written, no temporary files left"
     );
+}
+
+#[test]
+fn with_no_arguments_it_renders_the_default_landscape_to_aerial_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = aerial(dir.path(), &[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("builtin:landscape"),
+        "{}",
+        stderr(&out)
+    );
+    let img = image::open(dir.path().join("aerial.png"))
+        .unwrap()
+        .into_rgb8();
+    assert_eq!(img.dimensions(), (960, 540));
 }

@@ -24,10 +24,15 @@ impl Builtin {
 }
 
 /// The name of the scene rendered when none is given.
-pub const DEFAULT: &str = "planes";
+pub const DEFAULT: &str = "landscape";
 
 /// Every built-in scene, the default first.
 pub const SCENES: &[Builtin] = &[
+    Builtin {
+        name: "landscape",
+        about: "Figures 18.2/18.3: fractal mountains with snow in exponential mist; distant white peaks redden, dark slopes turn blue",
+        toml: include_str!("../../scenes/landscape.toml"),
+    },
     Builtin {
         name: "planes",
         about: "Figure 18.5: a black and a white wall receding into exponential mist; black turns blue, white orange",

@@ -12,6 +12,7 @@ use crate::Rgb;
 use crate::atmosphere::Atmosphere;
 use crate::camera::{Camera, CameraError};
 use crate::light::DistantLight;
+use crate::shapes::terrain::{Terrain, TerrainSpec};
 use crate::shapes::{Continents, Plane, Shape, Sphere, Wall};
 use aerial::DVec3;
 use aerial::density::DensityModel;
@@ -475,12 +476,18 @@ fn read_object(
             })
         }
         "terrain" => {
-            let _ = (rest, span);
-            return Err(ctx.error(
-                kind_span,
-                &join(key, "kind"),
-                "terrain is not available yet",
-            ));
+            let copy = rest.clone();
+            let spec: TerrainSpec = ctx.read(rest, key)?;
+            match Terrain::new(&spec) {
+                Ok(t) => Box::new(t),
+                Err(e) => {
+                    let message = e.to_string();
+                    let (k, s) = backquoted(&message)
+                        .find_map(|p| find_path(&copy, p).map(|s| (join(key, p), s)))
+                        .unwrap_or((key.to_owned(), span));
+                    return Err(ctx.error(s, &k, message));
+                }
+            }
         }
         other => {
             return Err(ctx.error(
