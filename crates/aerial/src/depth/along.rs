@@ -31,10 +31,11 @@ pub enum Shape {
     Absent,
     /// Constant.
     Constant,
-    /// Convex (f'' ≥ 0): midpoint tangent below, chords above.
-    Convex,
-    /// Concave (f'' ≤ 0): chords below, midpoint tangent above.
+    /// Concave (f'' ≤ 0): chord below, end tangents above.
     Concave,
+    /// Log-concave ((ln f)'' ≤ 0) and positive: the exponential of the log-chord below,
+    /// of the end log-tangents above.
+    LogConcave,
     /// Only known to be monotone.
     Monotone,
 }
@@ -165,10 +166,6 @@ fn radial_coord(ray: &Ray, center: crate::DVec3) -> Coord {
 /// out is below e^(−50) ≈ 2·10⁻²² of the density at s₀ (and is bounded analytically).
 pub const GAUSSIAN_TAIL_EXPONENT: f64 = 50.0;
 
-/// Relative half-width of the collar around an inflection point of the radial
-/// exponential, inside which only monotonicity is used.
-const COLLAR: f64 = 1e-9;
-
 impl Leaf<'_> {
     /// σ at radius `r` (radial leaves) or at the point `p` (planar leaves).
     #[inline]
@@ -191,21 +188,6 @@ impl Leaf<'_> {
         (r_max * r_max - rc2).max(0.0).sqrt()
     }
 
-    /// The inflection point of σ(√(s² + r_c²)) in s, for the leaves that have one.
-    fn inflection(&self, rc2: f64) -> Option<f64> {
-        match *self {
-            // f ∝ e^(−B·s²): f'' ≥ 0 ⟺ s ≥ 1/√(2B).
-            Leaf::Gaussian(g) => Some((0.5 / g.falloff()).sqrt()),
-            // f = A·e^(−B·(ρ − R)), ρ = √(s² + r_c²): f'' ≥ 0 ⟺ B·s²·ρ ≥ r_c², i.e. with
-            // s² = r_c²·η: η³ + η² ≥ c = 1/(B²·r_c²).
-            Leaf::Exponential(e) if rc2 > 0.0 => {
-                let b = e.falloff();
-                Some(rc2.sqrt() * inflection_eta(1.0 / (b * b * rc2)).sqrt())
-            }
-            _ => None,
-        }
-    }
-
     /// The first place after `x` where the leaf's shape may change (radial leaves, |s|).
     fn next_break(&self, x: f64, rc2: f64) -> f64 {
         let mut next = f64::INFINITY;
@@ -216,13 +198,7 @@ impl Leaf<'_> {
         };
         consider(self.support_end(rc2));
         match *self {
-            Leaf::Gaussian(_) => consider(self.inflection(rc2).unwrap_or(f64::INFINITY)),
-            Leaf::Exponential(_) => {
-                if let Some(s) = self.inflection(rc2) {
-                    consider(s * (1.0 - COLLAR));
-                    consider(s * (1.0 + COLLAR));
-                }
-            }
+            Leaf::Gaussian(_) | Leaf::Exponential(_) => {}
             Leaf::Profile(p) => {
                 // The first sample radius whose crossing lies beyond x.
                 let r_x2 = x * x + rc2;
@@ -243,19 +219,9 @@ impl Leaf<'_> {
             return Shape::Absent;
         }
         match *self {
-            Leaf::Gaussian(_) => {
-                if x < self.inflection(rc2).unwrap_or(0.0) {
-                    Shape::Concave
-                } else {
-                    Shape::Convex
-                }
-            }
-            Leaf::Exponential(_) => match self.inflection(rc2) {
-                None => Shape::Convex,
-                Some(s) if x < s * (1.0 - COLLAR) => Shape::Concave,
-                Some(s) if x > s * (1.0 + COLLAR) => Shape::Convex,
-                Some(_) => Shape::Monotone,
-            },
+            // ln σ = ln A − B·(s² + r_c²) and ln A − B·(√(s² + r_c²) − R) are concave in s
+            // (ρ = √(s² + r_c²) is convex), over the whole fold: no split is needed.
+            Leaf::Gaussian(_) | Leaf::Exponential(_) => Shape::LogConcave,
             Leaf::Profile(p) => {
                 // σ linear in r with slope ≤ 0 between samples and ρ convex in s: f is
                 // concave on each piece (linear where r_c = 0), constant below r₀.
@@ -307,6 +273,38 @@ impl Group<'_> {
         out
     }
 
+    /// d/dx of layer `i`'s σ at `x`, given its value `f` there, on the piece whose interior
+    /// contains `inside` (the one-sided derivative at a piece's end; only the profile's
+    /// slope depends on the side).
+    #[inline]
+    pub fn slope(&self, i: usize, x: f64, f: f64, inside: f64) -> f64 {
+        match (self.coord, self.leaves[i]) {
+            (_, Leaf::Homogeneous(_)) => 0.0,
+            (Coord::Planar, Leaf::Mist(m)) => -m.falloff() * m.up().dot(self.ray.direction()) * f,
+            (Coord::Radial { rc2, .. }, leaf) => {
+                let rho = x.mul_add(x, rc2).sqrt();
+                // dρ/ds = s/ρ (0 at s = 0 when r_c = 0 too, where ρ'·ρ = s).
+                let drho = if rho > 0.0 { x / rho } else { 1.0 };
+                match leaf {
+                    Leaf::Gaussian(g) => -2.0 * g.falloff() * x * f,
+                    Leaf::Exponential(e) => -e.falloff() * drho * f,
+                    Leaf::Profile(p) => {
+                        let r = inside.mul_add(inside, rc2).sqrt();
+                        let (radii, densities) = (p.radii(), p.densities());
+                        if r <= radii[0] {
+                            return 0.0;
+                        }
+                        let j = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+                        let c = (densities[j] - densities[j - 1]) / (radii[j] - radii[j - 1]);
+                        c * drho
+                    }
+                    Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!(),
+                }
+            }
+            (Coord::Planar, _) => unreachable!("radial leaf in the planar group"),
+        }
+    }
+
     /// The group's total σ at coordinate `x`.
     #[inline]
     pub fn eval_sum(&self, x: f64) -> f64 {
@@ -315,8 +313,8 @@ impl Group<'_> {
 
     /// Calls `emit` with the pieces that cover the group over t ∈ [0, `t_end`]
     /// (`t_end` may be +∞) and returns what lies beyond them. With `split_by_shape`
-    /// pieces are cut wherever a layer's shape may change; without it only at the fold
-    /// and every shape is [`Shape::Monotone`]. `gaussian_tail` is the exponent at which an
+    /// pieces are cut wherever a layer's shape may change (a profile's samples); without
+    /// it only at the fold and every shape is [`Shape::Monotone`]. `gaussian_tail` is the exponent at which an
     /// unbounded Gaussian is cut (see [`GAUSSIAN_TAIL_EXPONENT`]).
     pub fn pieces(
         &self,
@@ -350,10 +348,11 @@ impl Group<'_> {
                         continue;
                     }
                     any = true;
+                    // ln σ is linear in t: log-concave (and log-convex).
                     *shape = if z_d_falloff == 0.0 {
                         Shape::Constant
                     } else if split_by_shape {
-                        Shape::Convex
+                        Shape::LogConcave
                     } else {
                         Shape::Monotone
                     };
@@ -473,36 +472,6 @@ impl Group<'_> {
                     tail_hi,
                 }
             }
-        }
-    }
-}
-
-/// The positive root of η³ + η² = c, by Newton's method from an upper bound (the cubic is
-/// increasing and convex for η > 0, so the iterates decrease monotonically to the root).
-fn inflection_eta(c: f64) -> f64 {
-    let mut eta = c.sqrt().min(c.cbrt());
-    for _ in 0..100 {
-        let g = eta * eta * (eta + 1.0) - c;
-        let dg = eta * (3.0 * eta + 2.0);
-        let next = eta - g / dg;
-        if !(next < eta) {
-            break;
-        }
-        eta = next;
-    }
-    eta
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn inflection_root_solves_the_cubic() {
-        for c in [1e-30, 1e-12, 1e-3, 1.0, 2.0, 1e3, 1e12, 1e30] {
-            let eta = inflection_eta(c);
-            let g = eta * eta * (eta + 1.0);
-            assert!(((g - c) / c).abs() < 1e-14, "c = {c}: η = {eta}, g = {g}");
         }
     }
 }

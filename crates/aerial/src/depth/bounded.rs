@@ -1,23 +1,31 @@
 //! Error-bounded optical depth with a second-order certified bracket.
 //!
 //! The model's layers are gathered into groups that share a coordinate and cut into pieces
-//! on which every layer is monotone with a known convexity ([`along`](super::along)). On a
-//! region [l, r] of width h with a layer's values f_l, f_m, f_r at its ends and midpoint,
-//! the layer's integral is certified to lie in
+//! on which every layer is monotone with a known shape ([`along`](super::along)). On a
+//! region [l, r] of width h with a layer's values f_l, f_r and slopes g_l, g_r at its ends
+//! (the slope comes from the value at no extra cost: f' = −B·(s/ρ)·f for the radial
+//! exponential, −2B·s·f for the Gaussian, −B·z_d·f for the mist, the sample slope for a
+//! profile), the layer's integral is certified to lie in a bracket:
 //!
-//! - convex:  [h·f_m, h·(f_l + 2·f_m + f_r)/4]  (tangent at the midpoint below, the two
-//!   chords above),
-//! - concave: the same two numbers the other way round,
-//! - monotone only (a 2·10⁻⁹-wide collar around an inflection point):
-//!   [h/2·(min(f_l,f_m) + min(f_m,f_r)), h/2·(max(f_l,f_m) + max(f_m,f_r))],
+//! - **log-concave** layers (mist, radial Gaussian, radial exponential: ln σ is linear or
+//!   concave in the ray coordinate on the whole fold, since ρ = √(s² + r_c²) is convex):
+//!   ln f lies above its chord and below its end tangents (slopes a = g/f), so with
+//!   δ = ln(f_r/f_l) and E(z) = expm1(z)/z,
+//!   - below: h·f_l·E(δ) (the logarithmic mean of f_l and f_r times h),
+//!   - above: f_l·u*·E(a_l·u*) + f_r·(h − u*)·E(−a_r·(h − u*)), u* = (δ − a_r·h)/(a_l − a_r)
+//!     where the two log-tangents cross. For an exact exponential (the planar mist) the two
+//!     coincide: one region is exact.
+//! - **concave** layers (a profile between samples): the chord below, the envelope of the
+//!   end tangents above;
+//! - in any case between h·min(f_l, f_r) and h·max(f_l, f_r), since it is monotone;
 //!
 //! each times the fold weight, and the region's bracket is the sum over its layers. The
-//! bracket's width is O(h³·f''), so halving a region cuts its uncertainty by about 8 for
-//! two new evaluations. With the totals τ ∈ [τ_lo, τ_hi], the true transmittance lies in
-//! [e^(−τ_hi), e^(−τ_lo)]; the method returns the interval's midpoint, whose error is at
-//! most half its width, and stops once that is ≤ ε. Until then it bisects the region of
-//! widest bracket over all groups at once, so layers of different geometry (each group
-//! in its own fold) share one ε wherever the uncertainty is largest.
+//! width is O(h³·(ln f)'') and each bisection costs one evaluation. With the totals
+//! τ ∈ [τ_lo, τ_hi], the true transmittance lies in [e^(−τ_hi), e^(−τ_lo)]; the method
+//! returns the interval's midpoint, whose error is at most half its width, and stops once
+//! that is ≤ ε. Until then it bisects the region of widest bracket over all groups at
+//! once, so layers of different geometry (each group in its own fold) share one ε wherever
+//! the uncertainty is largest.
 //!
 //! Storage is a fixed array of [`REGIONS`] regions on the stack; nothing is allocated per
 //! ray. If it fills before ε is met, the method switches to a streaming pass that cuts
@@ -29,8 +37,7 @@
 //! smallest ε served (10⁻⁹) and is not included in the bound.
 
 use super::along::{
-    self, Coverage, GAUSSIAN_TAIL_EXPONENT, Group, Grouping, MAX_GROUP, MAX_LAYERS, Piece, Shape,
-    Values,
+    self, Coverage, GAUSSIAN_TAIL_EXPONENT, Group, Grouping, MAX_LAYERS, Piece, Shape, Values,
 };
 use super::{DepthError, Estimate};
 use crate::Ray;
@@ -43,40 +50,85 @@ pub const REGIONS: usize = 256;
 pub const MAX_EVALUATIONS: u64 = 200_000_000;
 const PIECES: usize = 64;
 
-/// The certified bracket (lower bound, width) of `weight`·∫ f over a region of width `h`
-/// for one layer of the given shape.
+/// The certified bracket (lower bound, width) of ∫ f over a region of width `h` for one
+/// layer of the given shape, from its end values and slopes.
 #[inline]
-fn layer_bracket(shape: Shape, f_l: f64, f_m: f64, f_r: f64) -> (f64, f64) {
+fn layer_bracket(shape: Shape, h: f64, f_l: f64, f_r: f64, g_l: f64, g_r: f64) -> (f64, f64) {
+    let (low, high) = (f_l.min(f_r), f_l.max(f_r));
     let (a, b) = match shape {
-        Shape::Absent => (0.0, 0.0),
-        Shape::Constant => (f_m, f_m),
-        Shape::Convex | Shape::Concave => (f_m, 0.25 * (f_l + 2.0 * f_m + f_r)),
-        Shape::Monotone => (
-            0.5 * (f_l.min(f_m) + f_m.min(f_r)),
-            0.5 * (f_l.max(f_m) + f_m.max(f_r)),
-        ),
+        Shape::Absent => return (0.0, 0.0),
+        Shape::Constant => (f_l, f_l),
+        Shape::Monotone => (low, high),
+        Shape::LogConcave if low > 0.0 => {
+            let (a_l, a_r) = (g_l / f_l, g_r / f_r);
+            let delta = (f_r / f_l).ln();
+            let below = f_l * e_ratio(delta);
+            let da = a_l - a_r;
+            let above = if da > 0.0 {
+                let u = ((delta - a_r * h) / da).clamp(0.0, h);
+                let v = h - u;
+                (f_l * u * e_ratio(a_l * u) + f_r * v * e_ratio(-a_r * v)) / h
+            } else {
+                below
+            };
+            (below.clamp(low, high), above.clamp(low, high))
+        }
+        // A log-concave layer that underflowed to 0 at an end: monotonicity only.
+        Shape::LogConcave => (low, high),
+        Shape::Concave => {
+            let chord = 0.5 * (f_l + f_r);
+            let dg = g_l - g_r;
+            let envelope = if dg != 0.0 {
+                let u = ((f_r - f_l - g_r * h) / dg).clamp(0.0, h);
+                let v = h - u;
+                (f_l * u + 0.5 * g_l * u * u + f_r * v - 0.5 * g_r * v * v) / h
+            } else {
+                chord
+            };
+            // Both are averages over the region; clamp into the monotone bounds.
+            (chord.clamp(low, high), envelope.clamp(low, high))
+        }
     };
     // Ordering the pair also absorbs rounding where f is almost linear.
-    if a <= b { (a, b - a) } else { (b, a - b) }
+    if a <= b {
+        (h * a, h * (b - a))
+    } else {
+        (h * b, h * (a - b))
+    }
 }
 
-/// The region's bracket: the sum over the group's layers, times weight·h.
+/// E(z) = (e^z − 1)/z, E(0) = 1: ∫₀ˣ e^(a·u) du = x·E(a·x).
 #[inline]
-fn bracket(p: &Piece, h: f64, f_l: &Values, f_m: &Values, f_r: &Values) -> (f64, f64) {
+fn e_ratio(z: f64) -> f64 {
+    if z == 0.0 { 1.0 } else { z.exp_m1() / z }
+}
+
+/// The region's bracket: the sum over the group's layers, times the fold weight.
+#[inline]
+fn bracket(group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) -> (f64, f64) {
+    let (l, r) = (p.lo, p.hi);
+    let (h, inside) = (r - l, 0.5 * (l + r));
     let (mut lo, mut width) = (0.0, 0.0);
-    for i in 0..MAX_GROUP {
-        let (l, w) = layer_bracket(p.shapes[i], f_l[i], f_m[i], f_r[i]);
-        lo += l;
+    for i in 0..group.len() {
+        let shape = p.shapes[i];
+        let (g_l, g_r) = match shape {
+            Shape::Concave | Shape::LogConcave => (
+                group.slope(i, l, f_l[i], inside),
+                group.slope(i, r, f_r[i], inside),
+            ),
+            _ => (0.0, 0.0),
+        };
+        let (a, w) = layer_bracket(shape, h, f_l[i], f_r[i], g_l, g_r);
+        lo += a;
         width += w;
     }
-    (p.weight * h * lo, p.weight * h * width)
+    (p.weight * lo, p.weight * width)
 }
 
 #[derive(Clone, Copy, Debug)]
 struct Region {
     piece: Piece,
     f_l: Values,
-    f_m: Values,
     f_r: Values,
     /// Certified lower bound of the region's integral and the bracket's width.
     lo: f64,
@@ -84,12 +136,11 @@ struct Region {
 }
 
 impl Region {
-    fn new(piece: Piece, f_l: Values, f_m: Values, f_r: Values) -> Self {
-        let (lo, width) = bracket(&piece, piece.hi - piece.lo, &f_l, &f_m, &f_r);
+    fn new(group: &Group<'_>, piece: Piece, f_l: Values, f_r: Values) -> Self {
+        let (lo, width) = bracket(group, &piece, &f_l, &f_r);
         Self {
             piece,
             f_l,
-            f_m,
             f_r,
             lo,
             width,
@@ -190,10 +241,9 @@ pub fn optical_depth(
                 Some((group, x, f)) if group == p.group && x == p.lo => f,
                 _ => eval(p.group, p.lo),
             };
-            let f_m = eval(p.group, 0.5 * (p.lo + p.hi));
             let f_r = eval(p.group, p.hi);
             last = Some((p.group, p.hi, f_r));
-            regions.push(Region::new(*p, f_l, f_m, f_r));
+            regions.push(Region::new(&groups[p.group], *p, f_l, f_r));
         }
         let mut lo = tails.lo + regions.iter().map(|r| r.lo).sum::<f64>();
         let mut width = tails.width + regions.iter().map(|r| r.width).sum::<f64>();
@@ -214,10 +264,10 @@ pub fn optical_depth(
                 // Not splittable in f64 (or the uncertainty is all in the tails).
                 break;
             }
-            let f_lm = eval(r.piece.group, 0.5 * (l + m));
-            let f_mr = eval(r.piece.group, 0.5 * (m + rr));
-            let left = Region::new(Piece { hi: m, ..r.piece }, r.f_l, f_lm, r.f_m);
-            let right = Region::new(Piece { lo: m, ..r.piece }, r.f_m, f_mr, r.f_r);
+            let f_m = eval(r.piece.group, m);
+            let group = &groups[r.piece.group];
+            let left = Region::new(group, Piece { hi: m, ..r.piece }, r.f_l, f_m);
+            let right = Region::new(group, Piece { lo: m, ..r.piece }, f_m, r.f_r);
             lo += left.lo + right.lo - r.lo;
             width += left.width + right.width - r.width;
             regions[widest] = left;
@@ -249,13 +299,13 @@ fn streaming(
                 pieces += 1;
                 let h = (p.hi - p.lo) / m as f64;
                 let mut f_l = group.eval(p.lo);
-                evaluations += 1 + 2 * m;
+                evaluations += 1 + m;
                 for i in 0..m {
                     let l = p.lo + h * i as f64;
                     let r = if i + 1 == m { p.hi } else { l + h };
-                    let f_m = group.eval(0.5 * (l + r));
                     let f_r = group.eval(r);
-                    let (region_lo, region_width) = bracket(&p, r - l, &f_l, &f_m, &f_r);
+                    let sub = Piece { lo: l, hi: r, ..p };
+                    let (region_lo, region_width) = bracket(group, &sub, &f_l, &f_r);
                     lo += region_lo;
                     width += region_width;
                     f_l = f_r;
@@ -273,7 +323,7 @@ fn streaming(
         // The bracket shrinks as m⁻²: aim a quarter beyond the predicted m.
         let predicted = (m as f64 * (half / epsilon).sqrt() * 1.25).ceil() as u64;
         m = predicted.max(2 * m);
-        if evaluations + (2 * m + 1) * pieces > MAX_EVALUATIONS {
+        if evaluations + (m + 1) * pieces > MAX_EVALUATIONS {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
                 achieved: best,

@@ -1,5 +1,5 @@
 //! The reference integrator: adaptive Gauss–Legendre to a relative tolerance, on the same
-//! pieces as the bounded method (split at the closest approach, inflection points, profile
+//! pieces as the bounded method (split at the closest approach, profile
 //! samples and outer radii), so that the integrand is smooth on every piece. An interval
 //! is accepted when the 10-point rule on it and the sum of the rules on its halves agree
 //! to within its share (by length) of `rel_tol` times the piece's first estimate; the
