@@ -109,3 +109,63 @@ fn the_chapters_method_meets_epsilon_or_says_it_cannot() {
         }
     }
 }
+
+#[test]
+fn bounded_meets_epsilon_on_random_radial_profiles_and_sums_with_them() {
+    use aerial::density::{DensityModel, ExponentialRadial, RadialProfile, Sum};
+    use aerial::{DVec3, Ray};
+    let mut rng = planetary::SplitMix(5);
+    for _ in 0..1500 {
+        let center = rng.unit() * rng.range(0.0, 0.5);
+        let n = 1 + (rng.next_f64() * 12.0) as usize;
+        let mut radii = Vec::new();
+        let mut densities = Vec::new();
+        let (mut r, mut d) = (rng.range(0.2, 1.0), rng.range(0.5, 5.0));
+        for _ in 0..n {
+            radii.push(r);
+            densities.push(d);
+            r += rng.range(0.01, 0.3);
+            // Flat steps now and then exercise the constant pieces.
+            d *= if rng.next_f64() < 0.2 {
+                1.0
+            } else {
+                rng.range(0.1, 0.95)
+            };
+        }
+        let profile: DensityModel = RadialProfile::new(center, radii, densities).unwrap().into();
+        let model = if rng.next_f64() < 0.3 {
+            let other = ExponentialRadial::new(
+                rng.range(0.5, 3.0),
+                rng.range(1.0, 50.0),
+                0.8,
+                1.6,
+                DVec3::ZERO,
+            )
+            .unwrap()
+            .into();
+            Sum::new(vec![profile, other]).unwrap().into()
+        } else {
+            profile
+        };
+        let ray = Ray::new(rng.unit() * rng.range(0.0, 3.0), rng.unit()).unwrap();
+        let t_end = if rng.next_f64() < 0.4 {
+            f64::INFINITY
+        } else {
+            rng.range(0.0, 4.0)
+        };
+        let t_ref = (-model
+            .optical_depth(&ray, t_end, &Method::Reference { rel_tol: 1e-11 })
+            .unwrap()
+            .tau)
+            .exp();
+        for epsilon in [0.5, 1.0 / 64.0, 1.0 / 512.0, 1e-5, 1e-9] {
+            let e = model
+                .optical_depth(&ray, t_end, &Method::Bounded { epsilon })
+                .unwrap();
+            assert!(
+                ((-e.tau).exp() - t_ref).abs() <= epsilon + REFERENCE_SLACK,
+                "ε = {epsilon:e} for {model:?} {ray:?} to {t_end}"
+            );
+        }
+    }
+}

@@ -166,14 +166,25 @@ fn radial_coord(ray: &Ray, center: crate::DVec3) -> Coord {
 /// out is below e^(−50) ≈ 2·10⁻²² of the density at s₀ (and is bounded analytically).
 pub const GAUSSIAN_TAIL_EXPONENT: f64 = 50.0;
 
+/// `r` moved back onto the outer radius when rounding alone put it outside: a piece that
+/// ends at the support's edge is evaluated there from the inside (σ jumps to 0 beyond).
+#[inline]
+fn onto_support(r: f64, r_max: f64) -> f64 {
+    if r > r_max && r <= r_max * (1.0 + 8.0 * f64::EPSILON) {
+        r_max
+    } else {
+        r
+    }
+}
+
 impl Leaf<'_> {
     /// σ at radius `r` (radial leaves) or at the point `p` (planar leaves).
     #[inline]
     fn radial(&self, r2: f64) -> f64 {
         match *self {
             Leaf::Gaussian(g) => g.density_value() * (-g.falloff() * r2).exp(),
-            Leaf::Exponential(e) => e.density_at_radius(r2.sqrt()),
-            Leaf::Profile(p) => p.density_at_radius(r2.sqrt()),
+            Leaf::Exponential(e) => e.density_at_radius(onto_support(r2.sqrt(), e.max_radius())),
+            Leaf::Profile(p) => p.density_at_radius(onto_support(r2.sqrt(), p.max_radius())),
             Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!("planar leaf"),
         }
     }
@@ -200,12 +211,17 @@ impl Leaf<'_> {
         match *self {
             Leaf::Gaussian(_) | Leaf::Exponential(_) => {}
             Leaf::Profile(p) => {
-                // The first sample radius whose crossing lies beyond x.
-                let r_x2 = x * x + rc2;
+                // The first sample radius whose crossing lies beyond x (the search on r²
+                // can land on the crossing at x itself through rounding: step past it).
+                let r_x2 = x.mul_add(x, rc2);
                 let radii = p.radii();
-                let i = radii.partition_point(|&r| r * r <= r_x2);
+                let mut i = radii.partition_point(|&r| r * r <= r_x2);
+                let s_at = |r: f64| (r * r - rc2).max(0.0).sqrt();
+                while i < radii.len() && s_at(radii[i]) <= x {
+                    i += 1;
+                }
                 if i < radii.len() {
-                    consider((radii[i] * radii[i] - rc2).max(0.0).sqrt());
+                    consider(s_at(radii[i]));
                 }
             }
             Leaf::Homogeneous(_) | Leaf::Mist(_) => {}

@@ -55,6 +55,10 @@ const PIECES: usize = 64;
 #[inline]
 fn layer_bracket(shape: Shape, h: f64, f_l: f64, f_r: f64, g_l: f64, g_r: f64) -> (f64, f64) {
     let (low, high) = (f_l.min(f_r), f_l.max(f_r));
+    if high == f64::INFINITY && shape != Shape::Absent {
+        // σ overflowed: τ is beyond f64 and the transmittance is 0 to within any ε.
+        return (f64::INFINITY, 0.0);
+    }
     let (a, b) = match shape {
         Shape::Absent => return (0.0, 0.0),
         Shape::Constant => (f_l, f_l),

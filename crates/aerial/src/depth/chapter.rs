@@ -72,6 +72,13 @@ pub fn optical_depth(
     let mut tau = tails.lo + 0.5 * tails.width + regions.iter().map(Region::tau).sum::<f64>();
     let mut delta = 0.5 * tails.width + regions.iter().map(Region::delta).sum::<f64>();
     loop {
+        if tau == f64::INFINITY || tau.is_nan() {
+            // σ overflowed somewhere: τ is beyond f64, the transmittance 0.
+            return Ok(Estimate {
+                tau: f64::INFINITY,
+                evaluations,
+            });
+        }
         let error = (-tau).exp() * delta.exp_m1();
         if error <= epsilon {
             return Ok(Estimate { tau, evaluations });

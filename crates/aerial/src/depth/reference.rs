@@ -51,7 +51,11 @@ fn adaptive(group: &Group<'_>, p: &Piece, rel_tol: f64, evaluations: &mut u64) -
         );
         let halves = left + right;
         let tolerance = (tolerance_per_length * (hi - lo)).max(rel_tol * halves);
-        if (halves - whole).abs() <= tolerance || halves < 1e-300 || depth >= MAX_DEPTH {
+        if (halves - whole).abs() <= tolerance
+            || halves < 1e-300
+            || !halves.is_finite()
+            || depth >= MAX_DEPTH
+        {
             total += halves;
         } else {
             stack.push((lo, mid, left, depth + 1));

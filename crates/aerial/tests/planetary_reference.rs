@@ -1,0 +1,92 @@
+//! The numerical methods on models without closed forms (Earth's Rayleigh and Mie layers
+//! in km, their sum, the chapter's planet, a tabulated profile) against an external
+//! high-precision reference: mpmath quadrature at 30+ digits, cross-checked by a second
+//! quadrature (`tools/reference/planetary_reference.py`, committed output in
+//! `tests/data/planetary_reference.jsonl`).
+
+use aerial::density::DensityModel;
+use aerial::depth::Method;
+use aerial::{DVec3, Ray};
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+struct Case {
+    name: String,
+    model: DensityModel,
+    origin: [f64; 3],
+    direction: [f64; 3],
+    t_end: Option<f64>,
+    tau: String,
+}
+
+const DATA: &str = include_str!("data/planetary_reference.jsonl");
+
+fn cases() -> impl Iterator<Item = (Case, Ray, f64, f64)> {
+    DATA.lines().map(|line| {
+        let case: Case = serde_json::from_str(line).expect("reference line parses");
+        let ray = Ray::new(DVec3::from(case.origin), DVec3::from(case.direction)).unwrap();
+        let t_end = case.t_end.unwrap_or(f64::INFINITY);
+        let tau: f64 = case.tau.parse().unwrap();
+        (case, ray, t_end, tau)
+    })
+}
+
+#[test]
+fn reference_integrator_agrees_with_mpmath_to_1e_minus_10() {
+    let mut worst = (0.0f64, String::new());
+    for (case, ray, t_end, want) in cases() {
+        let got = case
+            .model
+            .optical_depth(&ray, t_end, &Method::Reference { rel_tol: 1e-12 })
+            .unwrap()
+            .tau;
+        let rel = if want == 0.0 {
+            got
+        } else {
+            ((got - want) / want).abs()
+        };
+        if rel > worst.0 {
+            worst = (rel, case.name.clone());
+        }
+        assert!(rel <= 1e-10, "{}: {got} vs {want}", case.name);
+    }
+    println!(
+        "reference: worst relative error {:.2e} ({})",
+        worst.0, worst.1
+    );
+}
+
+#[test]
+fn bounded_methods_meet_epsilon_against_mpmath() {
+    for epsilon in [0.5, 1.0 / 64.0, 1.0 / 512.0, 1e-4, 1e-6, 1e-9] {
+        let mut worst = 0.0f64;
+        for (case, ray, t_end, want) in cases() {
+            let t_true = (-want).exp();
+            let e = case
+                .model
+                .optical_depth(&ray, t_end, &Method::Bounded { epsilon })
+                .unwrap();
+            let error = ((-e.tau).exp() - t_true).abs();
+            worst = worst.max(error);
+            assert!(
+                error <= epsilon,
+                "{} ε = {epsilon:e}: |ΔT| = {error:e}",
+                case.name
+            );
+            if epsilon >= 1e-4 {
+                if let Ok(e) =
+                    case.model
+                        .optical_depth(&ray, t_end, &Method::BoundedChapter { epsilon })
+                {
+                    let error = ((-e.tau).exp() - t_true).abs();
+                    assert!(
+                        error <= epsilon,
+                        "{} chapter ε = {epsilon:e}: |ΔT| = {error:e}",
+                        case.name
+                    );
+                }
+            }
+        }
+        println!("bounded ε = {epsilon:.1e}: worst |ΔT| = {worst:.2e}");
+    }
+}
