@@ -73,18 +73,16 @@ fn bounded_methods_meet_epsilon_against_mpmath() {
                 "{} ε = {epsilon:e}: |ΔT| = {error:e}",
                 case.name
             );
-            if epsilon >= 1e-4 {
-                if let Ok(e) =
-                    case.model
-                        .optical_depth(&ray, t_end, &Method::BoundedChapter { epsilon })
-                {
-                    let error = ((-e.tau).exp() - t_true).abs();
-                    assert!(
-                        error <= epsilon,
-                        "{} chapter ε = {epsilon:e}: |ΔT| = {error:e}",
-                        case.name
-                    );
-                }
+            let chapter = Method::BoundedChapter { epsilon };
+            if epsilon >= 1e-4
+                && let Ok(e) = case.model.optical_depth(&ray, t_end, &chapter)
+            {
+                let error = ((-e.tau).exp() - t_true).abs();
+                assert!(
+                    error <= epsilon,
+                    "{} chapter ε = {epsilon:e}: |ΔT| = {error:e}",
+                    case.name
+                );
             }
         }
         println!("bounded ε = {epsilon:.1e}: worst |ΔT| = {worst:.2e}");
