@@ -9,7 +9,7 @@
 use super::gauss_legendre;
 use crate::Ray;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
-use crate::special::{erf, erfc, erfcx};
+use crate::special::{erf, erfcx};
 
 /// Models whose optical depth has a closed form.
 pub trait ClosedForm {
@@ -96,15 +96,15 @@ impl ClosedForm for GaussianRadial {
     /// - the closest approach inside the segment (x_s < 0 < x_e): erf(x_e) + erf(−x_s), a
     ///   sum of positive terms, accurate even for tiny segments;
     /// - both ends on one side, at distances q_n ≤ q_f from the closest approach
-    ///   (x_n = √B·q_n ≥ 0): erfc(x_n) − erfc(x_f). The difference keeps a fraction
-    ///   g ≈ √B·L·(2/√π)/erfcx(x_n) ≥ √B·L·(1.128 + 2·x_n)·(1 − small) of its leading
-    ///   term, so its relative error is ~ulp/g;
+    ///   (x_n = √B·q_n ≥ 0): with erfc(x) = e^(−x²)·erfcx(x), which neither underflows
+    ///   nor costs more than one `exp`,
+    ///   A·√π/(2√B)·e^(−B·r_n²)·[erfcx(x_n) − e^(−B·L·(q_n + q_f))·erfcx(x_f)]
+    ///   (r_n the radius at the near end). The bracket keeps a fraction
+    ///   g ≈ √B·L·(2/√π)/erfcx(x_n) ≥ √B·L·(1.128 + 2·x_n) of its leading term, so its
+    ///   relative error is ~ulp/g; the far term is dropped once it is below 2⁻⁶⁰ of the
+    ///   near one (x_f² − x_n² > 42);
     ///   - g ≤ 0.05 (a short segment, where the integrand e^(−x²) varies by less than 5 %):
-    ///     the 4-point Gauss–Legendre rule instead, relative error < 10⁻¹⁷;
-    ///   - far out (x_n ≥ 20 or B·r_c² ≥ 600, where erfc or e^(−B·r_c²) would underflow):
-    ///     the scaled form e^(−B·r_n²)·[erfcx(x_n) − e^(−B·L·(q_n + q_f))·erfcx(x_f)];
-    ///   - the far term is dropped once it is below 2⁻⁶⁰ of the near one
-    ///     (x_f² − x_n² > 42).
+    ///     the 4-point Gauss–Legendre rule instead, relative error < 10⁻¹⁷.
     fn optical_depth_between(&self, ray: &Ray, t_start: f64, t_end: f64) -> f64 {
         let a = self.density_value();
         if !(t_end > t_start) || a == 0.0 {
@@ -139,21 +139,15 @@ impl ClosedForm for GaussianRadial {
         }
         // x_f² − x_n² = B·L·(q_n + q_f) without cancellation.
         let exponent_gap = k_len * (x_near + x_far);
-        let far_matters = exponent_gap <= 42.0;
-        if x_near < 20.0 && b * rc2 < 600.0 {
-            let far = if far_matters { erfc(x_far) } else { 0.0 };
-            scale * (-b * rc2).exp() * (erfc(x_near) - far)
-        } else {
-            let lead = (-b * q_near.mul_add(q_near, rc2)).exp();
-            if lead == 0.0 {
-                return 0.0;
-            }
-            let far = if far_matters {
-                (-exponent_gap).exp() * erfcx(x_far)
-            } else {
-                0.0
-            };
-            scale * lead * (erfcx(x_near) - far)
+        let lead = (-b * q_near.mul_add(q_near, rc2)).exp();
+        if lead == 0.0 {
+            return 0.0;
         }
+        let far = if exponent_gap <= 42.0 {
+            (-exponent_gap).exp() * erfcx(x_far)
+        } else {
+            0.0
+        };
+        scale * lead * (erfcx(x_near) - far)
     }
 }
