@@ -144,3 +144,76 @@ fn the_committed_example_file_answers_every_line() {
     assert_eq!(lines.len(), input.iter().filter(|&&b| b == b'\n').count());
     assert!(lines.iter().all(|l| l.get("tau").is_some()));
 }
+
+/// Chapman identity: σ = A·e^(−(r − R)/H) from the ground along the horizontal to infinity
+/// has τ = A·H·x·eˣ·K₁(x), x = R/H; for R = 6360, H = 8: 282.838299200346026 per unit A
+/// (mpmath `besselk`). A = 1/282.838… makes τ = 1.
+#[test]
+fn numerical_methods_answer_with_their_evaluation_counts() {
+    let model = r#"{"kind":"exponential_radial","density":0.003535589072721933,"falloff":0.125,"radius":6360,"max_radius":7160}"#;
+    let ray = r#""origin":[0,0,6360],"direction":[1,0,0]"#;
+    let line = |method: &str| format!(r#"{{"model":{model},{ray},{method}}}"#);
+    let input = [
+        line(r#""method":"bounded""#),
+        line(r#""method":"bounded","epsilon":1e-9"#),
+        line(r#""method":"bounded_chapter","epsilon":0.01"#),
+        line(r#""method":"reference","rel_tol":1e-12"#),
+        line(r#""method":"fixed","steps":1000"#),
+        line(r#""method":"march","k":35,"min_step":0.001,"max_step":1"#),
+    ]
+    .join("\n");
+    let (lines, status) = run_depth(input.as_bytes());
+    assert_eq!(status, 0, "{lines:?}");
+    let t_true = (-1.0f64).exp();
+    let t = |i: usize| lines[i]["transmittance"].as_f64().unwrap();
+    let n = |i: usize| lines[i]["evaluations"].as_u64().unwrap();
+    assert!((t(0) - t_true).abs() <= 1.0 / 512.0, "{}", lines[0]);
+    assert!((t(1) - t_true).abs() <= 1e-9, "{}", lines[1]);
+    assert!(n(1) > n(0) && n(0) > 0);
+    assert!((t(2) - t_true).abs() <= 0.01, "{}", lines[2]);
+    assert!(
+        (lines[3]["tau"].as_f64().unwrap() - 1.0).abs() < 1e-10,
+        "{}",
+        lines[3]
+    );
+    assert_eq!(n(4), 1001, "fixed counts its N + 1 points");
+    assert!(n(5) > 1 && lines[5]["tau"].as_f64().unwrap() > 0.5);
+}
+
+#[test]
+fn method_parameters_are_checked() {
+    let head = r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"t_end":1,"#;
+    let bad = [
+        (r#""method":"fixed"}"#, "method `fixed` needs `steps`"),
+        (
+            r#""method":"bounded","steps":3}"#,
+            "`steps` does not apply to method `bounded`",
+        ),
+        (
+            r#""method":"bounded","epsilon":0.9}"#,
+            "`epsilon` must be in [1e-9, 0.5]",
+        ),
+        (
+            r#""method":"fixed","steps":0}"#,
+            "`steps` must be in [1, 10⁹]",
+        ),
+        (
+            r#""method":"march","min_step":-1}"#,
+            "`min_step` must be finite and > 0",
+        ),
+        (
+            r#""method":"reference","rel_tol":0}"#,
+            "`rel_tol` must be in",
+        ),
+    ];
+    let input: String = bad
+        .iter()
+        .map(|(tail, _)| format!("{head}{tail}\n"))
+        .collect();
+    let (lines, status) = run_depth(input.as_bytes());
+    assert_eq!(status, 1);
+    for (line, (_, wanted)) in lines.iter().zip(bad) {
+        let error = line["error"].as_str().unwrap_or_else(|| panic!("{line}"));
+        assert!(error.contains(wanted), "{error} should contain {wanted}");
+    }
+}
