@@ -47,12 +47,17 @@ by mpmath tanh-sinh.  Cross-check: an independent evaluation in t, with sigma ev
 the 3-D point o + t*dhat, sphere crossings solved from the 3-D quadratic, a ratio-3
 subdivision and Gauss-Legendre; both must agree to >= CHECK_DIGITS significant digits
 (asserted for every line; the summary prints the worst agreement).  The identity values
-are also checked against the quadrature of their model and ray.
+are also checked against the quadrature of their model and ray (they differ from it only
+by the e^-100 cut at max_radius, ~1e-44 relative).  The summary also reports the
+conditioning kappa = sum_i |d ln tau / d ln x_i| over the input doubles (max kappa * 2^-53
+per family and view: the relative error an f64 evaluation cannot avoid; ~5e-12 for Mie,
+whose tau moves by B*R ~ 5300 times any relative change of the radius or the origin).
 
 Run:  python3 tools/reference/planetary_reference.py [--out PATH] [--jobs N]
 Deterministic: a fixed seed drives Python's Mersenne Twister through random() only and
 every transcendental used to build inputs goes through mpmath (not the platform libm), so
-the output does not depend on the platform or on --jobs.
+the output does not depend on the platform or on --jobs.  About 3-4 CPU minutes (pure-Python
+mpmath), most of it in the conditioning estimate; exits 1 if any check fails.
 """
 import argparse
 import json

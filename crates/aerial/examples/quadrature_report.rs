@@ -143,7 +143,8 @@ fn main() {
         (matched_steps + 1) as f64 / ours.median as f64
     );
 
-    // Error against cost, each method swept over its accuracy parameter.
+    // Error against cost, each method swept over its accuracy parameter (the chapter's
+    // method fills its 1024 regions on most rays below ε = 1e−4, so its sweep stops there).
     let epsilons = [
         0.5,
         0.1,
@@ -183,6 +184,7 @@ fn main() {
             sweep(
                 epsilons
                     .iter()
+                    .filter(|&&e| e >= 1e-4)
                     .map(|&epsilon| Method::BoundedChapter { epsilon })
                     .collect(),
             ),
