@@ -6,20 +6,10 @@
 //! Contract under test: relative error ≤ 1e−12 everywhere; +∞ exactly where τ is infinite;
 //! 0 only where the true τ is below ~1e−300; never NaN.
 
-use aerial::density::DensityModel;
-use aerial::{DVec3, Ray};
-use serde::Deserialize;
-use std::collections::BTreeMap;
+mod common;
 
-#[derive(Deserialize)]
-struct Case {
-    name: String,
-    model: DensityModel,
-    origin: [f64; 3],
-    direction: [f64; 3],
-    t_end: Option<f64>,
-    tau: String,
-}
+use common::reference_data;
+use std::collections::BTreeMap;
 
 const DATA: &str = include_str!("data/closed_form_reference.jsonl");
 const TOLERANCE: f64 = 1e-12;
@@ -30,11 +20,9 @@ const UNDERFLOW: f64 = 1e-300;
 fn closed_forms_match_mpmath_to_1e_minus_12() {
     let mut worst: BTreeMap<String, (f64, String, usize)> = BTreeMap::new();
     let mut failures = Vec::new();
-    for line in DATA.lines() {
-        let case: Case = serde_json::from_str(line).expect("reference line parses");
+    for case in reference_data::cases(DATA) {
         let family = case.name.split('/').next().unwrap().to_owned();
-        let ray = Ray::new(DVec3::from(case.origin), DVec3::from(case.direction)).unwrap();
-        let t_end = case.t_end.unwrap_or(f64::INFINITY);
+        let (ray, t_end) = case.ray();
         let got = case
             .model
             .closed_form_optical_depth(&ray, t_end)

@@ -4,28 +4,17 @@
 //! quadrature (`tools/reference/planetary_reference.py`, committed output in
 //! `tests/data/planetary_reference.jsonl`).
 
-use aerial::density::DensityModel;
-use aerial::depth::Method;
-use aerial::{DVec3, Ray};
-use serde::Deserialize;
+mod common;
 
-#[derive(Deserialize)]
-struct Case {
-    name: String,
-    model: DensityModel,
-    origin: [f64; 3],
-    direction: [f64; 3],
-    t_end: Option<f64>,
-    tau: String,
-}
+use aerial::Ray;
+use aerial::depth::Method;
+use common::reference_data::{self, Case};
 
 const DATA: &str = include_str!("data/planetary_reference.jsonl");
 
 fn cases() -> impl Iterator<Item = (Case, Ray, f64, f64)> {
-    DATA.lines().map(|line| {
-        let case: Case = serde_json::from_str(line).expect("reference line parses");
-        let ray = Ray::new(DVec3::from(case.origin), DVec3::from(case.direction)).unwrap();
-        let t_end = case.t_end.unwrap_or(f64::INFINITY);
+    reference_data::cases(DATA).map(|case| {
+        let (ray, t_end) = case.ray();
         let tau: f64 = case.tau.parse().unwrap();
         (case, ray, t_end, tau)
     })
