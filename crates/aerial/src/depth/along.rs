@@ -289,35 +289,61 @@ impl Group<'_> {
         out
     }
 
-    /// d/dx of layer `i`'s σ at `x`, given its value `f` there, on the piece whose interior
-    /// contains `inside` (the one-sided derivative at a piece's end; only the profile's
-    /// slope depends on the side).
+    /// For a profile layer `i`: d/dx of σ at `x` on the piece whose interior contains
+    /// `inside` (the one-sided derivative at a piece's end): σ'(r)·s/ρ with σ'(r) the
+    /// sample slope there. Zero for the other layers (only profiles use it).
     #[inline]
-    pub fn slope(&self, i: usize, x: f64, f: f64, inside: f64) -> f64 {
+    pub fn profile_slope(&self, i: usize, x: f64, inside: f64) -> f64 {
+        let (Coord::Radial { rc2, .. }, Leaf::Profile(p)) = (self.coord, self.leaves[i]) else {
+            return 0.0;
+        };
+        let rho = x.mul_add(x, rc2).sqrt();
+        // dρ/ds = s/ρ (→ 1 at s = 0 when r_c = 0, where ρ = s).
+        let drho = if rho > 0.0 { x / rho } else { 1.0 };
+        let r = inside.mul_add(inside, rc2).sqrt();
+        let (radii, densities) = (p.radii(), p.densities());
+        if r <= radii[0] {
+            return 0.0;
+        }
+        let j = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+        (densities[j] - densities[j - 1]) / (radii[j] - radii[j - 1]) * drho
+    }
+
+    /// For a log-concave layer `i`: d(ln σ)/dx at `x` (no evaluation needed: −B·z_d for
+    /// the mist, −2B·s for the Gaussian, −B·s/ρ for the radial exponential).
+    #[inline]
+    pub fn log_slope(&self, i: usize, x: f64) -> f64 {
         match (self.coord, self.leaves[i]) {
-            (_, Leaf::Homogeneous(_)) => 0.0,
-            (Coord::Planar, Leaf::Mist(m)) => -m.falloff() * m.up().dot(self.ray.direction()) * f,
-            (Coord::Radial { rc2, .. }, leaf) => {
+            (Coord::Planar, Leaf::Mist(m)) => -m.falloff() * m.up().dot(self.ray.direction()),
+            (Coord::Radial { .. }, Leaf::Gaussian(g)) => -2.0 * g.falloff() * x,
+            (Coord::Radial { rc2, .. }, Leaf::Exponential(e)) => {
                 let rho = x.mul_add(x, rc2).sqrt();
-                // dρ/ds = s/ρ (0 at s = 0 when r_c = 0 too, where ρ'·ρ = s).
-                let drho = if rho > 0.0 { x / rho } else { 1.0 };
-                match leaf {
-                    Leaf::Gaussian(g) => -2.0 * g.falloff() * x * f,
-                    Leaf::Exponential(e) => -e.falloff() * drho * f,
-                    Leaf::Profile(p) => {
-                        let r = inside.mul_add(inside, rc2).sqrt();
-                        let (radii, densities) = (p.radii(), p.densities());
-                        if r <= radii[0] {
-                            return 0.0;
-                        }
-                        let j = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
-                        let c = (densities[j] - densities[j - 1]) / (radii[j] - radii[j - 1]);
-                        c * drho
-                    }
-                    Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!(),
+                -e.falloff() * if rho > 0.0 { x / rho } else { 1.0 }
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// For a log-concave layer `i`: ln(σ(`x_r`)/σ(`x_l`)) in closed form (−B·z_d·Δt,
+    /// −B·(s_r² − s_l²), −B·(ρ_r − ρ_l) = −B·(s_r² − s_l²)/(ρ_r + ρ_l)), free of the
+    /// cancellation of a logarithm of two nearby values.
+    #[inline]
+    pub fn log_ratio(&self, i: usize, x_l: f64, x_r: f64) -> f64 {
+        let squares = (x_r - x_l) * (x_r + x_l);
+        match (self.coord, self.leaves[i]) {
+            (Coord::Planar, Leaf::Mist(m)) => {
+                -m.falloff() * m.up().dot(self.ray.direction()) * (x_r - x_l)
+            }
+            (Coord::Radial { .. }, Leaf::Gaussian(g)) => -g.falloff() * squares,
+            (Coord::Radial { rc2, .. }, Leaf::Exponential(e)) => {
+                let (rho_l, rho_r) = (x_l.mul_add(x_l, rc2).sqrt(), x_r.mul_add(x_r, rc2).sqrt());
+                if rho_l + rho_r > 0.0 {
+                    -e.falloff() * squares / (rho_l + rho_r)
+                } else {
+                    0.0
                 }
             }
-            (Coord::Planar, _) => unreachable!("radial leaf in the planar group"),
+            _ => 0.0,
         }
     }
 

@@ -2,21 +2,21 @@
 //!
 //! The model's layers are gathered into groups that share a coordinate and cut into pieces
 //! on which every layer is monotone with a known shape ([`along`](super::along)). On a
-//! region [l, r] of width h with a layer's values f_l, f_r and slopes g_l, g_r at its ends
-//! (the slope comes from the value at no extra cost: f' = −B·(s/ρ)·f for the radial
-//! exponential, −2B·s·f for the Gaussian, −B·z_d·f for the mist, the sample slope for a
-//! profile), the layer's integral is certified to lie in a bracket:
+//! region [l, r] of width h with a layer's values f_l, f_r at its ends, the layer's
+//! integral is certified to lie in a bracket:
 //!
 //! - **log-concave** layers (mist, radial Gaussian, radial exponential: ln σ is linear or
 //!   concave in the ray coordinate on the whole fold, since ρ = √(s² + r_c²) is convex):
-//!   ln f lies above its chord and below its end tangents (slopes a = g/f), so with
-//!   δ = ln(f_r/f_l) and E(z) = expm1(z)/z,
+//!   ln f lies above its chord and below its end tangents, whose slopes a and the log-ratio
+//!   δ = ln(f_r/f_l) are known in closed form without further evaluations
+//!   (a = −B·z_d, −2B·s, −B·s/ρ; δ = a difference of exponents), so with
+//!   E(z) = expm1(z)/z,
 //!   - below: h·f_l·E(δ) (the logarithmic mean of f_l and f_r times h),
 //!   - above: f_l·u*·E(a_l·u*) + f_r·(h − u*)·E(−a_r·(h − u*)), u* = (δ − a_r·h)/(a_l − a_r)
 //!     where the two log-tangents cross. For an exact exponential (the planar mist) the two
 //!     coincide: one region is exact.
 //! - **concave** layers (a profile between samples): the chord below, the envelope of the
-//!   end tangents above;
+//!   end tangents (slopes from the sample slope: σ'(r)·s/ρ) above;
 //! - in any case between h·min(f_l, f_r) and h·max(f_l, f_r), since it is monotone;
 //!
 //! each times the fold weight, and the region's bracket is the sum over its layers. The
@@ -51,9 +51,17 @@ pub const MAX_EVALUATIONS: u64 = 200_000_000;
 const PIECES: usize = 64;
 
 /// The certified bracket (lower bound, width) of ∫ f over a region of width `h` for one
-/// layer of the given shape, from its end values and slopes.
+/// layer of the given shape, from its end values and slopes:
+/// `g_l`, `g_r` are the end slopes of a concave layer and the end log-slopes of a
+/// log-concave one, whose log-ratio ln(f_r/f_l) is `delta`.
 #[inline]
-fn layer_bracket(shape: Shape, h: f64, f_l: f64, f_r: f64, g_l: f64, g_r: f64) -> (f64, f64) {
+fn layer_bracket(
+    shape: Shape,
+    h: f64,
+    (f_l, f_r): (f64, f64),
+    (g_l, g_r): (f64, f64),
+    delta: f64,
+) -> (f64, f64) {
     let (low, high) = (f_l.min(f_r), f_l.max(f_r));
     if high == f64::INFINITY && shape != Shape::Absent {
         // σ overflowed: τ is beyond f64 and the transmittance is 0 to within any ε.
@@ -64,8 +72,7 @@ fn layer_bracket(shape: Shape, h: f64, f_l: f64, f_r: f64, g_l: f64, g_r: f64) -
         Shape::Constant => (f_l, f_l),
         Shape::Monotone => (low, high),
         Shape::LogConcave if low > 0.0 => {
-            let (a_l, a_r) = (g_l / f_l, g_r / f_r);
-            let delta = (f_r / f_l).ln();
+            let (a_l, a_r) = (g_l, g_r);
             let below = f_l * e_ratio(delta);
             let da = a_l - a_r;
             let above = if da > 0.0 {
@@ -115,14 +122,21 @@ fn bracket(group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) -> (f64, f6
     let (mut lo, mut width) = (0.0, 0.0);
     for i in 0..group.len() {
         let shape = p.shapes[i];
-        let (g_l, g_r) = match shape {
-            Shape::Concave | Shape::LogConcave => (
-                group.slope(i, l, f_l[i], inside),
-                group.slope(i, r, f_r[i], inside),
+        let (slopes, delta) = match shape {
+            Shape::Concave => (
+                (
+                    group.profile_slope(i, l, inside),
+                    group.profile_slope(i, r, inside),
+                ),
+                0.0,
             ),
-            _ => (0.0, 0.0),
+            Shape::LogConcave => (
+                (group.log_slope(i, l), group.log_slope(i, r)),
+                group.log_ratio(i, l, r),
+            ),
+            _ => ((0.0, 0.0), 0.0),
         };
-        let (a, w) = layer_bracket(shape, h, f_l[i], f_r[i], g_l, g_r);
+        let (a, w) = layer_bracket(shape, h, (f_l[i], f_r[i]), slopes, delta);
         lo += a;
         width += w;
     }
