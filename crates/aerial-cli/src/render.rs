@@ -1,12 +1,26 @@
 //! `aerial render`: render a scene file or a built-in scene to PNG or EXR.
 
-use aerial_render::output::write_image;
-use aerial_render::render::RenderOptions;
+use aerial_render::output::{OutputError, check_writable, write_image_unless};
+use aerial_render::render::{RenderError, RenderOptions};
 use aerial_render::scene::{Scene, builtin};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Default of `--max-pixels`: an 8192×8192 picture (about 2 GB while rendering).
+pub const MAX_PIXELS: u64 = 8192 * 8192;
+/// Default of `--max-rays`: width × height × samples camera rays (hours on a few cores).
+pub const MAX_RAYS: u64 = 10_000_000_000;
+
+/// Set by SIGINT/SIGTERM/SIGHUP; the render checks it before every pixel.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Exit status of a usage or input error (bad flags, bad scene file, a request over a limit).
+pub const EXIT_USAGE: u8 = 2;
+/// Exit status of a render stopped by a signal.
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 /// Arguments of `aerial render`.
 #[derive(clap::Args, Debug, Default)]
@@ -30,6 +44,13 @@ pub struct RenderArgs {
     /// Render threads (default: one per core).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Option<u32>,
+    /// Refuse pictures of more than this many pixels (width × height), before any work.
+    #[arg(long, default_value_t = MAX_PIXELS, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_pixels: u64,
+    /// Refuse renders of more than this many camera rays (width × height × samples),
+    /// before any work.
+    #[arg(long, default_value_t = MAX_RAYS, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_rays: u64,
 }
 
 impl RenderArgs {
@@ -37,24 +58,64 @@ impl RenderArgs {
     pub fn default_render() -> Self {
         Self {
             scene: builtin::DEFAULT.to_owned(),
+            max_pixels: MAX_PIXELS,
+            max_rays: MAX_RAYS,
             ..Self::default()
         }
     }
 }
 
-/// Runs `aerial render`; messages go to stderr.
+/// Why `aerial render` stopped, and so its exit status.
+enum Failure {
+    /// Bad input (scene, flags, a request over a limit): exit 2.
+    Input(String),
+    /// A failure while running (output, atmosphere, threads): exit 1.
+    Running(String),
+    /// A signal: exit 130.
+    Interrupted,
+}
+
+/// Runs `aerial render`; messages go to stderr. Exit status 0 on success, 2 for usage
+/// and input errors, 1 for failures while running, 130 when interrupted by a signal.
 pub fn run(args: RenderArgs) -> ExitCode {
     match render(args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
+        Err(Failure::Input(message)) => {
+            eprintln!("aerial render: {message}");
+            ExitCode::from(EXIT_USAGE)
+        }
+        Err(Failure::Running(message)) => {
             eprintln!("aerial render: {message}");
             ExitCode::FAILURE
+        }
+        Err(Failure::Interrupted) => {
+            eprintln!("aerial render: interrupted; no picture written");
+            ExitCode::from(EXIT_INTERRUPTED)
         }
     }
 }
 
-fn render(args: RenderArgs) -> Result<(), String> {
-    let mut scene = Scene::open(&args.scene).map_err(|e| e.to_string())?;
+/// Stops the render at the first signal; a second one ends the process at once.
+fn install_interrupt_handler() {
+    // Failing to install it (a handler already set) only loses clean interruption.
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+    });
+}
+
+fn output_failure(e: OutputError) -> Failure {
+    match e {
+        OutputError::UnknownFormat(_) => Failure::Input(e.to_string()),
+        OutputError::Cancelled(_) => Failure::Interrupted,
+        _ => Failure::Running(e.to_string()),
+    }
+}
+
+fn render(args: RenderArgs) -> Result<(), Failure> {
+    install_interrupt_handler();
+    let mut scene = Scene::open(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
     if let Some(w) = args.width {
         scene.image.width = w;
     }
@@ -68,10 +129,27 @@ fn render(args: RenderArgs) -> Result<(), String> {
         .output
         .or_else(|| scene.image.output.clone())
         .unwrap_or_else(|| PathBuf::from("aerial.png"));
-    // Fail on a bad file name before spending the render time.
-    aerial_render::output::Format::of(&output).map_err(|e| e.to_string())?;
-
     let (w, h, spp) = (scene.image.width, scene.image.height, scene.image.samples);
+    let pixels = u64::from(w) * u64::from(h);
+    if pixels > args.max_pixels {
+        return Err(Failure::Input(format!(
+            "{w}×{h} is {pixels} pixels, over the limit of {} (raise it with --max-pixels)",
+            args.max_pixels
+        )));
+    }
+    let rays = pixels * u64::from(spp);
+    if rays > args.max_rays {
+        return Err(Failure::Input(format!(
+            "{w}×{h} at {spp} samples per pixel is {rays} camera rays, over the limit of {} \
+             (raise it with --max-rays)",
+            args.max_rays
+        )));
+    }
+    // Fail on a bad file name or an unwritable destination before spending the render time.
+    check_writable(&output).map_err(output_failure)?;
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        return Err(Failure::Interrupted);
+    }
     let bar = if std::io::stderr().is_terminal() {
         let bar = ProgressBar::with_draw_target(
             Some(u64::from(w) * u64::from(h)),
@@ -91,10 +169,16 @@ fn render(args: RenderArgs) -> Result<(), String> {
     let options = RenderOptions {
         threads: args.threads.map(|t| t as usize),
         progress: Some(&progress),
+        cancel: Some(&INTERRUPTED),
     };
-    let (film, stats) = scene.render(&options).map_err(|e| e.to_string())?;
+    let rendered = scene.render(&options);
     bar.finish_and_clear();
-    write_image(&film, &output).map_err(|e| e.to_string())?;
+    let (film, stats) = rendered.map_err(|e| match e {
+        RenderError::Cancelled => Failure::Interrupted,
+        RenderError::Size { .. } => Failure::Input(e.to_string()),
+        _ => Failure::Running(e.to_string()),
+    })?;
+    write_image_unless(&film, &output, Some(&INTERRUPTED)).map_err(output_failure)?;
     eprintln!(
         "{}: {w}×{h}, {spp} sample{} per pixel, in {:.2} s: {} rays ({:.2} M rays/s) → {}",
         scene.name,

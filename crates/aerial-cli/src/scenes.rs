@@ -34,7 +34,7 @@ pub fn run(command: Option<ScenesCommand>) -> ExitCode {
                     "aerial scenes: no built-in scene `{name}`; there are: {}",
                     names.join(", ")
                 );
-                return ExitCode::FAILURE;
+                return ExitCode::from(crate::render::EXIT_USAGE);
             }
         },
     };

@@ -174,7 +174,7 @@ fn scene_file_errors_name_file_line_and_column_and_write_nothing() {
     )
     .unwrap();
     let out = aerial(dir.path(), &["render", "bad.toml", "-o", "bad.png"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
     assert!(
         err.contains("bad.toml:7:10: `object[0].radius`: must be a finite number > 0, got -2"),
@@ -183,7 +183,7 @@ fn scene_file_errors_name_file_line_and_column_and_write_nothing() {
     assert!(!dir.path().join("bad.png").exists());
 
     let out = aerial(dir.path(), &["render", "no-such-scene"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(
         stderr(&out).contains("not a built-in scene"),
         "{}",
@@ -191,7 +191,7 @@ fn scene_file_errors_name_file_line_and_column_and_write_nothing() {
     );
 
     let out = aerial(dir.path(), &["render", "planes", "-o", "x.jpg"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains(".png or .exr"), "{}", stderr(&out));
 
     let out = aerial(dir.path(), &["render", "planes", "--width", "0"]);

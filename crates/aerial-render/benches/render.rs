@@ -22,6 +22,7 @@ fn options(threads: usize) -> RenderOptions<'static> {
     RenderOptions {
         threads: Some(threads),
         progress: None,
+        cancel: None,
     }
 }
 

@@ -6,6 +6,7 @@ use crate::render::Film;
 use crate::sampler::PixelRng;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The file formats the renderer writes, chosen by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -30,6 +31,20 @@ pub enum OutputError {
         /// Why.
         source: std::io::Error,
     },
+    /// The folder the file would go in does not exist or is not a folder.
+    #[error("cannot write `{path}`: the folder `{}` does not exist", .folder.display())]
+    NoFolder {
+        /// The destination.
+        path: PathBuf,
+        /// Its folder.
+        folder: PathBuf,
+    },
+    /// The destination is a folder.
+    #[error("cannot write `{0}`: it is a folder")]
+    IsFolder(PathBuf),
+    /// The write was cancelled (the destination is untouched).
+    #[error("cancelled before `{0}` was written")]
+    Cancelled(PathBuf),
     /// The encoder failed.
     #[error("could not encode `{path}`: {message}")]
     Encode {
@@ -107,25 +122,72 @@ pub fn to_srgb8(film: &Film) -> Vec<u8> {
     out
 }
 
+/// The folder `path` goes in (`.` for a bare file name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// A temporary file beside `path`, removed when dropped unless persisted.
+fn temporary_beside(path: &Path) -> Result<tempfile::NamedTempFile, OutputError> {
+    let dir = folder_of(path);
+    if !dir.is_dir() {
+        return Err(OutputError::NoFolder {
+            path: path.to_owned(),
+            folder: dir.to_owned(),
+        });
+    }
+    if path.is_dir() {
+        return Err(OutputError::IsFolder(path.to_owned()));
+    }
+    tempfile::Builder::new()
+        .prefix(".aerial-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|source| OutputError::Io {
+            path: path.to_owned(),
+            source,
+        })
+}
+
+/// Checks, before any rendering, that an image could be written to `path`: a known
+/// extension, an existing folder in which a file can be created, and not a folder itself.
+/// Nothing is left behind.
+///
+/// # Errors
+/// [`OutputError`].
+pub fn check_writable(path: &Path) -> Result<Format, OutputError> {
+    let format = Format::of(path)?;
+    drop(temporary_beside(path)?);
+    Ok(format)
+}
+
 /// Writes `film` to `path` in the format its extension names, atomically.
 ///
 /// # Errors
 /// [`OutputError`]; the destination is then untouched.
 pub fn write_image(film: &Film, path: &Path) -> Result<(), OutputError> {
+    write_image_unless(film, path, None)
+}
+
+/// [`write_image`], abandoned (no output, no temporary file) if `cancel` is set before
+/// the file is renamed into place.
+///
+/// # Errors
+/// [`OutputError`], [`OutputError::Cancelled`]; the destination is then untouched.
+pub fn write_image_unless(
+    film: &Film,
+    path: &Path,
+    cancel: Option<&AtomicBool>,
+) -> Result<(), OutputError> {
     let format = Format::of(path)?;
     let io = |source| OutputError::Io {
         path: path.to_owned(),
         source,
     };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".aerial-")
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(io)?;
+    let mut tmp = temporary_beside(path)?;
     match format {
         Format::Png => {
             let bytes = to_srgb8(film);
@@ -171,6 +233,9 @@ pub fn write_image(film: &Film, path: &Path) -> Result<(), OutputError> {
             .map_err(io)?;
     }
     tmp.as_file().sync_all().map_err(io)?;
+    if cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
+        return Err(OutputError::Cancelled(path.to_owned()));
+    }
     tmp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
 }

@@ -10,6 +10,7 @@ use crate::shapes::Hit;
 use aerial::Ray;
 use aerial::depth::DepthError;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Tile edge in pixels: small enough to balance two threads on a small image, large enough
@@ -64,6 +65,9 @@ pub struct RenderOptions<'a> {
     pub threads: Option<usize>,
     /// Called with the number of pixels just finished, from worker threads.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Checked before every pixel: once set, the render stops with
+    /// [`RenderError::Cancelled`] (set it from a signal handler to interrupt a render).
+    pub cancel: Option<&'a AtomicBool>,
 }
 
 /// Why a render failed.
@@ -80,6 +84,9 @@ pub enum RenderError {
         /// Why.
         source: rayon::ThreadPoolBuildError,
     },
+    /// [`RenderOptions::cancel`] was set.
+    #[error("cancelled")]
+    Cancelled,
     /// A bad image size.
     #[error("image size {width}×{height} is not allowed: each side must be 1 to 65536 pixels")]
     Size {
@@ -227,13 +234,13 @@ impl Scene {
             .map(|i| {
                 let (x0, y0) = ((i % tx) * TILE, (i / tx) * TILE);
                 let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
-                let tile = self.render_tile(&camera, x0..x1, y0..y1)?;
+                let tile = self.render_tile(&camera, x0..x1, y0..y1, options.cancel)?;
                 if let Some(progress) = options.progress {
                     progress(u64::from((x1 - x0) * (y1 - y0)));
                 }
                 Ok(tile)
             })
-            .collect::<Result<_, DepthError>>()?;
+            .collect::<Result<_, RenderError>>()?;
         let mut pixels = vec![[0.0f32; 3]; (width * height) as usize];
         let mut counts = Counts::default();
         for (i, (tile, c)) in tiles.into_iter().enumerate() {
@@ -255,7 +262,8 @@ impl Scene {
         camera: &Camera,
         xs: std::ops::Range<u32>,
         ys: std::ops::Range<u32>,
-    ) -> Result<(Vec<[f32; 3]>, Counts), DepthError> {
+        cancel: Option<&AtomicBool>,
+    ) -> Result<(Vec<[f32; 3]>, Counts), RenderError> {
         let samples = self.image.samples.max(1);
         let grid = strata(samples);
         let scale = self.image.exposure / f64::from(samples);
@@ -263,6 +271,9 @@ impl Scene {
         let mut out = Vec::with_capacity(xs.len() * ys.len());
         for y in ys {
             for x in xs.clone() {
+                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return Err(RenderError::Cancelled);
+                }
                 let mut rng = PixelRng::new(self.image.seed, x, y, 0);
                 let mut sum = Rgb::ZERO;
                 for i in 0..samples {

@@ -109,6 +109,7 @@ fn render_with(scene: &Scene, threads: usize) -> Film {
         .render(&RenderOptions {
             threads: Some(threads),
             progress: None,
+            cancel: None,
         })
         .unwrap()
         .0
