@@ -340,8 +340,8 @@ fn streaming(
         best = best.min(half);
         // The bracket shrinks as m⁻²: aim a quarter beyond the predicted m.
         let predicted = (m as f64 * (half / epsilon).sqrt() * 1.25).ceil() as u64;
-        m = predicted.max(2 * m);
-        if evaluations + (m + 1) * pieces > MAX_EVALUATIONS {
+        m = predicted.max(2 * m).min(MAX_EVALUATIONS);
+        if evaluations.saturating_add((m + 1).saturating_mul(pieces)) > MAX_EVALUATIONS {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
                 achieved: best,

@@ -37,6 +37,9 @@ fn gl10(group: &Group<'_>, lo: f64, hi: f64, evaluations: &mut u64) -> f64 {
 
 /// Deepest bisection of one piece.
 pub const MAX_DEPTH: u32 = 40;
+/// Evaluations after which intervals are accepted as they stand (a tolerance far below
+/// the noise of σ would otherwise refine without end); the result is then best effort.
+pub const MAX_EVALUATIONS: u64 = 50_000_000;
 
 fn adaptive(group: &Group<'_>, p: &Piece, rel_tol: f64, evaluations: &mut u64) -> f64 {
     let mut total = 0.0;
@@ -55,6 +58,7 @@ fn adaptive(group: &Group<'_>, p: &Piece, rel_tol: f64, evaluations: &mut u64) -
             || halves < 1e-300
             || !halves.is_finite()
             || depth >= MAX_DEPTH
+            || *evaluations > MAX_EVALUATIONS
         {
             total += halves;
         } else {
