@@ -11,15 +11,17 @@ use super::{DepthError, Estimate};
 use crate::Ray;
 use crate::density::{Density, DensityModel};
 
-/// Where along the ray σ matters: `Some((t_in, t_out))`, `None` when nowhere, or an error
-/// value of +∞ when τ is infinite.
-enum Support {
+/// Where along a ray σ matters.
+pub(crate) enum Support {
+    /// Nowhere: τ = 0.
     Empty,
+    /// On [t_in, t_out].
     Interval(f64, f64),
+    /// Without end: τ = ∞.
     Infinite,
 }
 
-fn support(model: &DensityModel, ray: &Ray, t_end: f64) -> Support {
+pub(crate) fn support(model: &DensityModel, ray: &Ray, t_end: f64) -> Support {
     let clip_sphere = |center: crate::DVec3, radius: f64| {
         let v = ray.origin() - center;
         let d = ray.direction();
@@ -103,7 +105,9 @@ pub fn march(
     let (t_in, t_out) = match support(model, ray, t_end) {
         Support::Empty => return Ok(NOTHING),
         Support::Infinite => return Ok(INFINITE),
-        Support::Interval(a, b) => (a, b),
+        // A support radius or altitude that overflows (falloff below ~1e−307) would make
+        // the interval infinite and the steps NaN: stop at the largest finite distance.
+        Support::Interval(a, b) => (a, b.min(f64::MAX)),
     };
     let mut t = t_in;
     let mut sigma = model.density(ray.at(t));
@@ -137,7 +141,9 @@ pub fn fixed(model: &DensityModel, ray: &Ray, t_end: f64, steps: u64) -> Estimat
     let (t_in, t_out) = match support(model, ray, t_end) {
         Support::Empty => return NOTHING,
         Support::Infinite => return INFINITE,
-        Support::Interval(a, b) => (a, b),
+        // A support radius or altitude that overflows (falloff below ~1e−307) would make
+        // the interval infinite and the steps NaN: stop at the largest finite distance.
+        Support::Interval(a, b) => (a, b.min(f64::MAX)),
     };
     let h = (t_out - t_in) / steps as f64;
     let ends = 0.5 * (model.density(ray.at(t_in)) + model.density(ray.at(t_out)));

@@ -16,6 +16,7 @@ pub mod chapter;
 mod closed_form;
 mod gauss_legendre;
 pub mod march;
+pub(crate) use march::{Support, support};
 mod method;
 pub mod reference;
 

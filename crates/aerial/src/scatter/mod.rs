@@ -2,11 +2,15 @@
 //!
 //! [`transmittance`] is Beer's law; [`Haze`] is the chapter's "minimal Rayleigh" model, in
 //! which τ becomes an RGB vector by per-channel extinction ratios and the extinguished
-//! light is replaced by a fixed atmosphere colour.
+//! light is replaced by a fixed atmosphere colour; [`SingleScattering`] is the chapter's
+//! shadowed, ray-marched single scattering (Figure 18.6), in which the replaced light is the
+//! light actually reaching each point of the ray.
 
 mod haze;
+mod single;
 
 pub use haze::{Haze, HazeError};
+pub use single::{Inscatter, MAX_STEPS, SingleScattering, light_extinction};
 
 /// Beer's law: T = e^(−τ) for τ ≥ 0 (T = 0 for τ = +∞).
 #[inline]
