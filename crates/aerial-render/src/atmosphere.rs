@@ -4,7 +4,7 @@
 use crate::Rgb;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::Haze;
+use aerial::scatter::{Haze, SingleScattering, light_extinction};
 use aerial::{DVec3, Ray};
 
 /// One atmosphere of a scene.
@@ -14,8 +14,11 @@ pub struct Atmosphere {
     pub model: DensityModel,
     /// How τ is integrated.
     pub method: Method,
-    /// What τ does to colour.
+    /// What τ does to colour (when `single` is `None`).
     pub haze: Haze,
+    /// Shadowed single scattering instead of the haze: the air is lit by the scene's
+    /// lights, extinguished on their way and cut off where objects shadow it.
+    pub single: Option<SingleScattering>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
@@ -56,8 +59,20 @@ impl Atmosphere {
             model,
             method,
             haze,
+            single: None,
             reach,
         })
+    }
+
+    /// The same atmosphere lit by shadowed single scattering (`shader`) instead of the
+    /// haze; τ toward the lights is integrated by this atmosphere's method.
+    ///
+    /// # Errors
+    /// The shader's parameters are out of range.
+    pub fn with_single_scattering(mut self, shader: SingleScattering) -> Result<Self, DepthError> {
+        shader.validate()?;
+        self.single = Some(shader);
+        Ok(self)
     }
 
     /// The optical depth from the ray's origin to `t_end` (`f64::INFINITY`: unbounded).
@@ -69,12 +84,20 @@ impl Atmosphere {
         Ok(self.model.optical_depth(ray, t_end, &self.method)?.tau)
     }
 
-    /// `color` seen through this atmosphere from the ray's origin to `t_end`.
+    /// `color` seen through this atmosphere from the ray's origin to `t_end`. `lights`
+    /// calls its visitor with (unit direction toward, radiance) of every light not blocked
+    /// by an object from a point; only single scattering uses it.
     ///
     /// # Errors
     /// As [`DensityModel::optical_depth`].
     #[inline]
-    pub fn composite(&self, ray: &Ray, t_end: f64, color: Rgb) -> Result<Rgb, DepthError> {
+    pub fn composite(
+        &self,
+        ray: &Ray,
+        t_end: f64,
+        color: Rgb,
+        lights: &Lights<'_>,
+    ) -> Result<Rgb, DepthError> {
         if let Some((center, r2)) = self.reach {
             let v = ray.origin() - center;
             let closest = v - ray.direction().dot(v) * ray.direction();
@@ -82,9 +105,34 @@ impl Atmosphere {
                 return Ok(color);
             }
         }
-        Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?))
+        let Some(shader) = &self.single else {
+            return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
+        };
+        let mut failure = None;
+        let inscatter = shader.march(&self.model, ray, t_end, |p| {
+            let mut light = Rgb::ZERO;
+            lights(p, &mut |toward, radiance| match light_extinction(
+                &self.model,
+                p,
+                toward,
+                shader.extinction,
+                &self.method,
+            ) {
+                Ok(t) => light += radiance * t,
+                Err(e) => failure = Some(e),
+            });
+            light
+        })?;
+        match failure {
+            Some(e) => Err(e),
+            None => Ok(inscatter.composite(color)),
+        }
     }
 }
+
+/// The scene's lights as seen from a point: calls the visitor with (unit direction toward
+/// the light, radiance) for each light that no object blocks.
+pub type Lights<'a> = dyn Fn(DVec3, &mut dyn FnMut(DVec3, Rgb)) + 'a;
 
 /// `color` seen through several atmospheres: each is applied in turn, the first listed
 /// nearest the surface, C ← haze_i.composite(C, τ_i). The transmitted surface term is
@@ -98,9 +146,10 @@ pub fn composite_all(
     ray: &Ray,
     t_end: f64,
     mut color: Rgb,
+    lights: &Lights<'_>,
 ) -> Result<Rgb, DepthError> {
     for a in atmospheres {
-        color = a.composite(ray, t_end, color)?;
+        color = a.composite(ray, t_end, color, lights)?;
     }
     Ok(color)
 }
@@ -126,7 +175,10 @@ mod tests {
         ] {
             let ray = Ray::new(DVec3::new(r, -10.0, 5.0), DVec3::Y).unwrap();
             let tau = a.optical_depth(&ray, f64::INFINITY).unwrap();
-            let culled = a.composite(&ray, f64::INFINITY, Rgb::ZERO).unwrap() == Rgb::ZERO;
+            let culled = a
+                .composite(&ray, f64::INFINITY, Rgb::ZERO, &|_, _| {})
+                .unwrap()
+                == Rgb::ZERO;
             if r * r > r2 {
                 assert!(culled && tau < NEGLIGIBLE_TAU, "r = {r}: τ = {tau}");
             } else if tau > 1e-300 {

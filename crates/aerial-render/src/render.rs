@@ -165,7 +165,15 @@ impl Scene {
             Some(hit) => (self.shade(&hit, counts), hit.t),
             None => (self.background, f64::INFINITY),
         };
-        composite_all(&self.atmospheres, ray, t_end, surface)
+        let lights = |p: aerial::DVec3, visit: &mut dyn FnMut(aerial::DVec3, Rgb)| {
+            for light in &self.lights {
+                // A point in the air: no surface normal, so the shadow ray starts at p.
+                if !self.in_shadow(p, aerial::DVec3::ZERO, light.direction()) {
+                    visit(light.direction(), light.radiance());
+                }
+            }
+        };
+        composite_all(&self.atmospheres, ray, t_end, surface, &lights)
     }
 
     /// The camera for this scene's image size.

@@ -48,6 +48,11 @@ pub const SCENES: &[Builtin] = &[
         about: "Figure 18.1: no light at all; planetary atmospheres with the extinction order reversed, a red-gold haze",
         toml: include_str!("../../scenes/mandala.toml"),
     },
+    Builtin {
+        name: "planet-shadowed",
+        about: "Figure 18.6: an e^(-r) atmosphere ray-marched with shadowed single scattering; the planet shadows its own air",
+        toml: include_str!("../../scenes/planet-shadowed.toml"),
+    },
 ];
 
 /// The built-in scene called `name`.

@@ -17,7 +17,7 @@ use crate::shapes::{Continents, Plane, Shape, Sphere, Wall};
 use aerial::DVec3;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::Haze;
+use aerial::scatter::{Haze, SingleScattering};
 use serde::Deserialize;
 use serde::de::IgnoredAny;
 use std::ops::Range;
@@ -511,6 +511,7 @@ fn read_atmosphere(
     let mut model: Option<(DensityModel, Range<usize>)> = None;
     let mut method: Option<(Method, Spanned<DeValue<'_>>)> = None;
     let mut haze = Haze::default();
+    let mut single: Option<(SingleScattering, Range<usize>)> = None;
     for (k, v) in table {
         let name = k.get_ref().as_ref();
         let field = join(key, name);
@@ -525,15 +526,21 @@ fn read_atmosphere(
                 method = Some((m, copy));
             }
             "scattering" => {
+                let s = v.span();
                 let (kind, kind_span, rest) = untag(ctx, v, &field, Some("haze"))?;
-                if kind != "haze" {
-                    return Err(ctx.error(
-                        kind_span,
-                        &join(&field, "kind"),
-                        format!("unknown scattering kind `{kind}`, expected `haze`"),
-                    ));
+                match kind.as_str() {
+                    "haze" => haze = ctx.read::<Haze>(rest, &field)?,
+                    "single_scattering" => single = Some((ctx.read(rest, &field)?, s)),
+                    _ => {
+                        return Err(ctx.error(
+                            kind_span,
+                            &join(&field, "kind"),
+                            format!(
+                                "unknown scattering kind `{kind}`, expected `haze` or `single_scattering`"
+                            ),
+                        ));
+                    }
                 }
-                haze = ctx.read::<Haze>(rest, &field)?;
             }
             _ => {
                 return Err(ctx.error(
@@ -551,20 +558,27 @@ fn read_atmosphere(
         Some((m, v)) => (m, Some(v)),
         None => (Method::default(), None),
     };
-    Atmosphere::new(model, method, haze).map_err(|e| {
-        let method_key = join(key, "method");
-        match (&e, &method_value) {
-            (DepthError::BadParameter { field, .. }, Some(v)) => {
-                let s = find_path(v, field).unwrap_or(v.span());
-                ctx.error(s, &join(&method_key, field), e.to_string())
+    Atmosphere::new(model, method, haze)
+        .map_err(|e| {
+            let method_key = join(key, "method");
+            match (&e, &method_value) {
+                (DepthError::BadParameter { field, .. }, Some(v)) => {
+                    let s = find_path(v, field).unwrap_or(v.span());
+                    ctx.error(s, &join(&method_key, field), e.to_string())
+                }
+                (DepthError::NoClosedForm { .. }, None) => {
+                    ctx.error(model_span, &join(key, "model"), e.to_string())
+                }
+                (_, Some(v)) => ctx.error(v.span(), &method_key, e.to_string()),
+                (_, None) => ctx.error(model_span, &join(key, "model"), e.to_string()),
             }
-            (DepthError::NoClosedForm { .. }, None) => {
-                ctx.error(model_span, &join(key, "model"), e.to_string())
-            }
-            (_, Some(v)) => ctx.error(v.span(), &method_key, e.to_string()),
-            (_, None) => ctx.error(model_span, &join(key, "model"), e.to_string()),
-        }
-    })
+        })
+        .and_then(|atmosphere| match single {
+            None => Ok(atmosphere),
+            Some((shader, span)) => atmosphere
+                .with_single_scattering(shader)
+                .map_err(|e| ctx.error(span, &join(key, "scattering"), e.to_string())),
+        })
 }
 
 // ---- The whole document. ----------------------------------------------------------------

@@ -20,8 +20,14 @@ use crate::density::{Density, DensityModel};
 use crate::depth::{DepthError, Method, Support, support};
 use glam::DVec3;
 
-/// The chapter's single-scattering march.
+/// The chapter's single-scattering march. With the `serde` feature every field is
+/// optional (defaults as in [`Default`]) and unknown fields are rejected.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct SingleScattering {
     /// Per-channel extinction ratios k_c (the chapter's (1, 2.25, 21)).
     pub extinction: Rgb,
@@ -72,6 +78,34 @@ pub const MAX_STEPS: u64 = 10_000_000;
 const OPAQUE: f64 = 1.0 - 1e-9;
 
 impl SingleScattering {
+    /// Checks the parameters: extinction finite and ≥ 0, exposure finite and ≥ 0, and the
+    /// step rule as for [`Method::March`].
+    ///
+    /// # Errors
+    /// [`DepthError::BadParameter`] naming the parameter.
+    pub fn validate(&self) -> Result<(), DepthError> {
+        if !self.extinction.is_finite() || self.extinction.min_element() < 0.0 {
+            return Err(DepthError::BadParameter {
+                field: "extinction",
+                rule: "must be finite and ≥ 0 in every channel",
+                value: self.extinction.min_element(),
+            });
+        }
+        if !(self.exposure >= 0.0 && self.exposure.is_finite()) {
+            return Err(DepthError::BadParameter {
+                field: "exposure",
+                rule: "must be finite and ≥ 0",
+                value: self.exposure,
+            });
+        }
+        Method::March {
+            k: self.k,
+            min_step: self.min_step,
+            max_step: self.max_step,
+        }
+        .validate()
+    }
+
     /// Marches `ray` over [0, `t_end`] (`f64::INFINITY`: until the air ends or is opaque)
     /// through `model`, with `light(p)` the per-channel light reaching p.
     ///
@@ -85,12 +119,7 @@ impl SingleScattering {
         t_end: f64,
         mut light: impl FnMut(DVec3) -> Rgb,
     ) -> Result<Inscatter, DepthError> {
-        Method::March {
-            k: self.k,
-            min_step: self.min_step,
-            max_step: self.max_step,
-        }
-        .validate()?;
+        self.validate()?;
         let clear = Inscatter {
             color: Rgb::ZERO,
             transmittance: Rgb::ONE,

@@ -1,0 +1,50 @@
+//! Shadowed single scattering in a scene (the built-in `planet-shadowed`, Figure 18.6):
+//! air in the planet's shadow adds nothing, lit air adds light reddened by nothing but
+//! the extinction ratios (blue, k = 21, scatters most), and the scattering kind is read
+//! from scene files with its errors located.
+
+use aerial::{DVec3, Ray};
+use aerial_render::scene::{Scene, builtin};
+
+fn scene() -> Scene {
+    builtin::find("planet-shadowed").unwrap().scene().unwrap()
+}
+
+#[test]
+fn air_in_the_planets_shadow_adds_nothing_and_lit_air_glows_blue() {
+    let scene = scene();
+    let light = DVec3::new(1.0, 0.35, 0.15).normalize();
+    let side = light.cross(DVec3::Z).normalize();
+    // A ray perpendicular to the light passing 1.02 from the centre (inside the 1.05
+    // shell) on the night side: every air point it crosses, −1.02·light + s·side with
+    // |s| ≤ 0.25, lies in the planet's shadow cylinder.
+    let through = |closest: DVec3| {
+        let ray = Ray::new(closest - side * 3.0, side).unwrap();
+        scene.radiance(&ray).unwrap()
+    };
+    let dark = through(-light * 1.02);
+    assert!(dark.max_element() < 1e-12, "shadowed air scattered {dark}");
+    // The mirror ray on the day side.
+    let lit = through(light * 1.02);
+    assert!(
+        lit.z > lit.y && lit.y > lit.x && lit.x > 0.0,
+        "lit air scattered {lit}"
+    );
+}
+
+#[test]
+fn single_scattering_parameters_are_checked_with_their_location() {
+    let src = builtin::find("planet-shadowed")
+        .unwrap()
+        .toml
+        .replace("max_step = 0.0015", "max_step = -1.0");
+    let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
+    assert!(e.starts_with("bad.toml:"), "{e}");
+    assert!(e.contains("max_step"), "{e}");
+    let src = builtin::find("planet-shadowed")
+        .unwrap()
+        .toml
+        .replace("exposure = 1.6,", "exposure = 1.6, glow = 2.0,");
+    let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
+    assert!(e.contains("unknown field `glow`"), "{e}");
+}
