@@ -32,7 +32,12 @@ fn frames(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(4));
-    for b in builtin::SCENES {
+    // The single-scattering scenes (issue 5) march every camera ray with a shadow ray
+    // per sample; their frame times are measured separately.
+    for b in builtin::SCENES
+        .iter()
+        .filter(|b| !matches!(b.name, "planet-shadowed" | "godrays"))
+    {
         let full = scene(b.name);
         let rays = full.render(&options(2)).unwrap().1.rays();
         group.throughput(Throughput::Elements(rays));

@@ -53,6 +53,11 @@ pub const SCENES: &[Builtin] = &[
         about: "Figure 18.6: an e^(-r) atmosphere ray-marched with shadowed single scattering; the planet shadows its own air",
         toml: include_str!("../../scenes/planet-shadowed.toml"),
     },
+    Builtin {
+        name: "godrays",
+        about: "a low sun behind fractal mountains: shafts of light and shadow in the mist (shadowed single scattering; slow)",
+        toml: include_str!("../../scenes/godrays.toml"),
+    },
 ];
 
 /// The built-in scene called `name`.
