@@ -78,6 +78,10 @@ impl ExponentialMist {
 impl Density for ExponentialMist {
     #[inline]
     fn density(&self, point: DVec3) -> f64 {
+        if self.density == 0.0 {
+            // Not 0·∞ = NaN where the exponential overflows far below the base.
+            return 0.0;
+        }
         self.density * (-self.falloff * self.altitude(point)).exp()
     }
 }

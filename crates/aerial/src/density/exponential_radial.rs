@@ -83,7 +83,8 @@ impl ExponentialRadial {
     /// σ as a function of the distance `r` from the centre.
     #[inline]
     pub fn density_at_radius(&self, r: f64) -> f64 {
-        if r <= self.max_radius {
+        // (An empty layer is 0 even where e^(B·R) overflows toward the centre: not 0·∞.)
+        if r <= self.max_radius && self.density > 0.0 {
             self.density * (-self.falloff * (r - self.radius)).exp()
         } else {
             0.0

@@ -404,9 +404,9 @@ impl Group<'_> {
                         }
                         // Upward to infinity: two scale lengths along the ray, then the
                         // exact tail ∫_T^∞ σ dt = σ(T)/(B·z_d).
-                        // (At most the largest finite distance: a subnormal B·z_d would
-                        // give an infinite piece and NaN quadrature.)
-                        t_cut = t_cut.max(2.0 / z_d_falloff).min(f64::MAX);
+                        // (At most a quarter of the largest float: a subnormal B·z_d
+                        // would give an infinite piece, and sums of its ends overflow.)
+                        t_cut = t_cut.max(2.0 / z_d_falloff).min(f64::MAX / 4.0);
                     }
                 }
                 if !any {
@@ -459,9 +459,10 @@ impl Group<'_> {
                             _ => None,
                         })
                         .fold(0.0, f64::max);
-                    // A falloff below ~1e−307 overflows the cut: stop at the largest
-                    // finite coordinate rather than make an infinite (NaN) piece.
-                    b = s_cut.min(f64::MAX);
+                    // A falloff below ~1e−307 overflows the cut: stop at a quarter of
+                    // the largest float rather than make an infinite piece (NaN
+                    // quadrature), so that sums of piece ends cannot overflow either.
+                    b = s_cut.min(f64::MAX / 4.0);
                     let r2 = s_cut.mul_add(s_cut, rc2);
                     for leaf in &self.leaves {
                         if let Leaf::Gaussian(g) = *leaf {

@@ -118,7 +118,7 @@ fn e_ratio(z: f64) -> f64 {
 #[inline]
 fn bracket(group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) -> (f64, f64) {
     let (l, r) = (p.lo, p.hi);
-    let (h, inside) = (r - l, 0.5 * (l + r));
+    let (h, inside) = (r - l, 0.5 * l + 0.5 * r);
     let (mut lo, mut width) = (0.0, 0.0);
     for i in 0..group.len() {
         let shape = p.shapes[i];
@@ -277,7 +277,7 @@ pub fn optical_depth(
                 .expect("an uncertain total has a region");
             let r = regions[widest];
             let (l, rr) = (r.piece.lo, r.piece.hi);
-            let m = 0.5 * (l + rr);
+            let m = 0.5 * l + 0.5 * rr;
             if !(l < m && m < rr) || r.width == 0.0 {
                 // Not splittable in f64 (or the uncertainty is all in the tails).
                 break;

@@ -87,7 +87,7 @@ pub fn optical_depth(
             .max_by(|&a, &b| regions[a].delta().total_cmp(&regions[b].delta()))
             .expect("a non-zero error has a region");
         let r = regions[widest];
-        let m = 0.5 * (r.l + r.r);
+        let m = 0.5 * r.l + 0.5 * r.r;
         if full || regions.is_full() || !(r.l < m && m < r.r) {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,

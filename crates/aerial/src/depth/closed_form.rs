@@ -121,7 +121,12 @@ impl ClosedForm for GaussianRadial {
         let scale = a * (0.5 * core::f64::consts::PI.sqrt()) / k;
 
         if p_start < 0.0 && p_end > 0.0 {
-            return scale * (-b * rc2).exp() * (erf(k * p_end) + erf(-k * p_start));
+            let lead = (-b * rc2).exp();
+            // As below: not ∞·0 = NaN when A/√B overflows and the Gaussian underflows.
+            if lead == 0.0 {
+                return 0.0;
+            }
+            return scale * lead * (erf(k * p_end) + erf(-k * p_start));
         }
         // Same side: q_near ≤ q_far are the distances from the closest approach.
         let (q_near, q_far) = if p_start >= 0.0 {

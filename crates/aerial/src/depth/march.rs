@@ -106,8 +106,9 @@ pub fn march(
         Support::Empty => return Ok(NOTHING),
         Support::Infinite => return Ok(INFINITE),
         // A support radius or altitude that overflows (falloff below ~1e−307) would make
-        // the interval infinite and the steps NaN: stop at the largest finite distance.
-        Support::Interval(a, b) => (a, b.min(f64::MAX)),
+        // the interval infinite and the steps NaN: stop at a quarter of the largest float
+        // (points on the ray stay finite).
+        Support::Interval(a, b) => (a, b.min(f64::MAX / 4.0)),
     };
     let mut t = t_in;
     let mut sigma = model.density(ray.at(t));
@@ -122,7 +123,8 @@ pub fn march(
             break;
         }
         let sigma_next = model.density(ray.at(t_next));
-        tau += 0.5 * (t_next - t) * (sigma + sigma_next);
+        // (Halving the sum, not the subnormal step: 0·∞ would be NaN where σ overflows.)
+        tau += (t_next - t) * (0.5 * (sigma + sigma_next));
         evaluations += 1;
         if evaluations > MAX_MARCH_STEPS {
             return Err(DepthError::BadParameter {
@@ -142,16 +144,23 @@ pub fn fixed(model: &DensityModel, ray: &Ray, t_end: f64, steps: u64) -> Estimat
         Support::Empty => return NOTHING,
         Support::Infinite => return INFINITE,
         // A support radius or altitude that overflows (falloff below ~1e−307) would make
-        // the interval infinite and the steps NaN: stop at the largest finite distance.
-        Support::Interval(a, b) => (a, b.min(f64::MAX)),
+        // the interval infinite and the steps NaN: stop at a quarter of the largest float
+        // (points on the ray stay finite).
+        Support::Interval(a, b) => (a, b.min(f64::MAX / 4.0)),
     };
     let h = (t_out - t_in) / steps as f64;
     let ends = 0.5 * (model.density(ray.at(t_in)) + model.density(ray.at(t_out)));
     let inner: f64 = (1..steps)
         .map(|i| model.density(ray.at(t_in + h * i as f64)))
         .sum();
+    let sum = ends + inner;
     Estimate {
-        tau: h * (ends + inner),
+        // σ that overflowed stays ∞ even where the step underflowed to 0.
+        tau: if sum == f64::INFINITY {
+            f64::INFINITY
+        } else {
+            h * sum
+        },
         evaluations: steps + 1,
     }
 }

@@ -27,12 +27,19 @@ const GL10: [(f64, f64); 5] = [
 ];
 
 fn gl10(group: &Group<'_>, lo: f64, hi: f64, evaluations: &mut u64) -> f64 {
-    let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    // Halves summed, not the sum halved: the same value, without overflow near f64::MAX.
+    let (mid, half) = (0.5 * lo + 0.5 * hi, 0.5 * (hi - lo));
     *evaluations += 10;
-    half * GL10
+    let sum = GL10
         .iter()
         .map(|&(x, w)| w * (group.eval_sum(mid - half * x) + group.eval_sum(mid + half * x)))
-        .sum::<f64>()
+        .sum::<f64>();
+    // σ that overflowed stays ∞ even where the half-width underflowed to 0.
+    if sum == f64::INFINITY {
+        f64::INFINITY
+    } else {
+        half * sum
+    }
 }
 
 /// Deepest bisection of one piece.
@@ -47,7 +54,7 @@ fn adaptive(group: &Group<'_>, p: &Piece, rel_tol: f64, evaluations: &mut u64) -
     let tolerance_per_length = rel_tol * first / (p.hi - p.lo);
     let mut stack = vec![(p.lo, p.hi, first, 0u32)];
     while let Some((lo, hi, whole, depth)) = stack.pop() {
-        let mid = 0.5 * (lo + hi);
+        let mid = 0.5 * lo + 0.5 * hi;
         let (left, right) = (
             gl10(group, lo, mid, evaluations),
             gl10(group, mid, hi, evaluations),

@@ -1,0 +1,273 @@
+//! Robustness of the library API on extreme inputs: constructors given any `f64`
+//! (NaN, ±∞, ±0, subnormals, 1e300) return a typed error or a model and never panic, and
+//! every integrator, for every model and finite ray it accepts, returns τ ≥ 0 that is
+//! finite or +∞ — never NaN, never negative — or a typed error.
+
+use aerial::density::{
+    DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, Homogeneous, RadialProfile,
+    Sum,
+};
+use aerial::depth::Method;
+use aerial::{DVec3, Ray};
+use proptest::prelude::*;
+
+/// Any `f64`, weighted toward the awkward ones.
+fn any_f64() -> impl Strategy<Value = f64> + Clone {
+    prop_oneof![
+        2 => prop::sample::select(vec![
+            0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1e-300, -1e-300, 1e-150,
+            1.0, -1.0, 0.5, 1e150, -1e150, 1e300, -1e300, f64::MAX, -f64::MAX, f64::INFINITY,
+            f64::NEG_INFINITY, f64::NAN, 1e-12, 1e12,
+        ]),
+        1 => any::<f64>(),
+        2 => -1e3..1e3f64,
+        1 => (-300.0..300.0f64).prop_map(|e| 10f64.powf(e)),
+    ]
+}
+
+/// A finite `f64` from the awkward set.
+fn finite_f64() -> impl Strategy<Value = f64> + Clone {
+    any_f64().prop_map(|v| if v.is_finite() { v } else { 0.0 })
+}
+
+/// A coordinate of a ray's origin: finite, up to ±1e300 (beyond that, points along the
+/// ray overflow to ∞ and a density there is undefined).
+fn coordinate() -> impl Strategy<Value = f64> + Clone {
+    finite_f64().prop_map(|v| v.clamp(-1e300, 1e300))
+}
+
+fn vec3(component: impl Strategy<Value = f64> + Clone) -> impl Strategy<Value = DVec3> {
+    (component.clone(), component.clone(), component).prop_map(|(x, y, z)| DVec3::new(x, y, z))
+}
+
+/// Directions, including ones almost parallel to the z (up) axis.
+fn direction() -> impl Strategy<Value = DVec3> {
+    prop_oneof![
+        vec3(finite_f64()),
+        (finite_f64(), finite_f64(), prop::bool::ANY).prop_map(|(x, y, up)| {
+            DVec3::new(x * 1e-300, y * 1e-300, if up { 1.0 } else { -1.0 })
+        }),
+        (-1e-8..1e-8f64, prop::bool::ANY).prop_map(|(x, up)| DVec3::new(
+            x,
+            0.0,
+            if up { 1.0 } else { -1.0 }
+        )),
+    ]
+}
+
+/// A single model from any parameters the constructor accepts (`None` when it refuses).
+fn single() -> impl Strategy<Value = Option<DensityModel>> {
+    prop_oneof![
+        any_f64().prop_map(|a| Homogeneous::new(a).ok().map(DensityModel::from)),
+        (any_f64(), any_f64(), vec3(any_f64()), any_f64()).prop_map(|(a, b, up, base)| {
+            ExponentialMist::with_plane(a, b, up, base)
+                .ok()
+                .map(DensityModel::from)
+        }),
+        (any_f64(), any_f64(), vec3(any_f64()))
+            .prop_map(|(a, b, c)| GaussianRadial::new(a, b, c).ok().map(DensityModel::from)),
+        (any_f64(), any_f64(), any_f64(), any_f64(), vec3(any_f64())).prop_map(
+            |(a, b, r, m, c)| ExponentialRadial::new(a, b, r, m, c)
+                .ok()
+                .map(DensityModel::from)
+        ),
+        (
+            vec3(any_f64()),
+            prop::collection::vec(any_f64(), 0..5),
+            prop::collection::vec(any_f64(), 0..5)
+        )
+            .prop_map(|(c, mut radii, mut densities)| {
+                // Often sorted, so that the constructor accepts it.
+                if radii.len() % 2 == 0 {
+                    radii.sort_by(f64::total_cmp);
+                    densities.sort_by(|a, b| b.total_cmp(a));
+                }
+                RadialProfile::new(c, radii, densities)
+                    .ok()
+                    .map(DensityModel::from)
+            }),
+    ]
+}
+
+fn model() -> impl Strategy<Value = Option<DensityModel>> {
+    prop_oneof![
+        3 => single(),
+        1 => prop::collection::vec(single(), 0..4).prop_map(|layers| {
+            Sum::new(layers.into_iter().flatten().collect())
+                .ok()
+                .map(DensityModel::from)
+        }),
+    ]
+}
+
+fn method() -> impl Strategy<Value = Method> {
+    prop_oneof![
+        Just(Method::ClosedForm),
+        prop::sample::select(vec![1e-9, 1.0 / 512.0, 0.5])
+            .prop_map(|epsilon| Method::Bounded { epsilon }),
+        prop::sample::select(vec![1e-6, 1.0 / 512.0, 0.5])
+            .prop_map(|epsilon| Method::BoundedChapter { epsilon }),
+        Just(Method::CHAPTER_MARCH),
+        (1u64..64).prop_map(|steps| Method::Fixed { steps }),
+        prop::sample::select(vec![1e-12, 1e-6]).prop_map(|rel_tol| Method::Reference { rel_tol }),
+    ]
+}
+
+fn t_end() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(f64::INFINITY),
+        finite_f64().prop_map(f64::abs),
+        (0.0..1e3f64),
+    ]
+}
+
+proptest! {
+    // A fixed seed: the same cases, and the same few seconds, on every run (tools/fuzz.sh
+    // and the `integrators` fuzz target search further).
+    #![proptest_config(ProptestConfig {
+        cases: 1000,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(18),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn every_integrator_returns_non_negative_tau_never_nan(
+        m in model(),
+        origin in vec3(coordinate()),
+        d in direction(),
+        t_end in t_end(),
+        method in method(),
+    ) {
+        let (Some(m), Ok(ray)) = (m, Ray::new(origin, d)) else {
+            return Ok(());
+        };
+        // The march takes up to 10⁸ steps over a long support: keep it short here.
+        let t_end = if matches!(method, Method::March { .. }) { t_end.min(1e3) } else { t_end };
+        if let Ok(estimate) = m.optical_depth(&ray, t_end, &method) {
+            let tau = estimate.tau;
+            prop_assert!(
+                tau >= 0.0 && tau.is_sign_positive() && !tau.is_nan(),
+                "τ = {tau} for {m:?} along {ray:?} to {t_end} by {method:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn rays_and_methods_refuse_bad_values_with_errors(
+        origin in vec3(any_f64()),
+        d in vec3(any_f64()),
+        x in any_f64(),
+        steps in any::<u64>(),
+    ) {
+        let _ = Ray::new(origin, d);
+        for method in [
+            Method::Bounded { epsilon: x },
+            Method::BoundedChapter { epsilon: x },
+            Method::March { k: x, min_step: x, max_step: x },
+            Method::March { k: 35.0, min_step: x, max_step: 1.0 },
+            Method::Fixed { steps },
+            Method::Reference { rel_tol: x },
+        ] {
+            let _ = method.validate();
+        }
+    }
+}
+
+/// The cases the property test found (each gave τ = NaN before the fix noted).
+#[test]
+fn regressions_found_by_the_property_test() {
+    let all = [
+        Method::ClosedForm,
+        Method::Bounded {
+            epsilon: Method::DEFAULT_EPSILON,
+        },
+        Method::BoundedChapter {
+            epsilon: Method::DEFAULT_EPSILON,
+        },
+        Method::CHAPTER_MARCH,
+        Method::Fixed { steps: 1 },
+        Method::Fixed { steps: 7 },
+        Method::Reference { rel_tol: 1e-12 },
+    ];
+    let gaussian_subnormal_falloff =
+        |a| DensityModel::from(GaussianRadial::new(a, 5e-324, DVec3::ZERO).unwrap());
+    let mist = |a, up, base| {
+        DensityModel::from(
+            ExponentialMist::with_plane(a, 1.0, DVec3::new(0.0, 0.0, up), base).unwrap(),
+        )
+    };
+    let cases = [
+        // Support radius √(50/B) overflowed: an infinite piece (fixed, reference).
+        (gaussian_subnormal_falloff(0.0), DVec3::ZERO, f64::INFINITY),
+        (gaussian_subnormal_falloff(1.0), DVec3::ZERO, f64::INFINITY),
+        // ... and a piece end near f64::MAX whose midpoint overflowed (reference).
+        (
+            gaussian_subnormal_falloff(0.0),
+            DVec3::new(0.0, 0.0, 1e300),
+            f64::INFINITY,
+        ),
+        // σ overflowed to ∞ over a subnormal step: 0·∞ (march, fixed, reference).
+        (mist(3.6e230, 1.0, 403.0), DVec3::ZERO, 5e-324),
+        (mist(963.0, 1.0, 3.2e271), DVec3::ZERO, 5e-324),
+        // A segment to f64::MAX: midpoints of its halves overflowed (reference).
+        (mist(5e-324, -1.0, 0.0), DVec3::ZERO, f64::MAX),
+    ];
+    for (m, origin, t_end) in &cases {
+        let ray = Ray::new(*origin, DVec3::Z).unwrap();
+        for method in &all {
+            let t_end = if matches!(method, Method::March { .. }) {
+                t_end.min(1e3)
+            } else {
+                *t_end
+            };
+            if let Ok(e) = m.optical_depth(&ray, t_end, method) {
+                assert!(
+                    e.tau >= 0.0 && !e.tau.is_nan(),
+                    "τ = {} for {m:?} to {t_end} by {method:?}",
+                    e.tau
+                );
+            }
+        }
+    }
+}
+
+/// An empty layer whose exponential overflows is 0, not 0·∞ = NaN (found by the property
+/// test: a sum with an empty mist, looking down to 1e300).
+#[test]
+fn empty_layers_stay_zero_where_their_exponential_overflows() {
+    use aerial::density::Density;
+    let mist = ExponentialMist::with_plane(0.0, 1e-150, DVec3::Z, 0.0).unwrap();
+    assert_eq!(mist.density(DVec3::new(0.0, 0.0, -1e300)), 0.0);
+    let radial = ExponentialRadial::new(0.0, 1.0, 1e3, 2e3, DVec3::ZERO).unwrap();
+    assert_eq!(radial.density(DVec3::ZERO), 0.0);
+    let sum = DensityModel::from(
+        Sum::new(vec![
+            ExponentialMist::with_plane(1e-150, 339.0, DVec3::Z, 0.0)
+                .unwrap()
+                .into(),
+            mist.into(),
+        ])
+        .unwrap(),
+    );
+    let ray = Ray::new(DVec3::ZERO, -DVec3::Z).unwrap();
+    let e = sum
+        .optical_depth(&ray, 1e300, &Method::Fixed { steps: 1 })
+        .unwrap();
+    assert_eq!(e.tau, f64::INFINITY);
+}
+
+/// A/√B overflowing where e^(−B·r_c²) underflows gave ∞·0 = NaN in the closed form (found
+/// by the property test).
+#[test]
+fn gaussian_closed_form_with_overflowing_scale_and_underflowing_gaussian() {
+    let m = DensityModel::from(GaussianRadial::new(7.2e215, 5e-324, DVec3::ZERO).unwrap());
+    let ray = Ray::new(
+        DVec3::new(0.0, 0.0, -1.2e274),
+        DVec3::new(-8.2e-9, 0.0, 1.0),
+    )
+    .unwrap();
+    let e = m
+        .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+        .unwrap();
+    assert_eq!(e.tau, 0.0);
+}
