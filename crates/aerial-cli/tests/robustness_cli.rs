@@ -366,3 +366,41 @@ fn depth_answers_every_kind_of_bad_line_and_goes_on() {
             .contains("longer than 1048576 bytes")
     );
 }
+
+/// Replays the committed fuzz inputs of the depth reader (`fuzz/seeds/depth_line`) through
+/// the real binary: one JSON answer per line, no panic.
+#[test]
+fn depth_line_fuzz_seeds_get_one_answer_per_line() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/seeds/depth_line");
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let input = std::fs::read(&path).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
+            .arg("depth")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        let lines = if input.is_empty() {
+            0
+        } else {
+            input.split(|&b| b == b'\n').count() - usize::from(input.ends_with(b"\n"))
+        };
+        let writer = std::thread::spawn(move || stdin.write_all(&input).unwrap());
+        let out = child.wait_with_output().unwrap();
+        writer.join().unwrap();
+        assert!(
+            out.stderr.is_empty(),
+            "{}: {}",
+            path.display(),
+            stderr(&out)
+        );
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert_eq!(text.lines().count(), lines, "{}", path.display());
+        for line in text.lines() {
+            let _: serde_json::Value = serde_json::from_str(line).unwrap();
+        }
+    }
+}
