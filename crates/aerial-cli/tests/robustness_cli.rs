@@ -212,7 +212,22 @@ fn unwritable_outputs_exit_1_before_rendering_and_leave_nothing() {
     ];
     for (path, expected) in cases {
         let start = Instant::now();
-        let out = aerial(dir.path(), &["render", "landscape", "-o", path]);
+        // 8·10⁹ camera rays: only a refusal before rendering ends quickly.
+        let out = aerial(
+            dir.path(),
+            &[
+                "render",
+                "planes",
+                "--width",
+                "2000",
+                "--height",
+                "2000",
+                "--samples",
+                "2000",
+                "-o",
+                path,
+            ],
+        );
         assert_eq!(out.status.code(), Some(1), "{path}: {}", stderr(&out));
         assert!(stderr(&out).contains(expected), "{path}: {}", stderr(&out));
         assert!(start.elapsed() < Duration::from_secs(5), "before rendering");
@@ -226,15 +241,27 @@ fn unwritable_outputs_exit_1_before_rendering_and_leave_nothing() {
 fn interrupt_with(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
-        .args(["render", "landscape", "--samples", "256", "-o", "out.png"])
+        // A scene that loads at once (no terrain to build) and renders for minutes.
+        .args([
+            "render",
+            "planes",
+            "--width",
+            "1024",
+            "--height",
+            "1024",
+            "--samples",
+            "1024",
+            "-o",
+            "out.png",
+        ])
         .current_dir(dir.path())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Long enough for the render to have started (the scene loads in well under this).
-    std::thread::sleep(Duration::from_millis(1500));
+    // Long enough for the render to have started (the scene loads in milliseconds).
+    std::thread::sleep(Duration::from_millis(700));
     assert!(child.try_wait().unwrap().is_none(), "still rendering");
     let sent = Instant::now();
     let status = Command::new("kill")
