@@ -271,3 +271,37 @@ fn gaussian_closed_form_with_overflowing_scale_and_underflowing_gaussian() {
         .unwrap();
     assert_eq!(e.tau, 0.0);
 }
+
+/// An upward unbounded mist ray whose σ and B·z_d both underflow gave 0/0 = NaN in the
+/// closed form (found by the `integrators` fuzz target, inside a sum with a homogeneous
+/// layer: ∞ + NaN).
+#[test]
+fn mist_closed_form_with_underflowing_density_and_slope() {
+    let mist = ExponentialMist::with_plane(
+        5.16e-272,
+        6.02e-83,
+        DVec3::new(-1.0, 0.0, -7.9e-308),
+        -2.14e132,
+    )
+    .unwrap();
+    let sum = DensityModel::from(
+        Sum::new(vec![
+            Homogeneous::new(1.1e86).unwrap().into(),
+            mist.clone().into(),
+        ])
+        .unwrap(),
+    );
+    let ray = Ray::new(
+        DVec3::new(5.16, -8.0e-74, 1.25e103),
+        DVec3::new(-6.73e-266, -1.0, 0.0),
+    )
+    .unwrap();
+    let e = DensityModel::from(mist)
+        .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+        .unwrap();
+    assert_eq!(e.tau, 0.0);
+    let e = sum
+        .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+        .unwrap();
+    assert_eq!(e.tau, f64::INFINITY);
+}

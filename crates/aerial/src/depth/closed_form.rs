@@ -63,7 +63,9 @@ impl ClosedForm for ExponentialMist {
         let h_start = altitude_at(t_start);
         if t_end == f64::INFINITY {
             return if z_d > 0.0 {
-                a * (-b * h_start).exp() / (b * z_d)
+                let near = a * (-b * h_start).exp();
+                // Not 0/0 = NaN when σ underflowed and so did B·z_d.
+                if near == 0.0 { 0.0 } else { near / (b * z_d) }
             } else {
                 f64::INFINITY
             };
