@@ -285,11 +285,7 @@ fn mist_closed_form_with_underflowing_density_and_slope() {
     )
     .unwrap();
     let sum = DensityModel::from(
-        Sum::new(vec![
-            Homogeneous::new(1.1e86).unwrap().into(),
-            mist.clone().into(),
-        ])
-        .unwrap(),
+        Sum::new(vec![Homogeneous::new(1.1e86).unwrap().into(), mist.into()]).unwrap(),
     );
     let ray = Ray::new(
         DVec3::new(5.16, -8.0e-74, 1.25e103),
