@@ -431,3 +431,43 @@ fn depth_line_fuzz_seeds_get_one_answer_per_line() {
         }
     }
 }
+
+/// Unmounts the small file system on drop.
+struct Mount(std::path::PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// A full disk: exit 1, a clear message, no partial picture and no temporary file. Needs
+/// permission to mount a 32 KiB tmpfs (root); skipped otherwise.
+#[test]
+fn a_full_disk_exits_1_leaving_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=32k", "tmpfs"])
+        .arg(dir.path())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a tmpfs here");
+        return;
+    }
+    let _mount = Mount(dir.path().to_owned());
+    let out = aerial(
+        dir.path(),
+        &[
+            "render", "planes", "--width", "400", "--height", "400", "-o", "p.png",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("No space left on device"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(listing(dir.path()).is_empty(), "{:?}", listing(dir.path()));
+}
