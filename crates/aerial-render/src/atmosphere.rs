@@ -4,7 +4,7 @@
 use crate::Rgb;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::{Haze, SingleScattering, light_extinction};
+use aerial::scatter::{Haze, SingleScattering, Sky, light_extinction};
 use aerial::{DVec3, Ray};
 
 /// One atmosphere of a scene.
@@ -19,6 +19,9 @@ pub struct Atmosphere {
     /// Shadowed single scattering instead of the haze: the air is lit by the scene's
     /// lights, extinguished on their way and cut off where objects shadow it.
     pub single: Option<SingleScattering>,
+    /// The physical sky instead of both: Rayleigh + Mie single scattering of the lights
+    /// with ozone absorption, the sun's disc on rays that reach space.
+    pub physical: Option<Sky>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
@@ -60,8 +63,24 @@ impl Atmosphere {
             method,
             haze,
             single: None,
+            physical: None,
             reach,
         })
+    }
+
+    /// The physical sky: its own species and integrators (`model` is its Rayleigh layer
+    /// only for [`Atmosphere::optical_depth`]'s sake, integrated by `bounded`).
+    pub fn physical(sky: Sky) -> Self {
+        Self {
+            model: sky.rayleigh_density().clone(),
+            method: Method::Bounded {
+                epsilon: 1.0 / 512.0,
+            },
+            haze: Haze::default(),
+            single: None,
+            physical: Some(sky),
+            reach: None,
+        }
     }
 
     /// The same atmosphere lit by shadowed single scattering (`shader`) instead of the
@@ -104,6 +123,16 @@ impl Atmosphere {
             if closest.length_squared() > r2 {
                 return Ok(color);
             }
+        }
+        if let Some(sky) = &self.physical {
+            let mut surface = color;
+            if t_end == f64::INFINITY {
+                lights(ray.origin(), &mut |toward, radiance| {
+                    surface += sky.sun_disc(ray.direction(), toward, radiance);
+                });
+            }
+            let inscatter = sky.march(ray, t_end, |p, visit| lights(p, visit))?;
+            return Ok(inscatter.composite(surface));
         }
         let Some(shader) = &self.single else {
             return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));

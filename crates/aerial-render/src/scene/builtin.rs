@@ -54,6 +54,11 @@ pub const SCENES: &[Builtin] = &[
         toml: include_str!("../../scenes/planet-shadowed.toml"),
     },
     Builtin {
+        name: "sunset",
+        about: "The physical sky (Rayleigh + Mie + ozone, preset earth) from the ground, sun on the horizon: blue zenith, reddened sun and horizon",
+        toml: include_str!("../../scenes/sunset.toml"),
+    },
+    Builtin {
         name: "godrays",
         about: "a low sun behind fractal mountains: shafts of light and shadow in the mist (shadowed single scattering; slow)",
         toml: include_str!("../../scenes/godrays.toml"),

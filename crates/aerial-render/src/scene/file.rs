@@ -17,7 +17,7 @@ use crate::shapes::{Continents, Plane, Shape, Sphere, Wall};
 use aerial::DVec3;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::{Haze, SingleScattering};
+use aerial::scatter::{Haze, PhysicalSky, SingleScattering};
 use serde::Deserialize;
 use serde::de::IgnoredAny;
 use std::ops::Range;
@@ -512,6 +512,7 @@ fn read_atmosphere(
     let mut method: Option<(Method, Spanned<DeValue<'_>>)> = None;
     let mut haze = Haze::default();
     let mut single: Option<(SingleScattering, Range<usize>)> = None;
+    let mut physical: Option<(PhysicalSky, Spanned<DeValue<'_>>)> = None;
     for (k, v) in table {
         let name = k.get_ref().as_ref();
         let field = join(key, name);
@@ -531,12 +532,16 @@ fn read_atmosphere(
                 match kind.as_str() {
                     "haze" => haze = ctx.read::<Haze>(rest, &field)?,
                     "single_scattering" => single = Some((ctx.read(rest, &field)?, s)),
+                    "physical" => {
+                        let copy = rest.clone();
+                        physical = Some((ctx.read(rest, &field)?, copy));
+                    }
                     _ => {
                         return Err(ctx.error(
                             kind_span,
                             &join(&field, "kind"),
                             format!(
-                                "unknown scattering kind `{kind}`, expected `haze` or `single_scattering`"
+                                "unknown scattering kind `{kind}`, expected `haze`, `single_scattering` or `physical`"
                             ),
                         ));
                     }
@@ -550,6 +555,36 @@ fn read_atmosphere(
                 ));
             }
         }
+    }
+    if let Some((sky, spec)) = physical {
+        if let Some((_, s)) = model {
+            return Err(ctx.error(
+                s,
+                &join(key, "model"),
+                "not used by the `physical` scattering, whose species carry their own models",
+            ));
+        }
+        if let Some((_, v)) = method {
+            return Err(ctx.error(
+                v.span(),
+                &join(key, "method"),
+                "not used by the `physical` scattering (its optical depths are `bounded` at its `epsilon`)",
+            ));
+        }
+        let scattering = join(key, "scattering");
+        return match sky.build() {
+            Ok(sky) => Ok(Atmosphere::physical(sky)),
+            Err(e) => {
+                let (k, s) = match &e {
+                    DepthError::BadParameter { field, .. } => find_path(&spec, field)
+                        .map_or((scattering.clone(), spec.span()), |s| {
+                            (join(&scattering, field), s)
+                        }),
+                    _ => (scattering.clone(), spec.span()),
+                };
+                Err(ctx.error(s, &k, e.to_string()))
+            }
+        };
     }
     let Some((model, model_span)) = model else {
         return Err(ctx.error(span, key, "missing field `model`"));

@@ -4,12 +4,18 @@
 //! which τ becomes an RGB vector by per-channel extinction ratios and the extinguished
 //! light is replaced by a fixed atmosphere colour; [`SingleScattering`] is the chapter's
 //! shadowed, ray-marched single scattering (Figure 18.6), in which the replaced light is the
-//! light actually reaching each point of the ray.
+//! light actually reaching each point of the ray; [`PhysicalSky`] is Rayleigh + Mie single
+//! scattering of sunlight with ozone absorption, in physical units.
 
 mod haze;
+mod physical;
 mod single;
 
 pub use haze::{Haze, HazeError};
+pub use physical::{
+    Mie, Ozone, PhysicalSky, Preset, Rayleigh, Sky, cornette_shanks_mean_cosine,
+    cornette_shanks_phase, rayleigh_phase,
+};
 pub use single::{Inscatter, MAX_STEPS, SingleScattering, light_extinction};
 
 /// Beer's law: T = e^(−τ) for τ ≥ 0 (T = 0 for τ = +∞).

@@ -1,0 +1,50 @@
+//! The physical sky in a scene (the built-in `sunset`): blue overhead, red toward the
+//! setting sun, the sun's disc reddened, a ray into the ground shadowed, and the
+//! scattering kind read from scene files with its errors located.
+
+use aerial::{DVec3, Ray};
+use aerial_render::scene::{Scene, builtin};
+
+fn scene() -> Scene {
+    builtin::find("sunset").unwrap().scene().unwrap()
+}
+
+#[test]
+fn the_sunset_sky_is_blue_overhead_and_red_at_the_horizon_and_sun() {
+    let scene = scene();
+    let eye = DVec3::new(0.0, 0.0, 0.05);
+    let look = |d: DVec3| scene.radiance(&Ray::new(eye, d).unwrap()).unwrap();
+    let zenith = look(DVec3::Z);
+    assert!(
+        zenith.z > zenith.y && zenith.y > zenith.x,
+        "zenith {zenith}"
+    );
+    let horizon = look(DVec3::new(0.3, 1.0, 0.03));
+    assert!(
+        horizon.x > horizon.y && horizon.y > horizon.z,
+        "horizon {horizon}"
+    );
+    // Straight at the sun: its disc, through ~40 air masses, is red.
+    let sun = look(DVec3::new(0.0, 1.0, 0.0));
+    assert!(sun.x > 2.0 * sun.y && sun.y > sun.z, "sun {sun}");
+    // Opposite the sun and well above the horizon the sky is still blue.
+    let east = look(DVec3::new(0.0, -1.0, 0.5));
+    assert!(east.z > east.x, "anti-solar sky {east}");
+}
+
+#[test]
+fn physical_parameters_are_checked_with_their_location() {
+    let toml = builtin::find("sunset").unwrap().toml;
+    let src = toml.replace(
+        "preset = \"earth\",",
+        "preset = \"earth\", mie = { g = 1.5 },",
+    );
+    let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
+    assert!(e.starts_with("bad.toml:") && e.contains("mie.g"), "{e}");
+    let src = toml.replace("preset = \"earth\",", "preset = \"earth\", glow = 2.0,");
+    let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
+    assert!(e.contains("unknown field `glow`"), "{e}");
+    let src = toml.replace("preset = \"earth\"", "preset = \"mars\"");
+    let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
+    assert!(e.contains("mars"), "{e}");
+}

@@ -1,0 +1,779 @@
+//! The physical sky: single scattering of sunlight by Rayleigh and Mie species, with ozone
+//! absorption, in the manner of the published precomputed models (Bruneton's parameters
+//! for the preset `earth`), but integrated directly along each ray.
+//!
+//! Radiance toward the eye along a view ray, per colour channel c,
+//!
+//! L_c = ∫ T_c(0, t) · Σ_lights E_c · T_c,sun(x) · (β_R,c·ρ_R(x)·P_R(μ) + β_M,c·ρ_M(x)·P_M(μ)) dt
+//!
+//! with x the point at distance t, μ the cosine between the view and light directions,
+//! ρ the species' dimensionless density profiles (1 at the ground), β their scattering
+//! coefficients, T_c(0, t) = e^(−∫₀ᵗ Σ_i κ_i,c·ρ_i) the transmittance back to the eye
+//! (κ: extinction = scattering + absorption; ozone only absorbs) and T_c,sun(x) the
+//! transmittance from x toward the light to space, 0 where the ground sphere blocks it.
+//!
+//! **Step rule.** The view ray's segment inside the top sphere (cut at the ground and at
+//! `t_end`) is split into `steps` equal steps. On each step the coefficients and the
+//! light are taken at its midpoint and integrated exactly as constants over the step
+//! (the in-scattered term S·(1 − e^(−κ·h))/κ, then T ← T·e^(−κ·h)), so the result
+//! conserves energy for any step count and converges at second order.
+//!
+//! **Light extinction.** τ toward the light of the Rayleigh and Mie species is
+//! [`DensityModel::optical_depth`] with [`Method::Bounded`] at the sky's `epsilon`
+//! (certified, ~2 evaluations per ray for exponential layers); that of the ozone tent is
+//! a 5-point Gauss–Legendre rule on each piece between the ray's crossings of the tent's
+//! three spheres (where the tent is smooth along the ray), accurate to rounding.
+//!
+//! **Units.** Physical fields are in metres, m⁻¹, radians and W·m⁻²·nm⁻¹; positions
+//! (`center`, rays) are in scene units, `meters_per_unit` metres each.
+
+use super::{Inscatter, Rgb};
+use crate::Ray;
+use crate::density::{Density, DensityModel, ExponentialRadial};
+use crate::depth::{DepthError, Method};
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// Rayleigh phase function 3/(16π)·(1 + μ²), per steradian; μ = cosine of the scattering
+/// angle. Integrates to 1 over the sphere, mean cosine 0.
+#[inline]
+pub fn rayleigh_phase(mu: f64) -> f64 {
+    3.0 / (16.0 * PI) * (1.0 + mu * mu)
+}
+
+/// Cornette–Shanks phase function
+/// 3/(8π)·(1 − g²)(1 + μ²)/((2 + g²)(1 + g² − 2gμ)^(3/2)), per steradian, |g| < 1.
+/// Integrates to 1 over the sphere; its mean cosine is (3g/5)·(4 + g²)/(2 + g²)
+/// ([`cornette_shanks_mean_cosine`]), a little above g.
+#[inline]
+pub fn cornette_shanks_phase(mu: f64, g: f64) -> f64 {
+    let g2 = g * g;
+    let denom = (2.0 + g2) * (1.0 + g2 - 2.0 * g * mu).powf(1.5);
+    3.0 / (8.0 * PI) * (1.0 - g2) * (1.0 + mu * mu) / denom
+}
+
+/// The mean cosine ∫ μ·P dω of [`cornette_shanks_phase`]: (3g/5)·(4 + g²)/(2 + g²).
+pub fn cornette_shanks_mean_cosine(g: f64) -> f64 {
+    0.6 * g * (4.0 + g * g) / (2.0 + g * g)
+}
+
+/// The only preset so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
+pub enum Preset {
+    /// Earth as in Bruneton's precomputed atmospheric scattering (the defaults of every field).
+    #[default]
+    Earth,
+}
+
+/// A Rayleigh species (air molecules).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
+pub struct Rayleigh {
+    /// Scattering coefficient β per channel at the ground (density 1), m⁻¹.
+    pub scattering: Rgb,
+    /// Absorption coefficient per channel at the ground, m⁻¹.
+    pub absorption: Rgb,
+    /// Scale height H of the default exponential layer e^(−altitude/H), m.
+    pub scale_height: f64,
+    /// A density profile (dimensionless, scene units) instead of the exponential layer.
+    pub model: Option<DensityModel>,
+}
+
+impl Default for Rayleigh {
+    /// Earth: β = (5.802, 13.558, 33.1)·10⁻⁶ m⁻¹, no absorption, H = 8 km.
+    fn default() -> Self {
+        Self {
+            scattering: Rgb::new(5.802e-6, 13.558e-6, 33.1e-6),
+            absorption: Rgb::ZERO,
+            scale_height: 8000.0,
+            model: None,
+        }
+    }
+}
+
+/// A Mie species (aerosols).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
+pub struct Mie {
+    /// Scattering coefficient per channel at the ground (density 1), m⁻¹.
+    pub scattering: Rgb,
+    /// Absorption coefficient per channel at the ground, m⁻¹ (extinction − scattering).
+    pub absorption: Rgb,
+    /// Scale height H of the default exponential layer, m.
+    pub scale_height: f64,
+    /// Cornette–Shanks asymmetry g, dimensionless, in (−1, 1).
+    pub g: f64,
+    /// A density profile (dimensionless, scene units) instead of the exponential layer.
+    pub model: Option<DensityModel>,
+}
+
+impl Default for Mie {
+    /// Earth: scattering 3.996·10⁻⁶ m⁻¹, extinction 4.44·10⁻⁶ m⁻¹, H = 1.2 km, g = 0.8.
+    fn default() -> Self {
+        Self {
+            scattering: Rgb::splat(3.996e-6),
+            absorption: Rgb::splat(4.44e-6 - 3.996e-6),
+            scale_height: 1200.0,
+            g: 0.8,
+            model: None,
+        }
+    }
+}
+
+/// Ozone: absorption only, density a tent in altitude (0 below `bottom`, rising linearly
+/// to 1 at `peak`, falling linearly to 0 at `top`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
+pub struct Ozone {
+    /// Absorption coefficient per channel at the peak (density 1), m⁻¹.
+    pub absorption: Rgb,
+    /// Altitude where the tent starts, m.
+    pub bottom: f64,
+    /// Altitude of its peak, m.
+    pub peak: f64,
+    /// Altitude where it ends, m.
+    pub top: f64,
+}
+
+impl Default for Ozone {
+    /// Earth: (0.650, 1.881, 0.085)·10⁻⁶ m⁻¹, from 10 km to 40 km peaking at 25 km.
+    fn default() -> Self {
+        Self {
+            absorption: Rgb::new(0.650e-6, 1.881e-6, 0.085e-6),
+            bottom: 10_000.0,
+            peak: 25_000.0,
+            top: 40_000.0,
+        }
+    }
+}
+
+/// The physical sky's parameters. With the `serde` feature every field is optional
+/// (defaults: the preset `earth`) and unknown fields are rejected.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
+pub struct PhysicalSky {
+    /// The preset the other fields default to.
+    pub preset: Preset,
+    /// Metres per scene unit (1: the scene is in metres).
+    pub meters_per_unit: f64,
+    /// Centre of the planet, scene units.
+    pub center: DVec3,
+    /// Ground radius, m (6 360 km).
+    pub ground_radius: f64,
+    /// Radius of the top of the atmosphere, m (6 420 km).
+    pub top_radius: f64,
+    /// Air molecules.
+    pub rayleigh: Rayleigh,
+    /// Aerosols.
+    pub mie: Mie,
+    /// Ozone.
+    pub ozone: Ozone,
+    /// Angular radius of the sun's disc, rad (0.004675).
+    pub sun_angular_radius: f64,
+    /// Solar irradiance per channel at the top of the atmosphere, W·m⁻²·nm⁻¹
+    /// (Bruneton's (1.474, 1.8504, 1.91198)); each light's colour·intensity scales it.
+    pub sun_irradiance: Rgb,
+    /// Factor on the sun disc's radiance, dimensionless (1: physical). The physical disc
+    /// is ~10⁴ times brighter than the sky and clips to white in 8-bit output; a small
+    /// factor keeps its reddened colour within range.
+    pub sun_disc_scale: f64,
+    /// Scale from radiance (W·m⁻²·sr⁻¹·nm⁻¹) to pixel values.
+    pub exposure: f64,
+    /// Steps along each view ray (see the module's step rule).
+    pub steps: u32,
+    /// ε of the bounded optical depths toward the light (certified |ΔT| ≤ ε).
+    pub epsilon: f64,
+}
+
+impl Default for PhysicalSky {
+    /// The preset `earth`, scene in metres, planet at the origin, exposure 10, 64 steps,
+    /// ε = 1/512.
+    fn default() -> Self {
+        Self {
+            preset: Preset::Earth,
+            meters_per_unit: 1.0,
+            center: DVec3::ZERO,
+            ground_radius: 6_360_000.0,
+            top_radius: 6_420_000.0,
+            rayleigh: Rayleigh::default(),
+            mie: Mie::default(),
+            ozone: Ozone::default(),
+            sun_angular_radius: 0.004675,
+            sun_irradiance: Rgb::new(1.474, 1.8504, 1.91198),
+            sun_disc_scale: 1.0,
+            exposure: 10.0,
+            steps: 64,
+            epsilon: 1.0 / 512.0,
+        }
+    }
+}
+
+fn bad(field: &'static str, rule: &'static str, value: f64) -> DepthError {
+    DepthError::BadParameter { field, rule, value }
+}
+
+fn check_rgb(field: &'static str, v: Rgb) -> Result<(), DepthError> {
+    if v.is_finite() && v.min_element() >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(
+            field,
+            "must be finite and ≥ 0 in every channel",
+            v.min_element(),
+        ))
+    }
+}
+
+fn check_positive(field: &'static str, v: f64) -> Result<(), DepthError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(field, "must be finite and > 0", v))
+    }
+}
+
+/// One scattering/absorbing species, in scene units.
+#[derive(Clone, Debug, PartialEq)]
+struct Species {
+    density: DensityModel,
+    /// β per scene unit.
+    scattering: Rgb,
+    /// κ per scene unit.
+    extinction: Rgb,
+}
+
+/// A [`PhysicalSky`] made ready to render: profiles and coefficients in scene units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sky {
+    rayleigh: Species,
+    mie: Species,
+    g: f64,
+    /// Ozone absorption per scene unit and the tent's radii (bottom, peak, top), scene units.
+    ozone: Rgb,
+    tent: [f64; 3],
+    center: DVec3,
+    ground: f64,
+    top: f64,
+    cos_sun: f64,
+    solid_angle: f64,
+    disc_scale: f64,
+    irradiance: Rgb,
+    exposure: f64,
+    steps: u32,
+    method: Method,
+}
+
+impl PhysicalSky {
+    /// Checks the parameters and converts them to scene units.
+    ///
+    /// # Errors
+    /// [`DepthError::BadParameter`] naming the field out of range (coefficients finite and
+    /// ≥ 0; lengths, `meters_per_unit` and `exposure`'s finiteness; `top_radius` >
+    /// `ground_radius`; ozone `bottom` < `peak` < `top`; |g| < 1; sun radius in (0, π/2);
+    /// 1 ≤ `steps` ≤ 10⁵; `epsilon` as for `bounded`).
+    pub fn build(&self) -> Result<Sky, DepthError> {
+        let mpu = self.meters_per_unit;
+        check_positive("meters_per_unit", mpu)?;
+        check_positive("ground_radius", self.ground_radius)?;
+        if !(self.top_radius > self.ground_radius && self.top_radius.is_finite()) {
+            return Err(bad(
+                "top_radius",
+                "must be finite and > ground_radius",
+                self.top_radius,
+            ));
+        }
+        if !self.center.is_finite() {
+            return Err(bad("center", "must be finite", self.center.length()));
+        }
+        check_rgb("rayleigh.scattering", self.rayleigh.scattering)?;
+        check_rgb("rayleigh.absorption", self.rayleigh.absorption)?;
+        check_positive("rayleigh.scale_height", self.rayleigh.scale_height)?;
+        check_rgb("mie.scattering", self.mie.scattering)?;
+        check_rgb("mie.absorption", self.mie.absorption)?;
+        check_positive("mie.scale_height", self.mie.scale_height)?;
+        if !(self.mie.g.abs() < 1.0) {
+            return Err(bad("mie.g", "must be in (−1, 1)", self.mie.g));
+        }
+        check_rgb("ozone.absorption", self.ozone.absorption)?;
+        let o = self.ozone;
+        if !(o.bottom >= 0.0 && o.bottom < o.peak && o.peak < o.top && o.top.is_finite()) {
+            return Err(bad(
+                "ozone.peak",
+                "must satisfy 0 ≤ bottom < peak < top, finite",
+                o.peak,
+            ));
+        }
+        let a = self.sun_angular_radius;
+        if !(a > 0.0 && a < PI / 2.0) {
+            return Err(bad("sun_angular_radius", "must be in (0, π/2) rad", a));
+        }
+        check_rgb("sun_irradiance", self.sun_irradiance)?;
+        if !(self.sun_disc_scale >= 0.0 && self.sun_disc_scale.is_finite()) {
+            return Err(bad(
+                "sun_disc_scale",
+                "must be finite and ≥ 0",
+                self.sun_disc_scale,
+            ));
+        }
+        if !(self.exposure >= 0.0 && self.exposure.is_finite()) {
+            return Err(bad("exposure", "must be finite and ≥ 0", self.exposure));
+        }
+        if !(1..=100_000).contains(&self.steps) {
+            return Err(bad(
+                "steps",
+                "must be in [1, 100000]",
+                f64::from(self.steps),
+            ));
+        }
+        let method = Method::Bounded {
+            epsilon: self.epsilon,
+        };
+        method.validate()?;
+        let ground = self.ground_radius / mpu;
+        let top = self.top_radius / mpu;
+        let layer = |h: f64, model: &Option<DensityModel>, field| -> Result<_, DepthError> {
+            Ok(match model {
+                Some(m) => m.clone(),
+                None => ExponentialRadial::new(1.0, mpu / h, ground, top, self.center)
+                    .map_err(|_| bad(field, "gives no valid exponential layer", h))?
+                    .into(),
+            })
+        };
+        let r = &self.rayleigh;
+        let m = &self.mie;
+        Ok(Sky {
+            rayleigh: Species {
+                density: layer(r.scale_height, &r.model, "rayleigh.scale_height")?,
+                scattering: r.scattering * mpu,
+                extinction: (r.scattering + r.absorption) * mpu,
+            },
+            mie: Species {
+                density: layer(m.scale_height, &m.model, "mie.scale_height")?,
+                scattering: m.scattering * mpu,
+                extinction: (m.scattering + m.absorption) * mpu,
+            },
+            g: m.g,
+            ozone: o.absorption * mpu,
+            tent: [
+                ground + o.bottom / mpu,
+                ground + o.peak / mpu,
+                ground + o.top / mpu,
+            ],
+            center: self.center,
+            ground,
+            top,
+            cos_sun: a.cos(),
+            solid_angle: 2.0 * PI * (1.0 - a.cos()),
+            disc_scale: self.sun_disc_scale,
+            irradiance: self.sun_irradiance,
+            exposure: self.exposure,
+            steps: self.steps,
+            method,
+        })
+    }
+}
+
+/// The 5-point Gauss–Legendre rule on [−1, 1]: (node, weight), symmetric.
+#[allow(clippy::excessive_precision)]
+const GL5: [(f64, f64); 3] = [
+    (0.0, 0.568_888_888_888_888_888_89),
+    (0.538_469_310_105_683_091_04, 0.478_628_670_499_366_468_04),
+    (0.906_179_845_938_663_992_80, 0.236_926_885_056_189_087_51),
+];
+
+/// The ray's parameters where it crosses the sphere of radius `radius` about `center`,
+/// (entry, exit), or None if it misses.
+fn sphere_hits(ray: &Ray, center: DVec3, radius: f64) -> Option<(f64, f64)> {
+    let oc = ray.origin() - center;
+    let b = ray.direction().dot(oc);
+    let c = oc.length_squared() - radius * radius;
+    let disc = b * b - c;
+    if disc < 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    Some((-b - root, -b + root))
+}
+
+impl Sky {
+    /// The Rayleigh species' dimensionless density profile (scene units).
+    pub fn rayleigh_density(&self) -> &DensityModel {
+        &self.rayleigh.density
+    }
+
+    /// The dimensionless ozone density (the tent) at `point`.
+    pub fn ozone_density(&self, point: DVec3) -> f64 {
+        let r = (point - self.center).length();
+        let [lo, peak, hi] = self.tent;
+        if r <= lo || r >= hi {
+            0.0
+        } else if r <= peak {
+            (r - lo) / (peak - lo)
+        } else {
+            (hi - r) / (hi - peak)
+        }
+    }
+
+    /// ∫ of the ozone tent along `ray` over [0, `t_end`] (scene units): Gauss–Legendre on
+    /// the pieces between its crossings of the tent's spheres.
+    pub fn ozone_depth(&self, ray: &Ray, t_end: f64) -> f64 {
+        let Some((_, exit)) = sphere_hits(ray, self.center, self.tent[2]) else {
+            return 0.0;
+        };
+        let end = exit.min(t_end);
+        if !(end > 0.0) {
+            return 0.0;
+        }
+        let mut cuts = [0.0; 8];
+        let mut n = 0;
+        let closest = -ray.direction().dot(ray.origin() - self.center);
+        let mut push = |t: f64| {
+            if t > 0.0 && t < end {
+                cuts[n] = t;
+                n += 1;
+            }
+        };
+        push(closest);
+        for radius in self.tent {
+            if let Some((a, b)) = sphere_hits(ray, self.center, radius) {
+                push(a);
+                push(b);
+            }
+        }
+        let cuts = &mut cuts[..n];
+        cuts.sort_by(f64::total_cmp);
+        let mut total = 0.0;
+        let mut from = 0.0;
+        for &to in cuts.iter().chain(std::iter::once(&end)) {
+            let (mid, half) = ((from + to) / 2.0, (to - from) / 2.0);
+            let mut sum = 0.0;
+            for (node, weight) in GL5 {
+                let f = |t: f64| self.ozone_density(ray.at(t));
+                sum += if node == 0.0 {
+                    weight * f(mid)
+                } else {
+                    weight * (f(mid - half * node) + f(mid + half * node))
+                };
+            }
+            total += half * sum;
+            from = to;
+        }
+        total
+    }
+
+    /// Per-channel optical depth from `point` along the unit `direction` to space, or
+    /// `None` where the ground sphere blocks the way.
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`].
+    pub fn optical_depth_to_space(
+        &self,
+        point: DVec3,
+        direction: DVec3,
+    ) -> Result<Option<Rgb>, DepthError> {
+        let ray = Ray::new(point, direction).map_err(|_| {
+            bad(
+                "direction",
+                "must be a finite non-zero vector",
+                direction.length(),
+            )
+        })?;
+        if let Some((_, exit)) = sphere_hits(&ray, self.center, self.ground)
+            && exit > 0.0
+        {
+            return Ok(None);
+        }
+        let tau_r = self
+            .rayleigh
+            .density
+            .optical_depth(&ray, f64::INFINITY, &self.method)?
+            .tau;
+        let tau_m = self
+            .mie
+            .density
+            .optical_depth(&ray, f64::INFINITY, &self.method)?
+            .tau;
+        let tau_o = self.ozone_depth(&ray, f64::INFINITY);
+        Ok(Some(
+            self.rayleigh.extinction * tau_r + self.mie.extinction * tau_m + self.ozone * tau_o,
+        ))
+    }
+
+    /// e^(−τ) per channel from `point` toward the light in the unit `direction` (0 where
+    /// the ground blocks it).
+    ///
+    /// # Errors
+    /// As [`Sky::optical_depth_to_space`].
+    pub fn transmittance_to_space(
+        &self,
+        point: DVec3,
+        direction: DVec3,
+    ) -> Result<Rgb, DepthError> {
+        Ok(match self.optical_depth_to_space(point, direction)? {
+            Some(tau) => (-tau).exp(),
+            None => Rgb::ZERO,
+        })
+    }
+
+    /// The sun's disc seen along the unit `view` direction for a light toward the unit
+    /// `to_light` with colour·intensity `radiance`: exposure·sun_disc_scale·E/Ω inside the
+    /// disc (Ω = 2π(1 − cos α) its solid angle), 0 outside; not yet extinguished by the air.
+    pub fn sun_disc(&self, view: DVec3, to_light: DVec3, radiance: Rgb) -> Rgb {
+        if view.dot(to_light) >= self.cos_sun {
+            self.exposure * self.disc_scale * self.irradiance * radiance / self.solid_angle
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// Single scattering along `ray` over [0, `t_end`] (`f64::INFINITY`: to space or the
+    /// ground). `lights(p, visit)` calls `visit(direction toward, colour·intensity)` for each
+    /// light not blocked by an object at p; the ground is handled here.
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`].
+    pub fn march(
+        &self,
+        ray: &Ray,
+        t_end: f64,
+        mut lights: impl FnMut(DVec3, &mut dyn FnMut(DVec3, Rgb)),
+    ) -> Result<Inscatter, DepthError> {
+        let mut result = Inscatter {
+            color: Rgb::ZERO,
+            transmittance: Rgb::ONE,
+            evaluations: 0,
+        };
+        let Some((enter, exit)) = sphere_hits(ray, self.center, self.top) else {
+            return Ok(result);
+        };
+        let mut end = exit.min(t_end);
+        if let Some((hit, _)) = sphere_hits(ray, self.center, self.ground)
+            && hit > 0.0
+        {
+            end = end.min(hit);
+        }
+        let start = enter.max(0.0);
+        if !(end > start) {
+            return Ok(result);
+        }
+        let h = (end - start) / f64::from(self.steps);
+        let view = ray.direction();
+        let mut failure = None;
+        for i in 0..self.steps {
+            let p = ray.at(start + (f64::from(i) + 0.5) * h);
+            let (rho_r, rho_m) = (
+                self.rayleigh.density.density(p),
+                self.mie.density.density(p),
+            );
+            let rho_o = self.ozone_density(p);
+            result.evaluations += 2;
+            let kappa =
+                self.rayleigh.extinction * rho_r + self.mie.extinction * rho_m + self.ozone * rho_o;
+            let (beta_r, beta_m) = (
+                self.rayleigh.scattering * rho_r,
+                self.mie.scattering * rho_m,
+            );
+            let mut source = Rgb::ZERO;
+            if beta_r.max_element() > 0.0 || beta_m.max_element() > 0.0 {
+                lights(
+                    p,
+                    &mut |toward, radiance| match self.transmittance_to_space(p, toward) {
+                        Ok(t) => {
+                            let mu = view.dot(toward);
+                            let phase = beta_r * rayleigh_phase(mu)
+                                + beta_m * cornette_shanks_phase(mu, self.g);
+                            source += self.irradiance * radiance * t * phase;
+                        }
+                        Err(e) => failure = Some(e),
+                    },
+                );
+            }
+            let step_t = (-kappa * h).exp();
+            // ∫₀ʰ e^(−κs) ds per channel, S·h where κ·h is negligible.
+            let weight = Rgb::new(
+                span(kappa.x, h, step_t.x),
+                span(kappa.y, h, step_t.y),
+                span(kappa.z, h, step_t.z),
+            );
+            result.color += result.transmittance * source * weight;
+            result.transmittance *= step_t;
+        }
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        result.color *= self.exposure;
+        Ok(result)
+    }
+}
+
+/// ∫₀ʰ e^(−κs) ds = (1 − e^(−κh))/κ, given e^(−κh).
+fn span(kappa: f64, h: f64, step_t: f64) -> f64 {
+    if kappa * h > 1e-8 {
+        (1.0 - step_t) / kappa
+    } else {
+        h * (1.0 - 0.5 * kappa * h)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ∫ f(μ) dω = 2π ∫₋₁¹ f(μ) dμ, with μ = 1 − 2u³ (dμ = 6u² du) so that the forward
+    /// peak near μ = 1 is resolved, by composite Gauss–Legendre on 400 panels in u ∈ [0, 1].
+    fn sphere_integral(f: impl Fn(f64) -> f64) -> f64 {
+        let f = |u: f64| 6.0 * u * u * f(1.0 - 2.0 * u * u * u);
+        let n = 400;
+        let mut total = 0.0;
+        for i in 0..n {
+            let (a, b) = (i as f64 / n as f64, (i + 1) as f64 / n as f64);
+            let (mid, half) = ((a + b) / 2.0, (b - a) / 2.0);
+            for (node, weight) in GL5 {
+                total += if node == 0.0 {
+                    weight * f(mid) * half
+                } else {
+                    weight * (f(mid - half * node) + f(mid + half * node)) * half
+                };
+            }
+        }
+        2.0 * PI * total
+    }
+
+    #[test]
+    fn phase_functions_integrate_to_one_with_the_stated_mean_cosine() {
+        assert!((sphere_integral(rayleigh_phase) - 1.0).abs() < 1e-13);
+        assert!(sphere_integral(|mu| mu * rayleigh_phase(mu)).abs() < 1e-15);
+        for g in [-0.5, 0.0, 0.3, 0.8, 0.95] {
+            let norm = sphere_integral(|mu| cornette_shanks_phase(mu, g));
+            let mean = sphere_integral(|mu| mu * cornette_shanks_phase(mu, g));
+            assert!((norm - 1.0).abs() < 1e-10, "g = {g}: ∫P = {norm}");
+            let want = cornette_shanks_mean_cosine(g);
+            assert!(
+                (mean - want).abs() < 1e-10,
+                "g = {g}: ⟨μ⟩ = {mean} vs {want}"
+            );
+        }
+        // g = 0.8 gives ⟨μ⟩ = 0.8436…, not g.
+        assert!((cornette_shanks_mean_cosine(0.8) - 0.843_636_363_636_363_6).abs() < 1e-15);
+    }
+
+    #[test]
+    fn vertical_optical_depth_of_the_standard_atmosphere_matches_the_closed_form() {
+        let params = PhysicalSky {
+            epsilon: 1e-9,
+            ..PhysicalSky::default()
+        };
+        let sky = params.build().unwrap();
+        let ground = DVec3::new(0.0, 0.0, params.ground_radius);
+        let span = params.top_radius - params.ground_radius;
+        let up = Ray::new(ground, DVec3::Z).unwrap();
+        for (species, h) in [
+            (&sky.rayleigh, params.rayleigh.scale_height),
+            (&sky.mie, params.mie.scale_height),
+        ] {
+            let got = species
+                .density
+                .optical_depth(&up, f64::INFINITY, &sky.method)
+                .unwrap()
+                .tau;
+            let want = h * (1.0 - (-span / h).exp());
+            assert!((got - want).abs() < 1e-8 * want, "H = {h}: {got} vs {want}");
+        }
+        // The tent: its area, (top − bottom)/2 = 15 km, to rounding.
+        let got = sky.ozone_depth(&up, f64::INFINITY);
+        assert!((got - 15_000.0).abs() < 1e-7, "{got}");
+        // Total vertical τ: Rayleigh blue ≈ 0.265, so the sky is blue from the ground.
+        let tau = sky
+            .optical_depth_to_space(ground, DVec3::Z)
+            .unwrap()
+            .unwrap();
+        assert!(tau.z > tau.y && tau.y > tau.x, "{tau}");
+    }
+
+    #[test]
+    fn zero_scattering_adds_nothing() {
+        let params = PhysicalSky {
+            rayleigh: Rayleigh {
+                scattering: Rgb::ZERO,
+                ..Rayleigh::default()
+            },
+            mie: Mie {
+                scattering: Rgb::ZERO,
+                ..Mie::default()
+            },
+            ..PhysicalSky::default()
+        };
+        let sky = params.build().unwrap();
+        let eye = DVec3::new(0.0, 0.0, params.ground_radius + 2.0);
+        let ray = Ray::new(eye, DVec3::new(0.0, 0.3, 1.0)).unwrap();
+        let got = sky
+            .march(&ray, f64::INFINITY, |_, visit| visit(DVec3::Y, Rgb::ONE))
+            .unwrap();
+        assert_eq!(got.color, Rgb::ZERO);
+        // Still extinguished by the absorbers.
+        assert!(got.transmittance.max_element() < 1.0);
+    }
+
+    #[test]
+    fn the_sky_is_blue_overhead_and_red_toward_a_setting_sun() {
+        let params = PhysicalSky::default();
+        let sky = params.build().unwrap();
+        let eye = DVec3::new(0.0, 0.0, params.ground_radius + 2.0);
+        let sun = DVec3::new(0.0, 1.0, 0.01).normalize();
+        let light = |_: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| visit(sun, Rgb::ONE);
+        let zenith = sky
+            .march(&Ray::new(eye, DVec3::Z).unwrap(), f64::INFINITY, light)
+            .unwrap();
+        assert!(zenith.color.z > zenith.color.y && zenith.color.y > zenith.color.x);
+        let toward = sky
+            .march(
+                &Ray::new(eye, DVec3::new(0.0, 1.0, 0.02)).unwrap(),
+                f64::INFINITY,
+                light,
+            )
+            .unwrap();
+        assert!(toward.color.x > toward.color.z, "{}", toward.color);
+        // The sun itself, through the air, is red.
+        let t = sky.transmittance_to_space(eye, sun).unwrap();
+        assert!(t.x > 3.0 * t.y && t.y > t.z, "{t}");
+        // Below the horizon the ground blocks it.
+        let below = DVec3::new(0.0, 1.0, -0.01).normalize();
+        assert_eq!(sky.transmittance_to_space(eye, below).unwrap(), Rgb::ZERO);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let params = PhysicalSky {
+            mie: Mie {
+                g: 1.0,
+                ..Mie::default()
+            },
+            ..PhysicalSky::default()
+        };
+        assert!(matches!(
+            params.build(),
+            Err(DepthError::BadParameter { field: "mie.g", .. })
+        ));
+    }
+}
