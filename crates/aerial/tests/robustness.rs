@@ -301,3 +301,32 @@ fn mist_closed_form_with_underflowing_density_and_slope() {
         .unwrap();
     assert_eq!(e.tau, f64::INFINITY);
 }
+
+/// σ that overflows at the ray's start (B = 2.9e296 just below the base): the certified
+/// lower bound is already ∞, so `bounded` answers ∞ at once instead of bisecting and
+/// streaming for seconds to report that ε was not met (found by the `integrators` fuzz
+/// target as a timeout).
+#[test]
+fn bounded_answers_infinity_at_once_when_sigma_overflows() {
+    let m = DensityModel::from(
+        ExponentialMist::with_plane(
+            5.16e-272,
+            2.86e296,
+            DVec3::new(2.14e187, 4.5e63, -4.23e255),
+            5.76e-235,
+        )
+        .unwrap(),
+    );
+    let ray = Ray::new(
+        DVec3::new(9.3e-91, 7.04e-9, 7.04e-9),
+        DVec3::new(7.04e-9, 7.04e-9, -5.15e179),
+    )
+    .unwrap();
+    for epsilon in [0.5, 1.0 / 512.0, 7e-9] {
+        let e = m
+            .optical_depth(&ray, f64::INFINITY, &Method::Bounded { epsilon })
+            .unwrap();
+        assert_eq!(e.tau, f64::INFINITY);
+        assert!(e.evaluations < 100, "{}", e.evaluations);
+    }
+}

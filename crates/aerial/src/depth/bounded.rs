@@ -265,6 +265,13 @@ pub fn optical_depth(
         }
         let mut lo = tails.lo + regions.iter().map(|r| r.lo).sum::<f64>();
         let mut width = tails.width + regions.iter().map(|r| r.width).sum::<f64>();
+        if lo == f64::INFINITY {
+            // σ overflowed: the lower bound is already infinite (no bisection can help).
+            return Ok(Estimate {
+                tau: f64::INFINITY,
+                evaluations,
+            });
+        }
         loop {
             if half_width(lo, width) <= epsilon {
                 return Ok(midpoint(lo, width, evaluations));
@@ -333,6 +340,12 @@ fn streaming(
         .expect("an infinite τ returns before streaming");
         lo += tails.lo;
         width += tails.width;
+        if lo == f64::INFINITY {
+            return Ok(Estimate {
+                tau: f64::INFINITY,
+                evaluations,
+            });
+        }
         let half = half_width(lo, width);
         if half <= epsilon {
             return Ok(midpoint(lo, width, evaluations));
