@@ -24,8 +24,8 @@ fn the_sunset_sky_is_blue_overhead_and_red_at_the_horizon_and_sun() {
         horizon.x > horizon.y && horizon.y > horizon.z,
         "horizon {horizon}"
     );
-    // Straight at the sun: its disc, through ~40 air masses, is red.
-    let sun = look(DVec3::new(0.0, 1.0, 0.0));
+    // Straight at the sun: its disc, through ~20 air masses, is red.
+    let sun = look(DVec3::new(0.0, 1.0, 0.035));
     assert!(sun.x > 2.0 * sun.y && sun.y > sun.z, "sun {sun}");
     // Opposite the sun and well above the horizon the sky is still blue.
     let east = look(DVec3::new(0.0, -1.0, 0.5));

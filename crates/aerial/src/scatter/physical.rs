@@ -29,7 +29,10 @@
 
 use super::{Inscatter, Rgb};
 use crate::Ray;
-use crate::density::{Density, DensityModel, ExponentialRadial};
+use crate::density::{
+    Density, DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, Homogeneous,
+    ModelError, RadialProfile, Sum,
+};
 use crate::depth::{DepthError, Method};
 use glam::DVec3;
 use std::f64::consts::PI;
@@ -253,14 +256,74 @@ fn check_positive(field: &'static str, v: f64) -> Result<(), DepthError> {
     }
 }
 
-/// One scattering/absorbing species, in scene units.
+/// One scattering/absorbing species, in scene units. The profile is stored multiplied by
+/// the species' largest extinction per scene unit κ_max, so that its optical depth is the
+/// largest channel's τ and `bounded`'s certified |ΔT| ≤ ε is about that channel's
+/// transmittance (on the dimensionless profile it would bound e^(−∫ρ), which is 0 for
+/// any ray of more than a few hundred metres and certifies nothing).
 #[derive(Clone, Debug, PartialEq)]
 struct Species {
+    /// κ_max·ρ, per scene unit.
     density: DensityModel,
-    /// β per scene unit.
+    /// β/κ_max per channel.
     scattering: Rgb,
-    /// κ per scene unit.
+    /// κ/κ_max per channel.
     extinction: Rgb,
+    /// κ_max per scene unit (1 where the species has no extinction).
+    scale: f64,
+}
+
+/// `model` with its density multiplied by `k` > 0.
+fn scaled(model: &DensityModel, k: f64) -> Result<DensityModel, ModelError> {
+    Ok(match model {
+        DensityModel::Homogeneous(m) => Homogeneous::new(m.density_value() * k)?.into(),
+        DensityModel::ExponentialMist(m) => {
+            ExponentialMist::with_plane(m.density_value() * k, m.falloff(), m.up(), m.base())?
+                .into()
+        }
+        DensityModel::GaussianRadial(m) => {
+            GaussianRadial::new(m.density_value() * k, m.falloff(), m.center())?.into()
+        }
+        DensityModel::ExponentialRadial(m) => ExponentialRadial::new(
+            m.density_value() * k,
+            m.falloff(),
+            m.radius(),
+            m.max_radius(),
+            m.center(),
+        )?
+        .into(),
+        DensityModel::RadialProfile(m) => RadialProfile::new(
+            m.center(),
+            m.radii().to_vec(),
+            m.densities().iter().map(|d| d * k).collect(),
+        )?
+        .into(),
+        DensityModel::Sum(m) => Sum::new(
+            m.layers()
+                .iter()
+                .map(|l| scaled(l, k))
+                .collect::<Result<_, _>>()?,
+        )?
+        .into(),
+    })
+}
+
+fn species(
+    profile: DensityModel,
+    scattering: Rgb,
+    extinction: Rgb,
+    field: &'static str,
+) -> Result<Species, DepthError> {
+    let top = extinction.max_element();
+    let scale = if top > 0.0 { top } else { 1.0 };
+    let density = scaled(&profile, scale)
+        .map_err(|_| bad(field, "gives a density out of range once scaled", scale))?;
+    Ok(Species {
+        density,
+        scattering: scattering / scale,
+        extinction: extinction / scale,
+        scale,
+    })
 }
 
 /// A [`PhysicalSky`] made ready to render: profiles and coefficients in scene units.
@@ -363,16 +426,18 @@ impl PhysicalSky {
         let r = &self.rayleigh;
         let m = &self.mie;
         Ok(Sky {
-            rayleigh: Species {
-                density: layer(r.scale_height, &r.model, "rayleigh.scale_height")?,
-                scattering: r.scattering * mpu,
-                extinction: (r.scattering + r.absorption) * mpu,
-            },
-            mie: Species {
-                density: layer(m.scale_height, &m.model, "mie.scale_height")?,
-                scattering: m.scattering * mpu,
-                extinction: (m.scattering + m.absorption) * mpu,
-            },
+            rayleigh: species(
+                layer(r.scale_height, &r.model, "rayleigh.scale_height")?,
+                r.scattering * mpu,
+                (r.scattering + r.absorption) * mpu,
+                "rayleigh.model",
+            )?,
+            mie: species(
+                layer(m.scale_height, &m.model, "mie.scale_height")?,
+                m.scattering * mpu,
+                (m.scattering + m.absorption) * mpu,
+                "mie.model",
+            )?,
             g: m.g,
             ozone: o.absorption * mpu,
             tent: [
@@ -697,7 +762,7 @@ mod tests {
                 .optical_depth(&up, f64::INFINITY, &sky.method)
                 .unwrap()
                 .tau;
-            let want = h * (1.0 - (-span / h).exp());
+            let want = species.scale * h * (1.0 - (-span / h).exp());
             assert!((got - want).abs() < 1e-8 * want, "H = {h}: {got} vs {want}");
         }
         // The tent: its area, (top − bottom)/2 = 15 km, to rounding.
@@ -709,6 +774,48 @@ mod tests {
             .unwrap()
             .unwrap();
         assert!(tau.z > tau.y && tau.y > tau.x, "{tau}");
+    }
+
+    /// A horizontal ray from the ground: the species' τ by `bounded` against the
+    /// `reference` integrator, the ozone tent's Gauss–Legendre pieces against a
+    /// 10⁶-step trapezoid.
+    #[test]
+    fn horizontal_optical_depths_agree_with_independent_integrators() {
+        let params = PhysicalSky {
+            epsilon: 1e-9,
+            ..PhysicalSky::default()
+        };
+        let sky = params.build().unwrap();
+        let ray = Ray::new(DVec3::new(0.0, 0.0, params.ground_radius + 1.0), DVec3::X).unwrap();
+        let reference = Method::Reference { rel_tol: 1e-10 };
+        for species in [&sky.rayleigh, &sky.mie] {
+            let got = species
+                .density
+                .optical_depth(&ray, f64::INFINITY, &sky.method)
+                .unwrap()
+                .tau;
+            let want = species
+                .density
+                .optical_depth(&ray, f64::INFINITY, &reference)
+                .unwrap()
+                .tau;
+            // The certified promise: |ΔT| ≤ ε = 1e−9 (τ ≈ 9.4 for Rayleigh blue).
+            let dt = ((-got).exp() - (-want).exp()).abs();
+            assert!(
+                dt <= 1e-9 && (got - want).abs() < 1e-5 * want,
+                "{got} vs {want}"
+            );
+        }
+        let got = sky.ozone_depth(&ray, f64::INFINITY);
+        let (_, exit) = sphere_hits(&ray, sky.center, sky.tent[2]).unwrap();
+        let n = 1_000_000;
+        let h = exit / f64::from(n);
+        let mut want = 0.5 * (sky.ozone_density(ray.at(0.0)) + sky.ozone_density(ray.at(exit)));
+        for i in 1..n {
+            want += sky.ozone_density(ray.at(f64::from(i) * h));
+        }
+        want *= h;
+        assert!((got - want).abs() < 1e-6 * want, "{got} vs {want}");
     }
 
     #[test]
