@@ -48,3 +48,20 @@ fn physical_parameters_are_checked_with_their_location() {
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
     assert!(e.contains("mars"), "{e}");
 }
+
+#[test]
+fn an_object_between_the_air_and_the_sun_shadows_the_sky() {
+    // A sphere of radius 100 km, 500 km toward the sun, blocks the light of every point
+    // of the zenith ray (the sun is 2° up: its rays from 60 km pass 500 km on at ~77 km).
+    let toml = builtin::find("sunset").unwrap().toml;
+    let src = toml.replace(
+        "[[atmosphere]]",
+        "[[object]]\nkind = \"sphere\"\ncenter = [0.0, 500.0, 0.0]\nradius = 100.0\ncolor = [0.1, 0.1, 0.1]\n\n[[atmosphere]]",
+    );
+    let shadowed = Scene::from_toml(&src, "shadowed.toml").unwrap();
+    let ray = Ray::new(DVec3::new(0.0, 0.0, 0.05), DVec3::Z).unwrap();
+    let lit = scene().radiance(&ray).unwrap();
+    let dark = shadowed.radiance(&ray).unwrap();
+    assert!(lit.min_element() > 0.0, "{lit}");
+    assert!(dark.max_element() < 1e-12, "shadowed zenith {dark}");
+}
