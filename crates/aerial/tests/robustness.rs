@@ -330,3 +330,20 @@ fn bounded_answers_infinity_at_once_when_sigma_overflows() {
         assert!(e.evaluations < 100, "{}", e.evaluations);
     }
 }
+
+/// A/√B overflowing while √B·L underflows gave ∞·0 = NaN in the Gaussian's crossing closed
+/// form (found by the `integrators` fuzz target); τ is then A·L.
+#[test]
+fn gaussian_closed_form_with_overflowing_scale_over_a_tiny_crossing() {
+    let m = DensityModel::from(
+        GaussianRadial::new(1.428e200, 8.35e-322, DVec3::new(0.0, 0.0, 2.3e-322)).unwrap(),
+    );
+    let ray = Ray::new(DVec3::ZERO, DVec3::new(-9.5e-60, -1.68e-20, 1.0)).unwrap();
+    let t_end = 3.1e-205;
+    let e = m.optical_depth(&ray, t_end, &Method::ClosedForm).unwrap();
+    assert!(
+        (e.tau / (1.428e200 * t_end) - 1.0).abs() < 1e-12,
+        "{}",
+        e.tau
+    );
+}

@@ -128,7 +128,17 @@ impl ClosedForm for GaussianRadial {
             if lead == 0.0 {
                 return 0.0;
             }
-            return scale * lead * (erf(k * p_end) + erf(-k * p_start));
+            let tau = scale * lead * (erf(k * p_end) + erf(-k * p_start));
+            if tau.is_nan() {
+                // ∞·0: A/√B overflowed while √B·L underflowed, so the integrand is
+                // constant over the segment and the 4-point rule is exact.
+                return a * gauss_legendre::integrate4(
+                    0.5 * p_start + 0.5 * p_end,
+                    0.5 * length,
+                    |p| (-b * p.mul_add(p, rc2)).exp(),
+                );
+            }
+            return tau;
         }
         // Same side: q_near ≤ q_far are the distances from the closest approach.
         let (q_near, q_far) = if p_start >= 0.0 {
