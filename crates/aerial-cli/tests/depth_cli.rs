@@ -1,17 +1,12 @@
 //! `aerial depth` run as a real process: answers against closed forms worked by hand,
 //! one output line per input line in order, per-line errors, exit status.
 
+mod common;
+
 use std::io::Write;
-use std::process::{Command, Stdio};
 
 fn run_depth(input: &[u8]) -> (Vec<serde_json::Value>, i32) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
-        .arg("depth")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start aerial");
+    let mut child = common::spawn_depth();
     child.stdin.take().unwrap().write_all(input).unwrap();
     let out = child.wait_with_output().unwrap();
     let lines = String::from_utf8(out.stdout)

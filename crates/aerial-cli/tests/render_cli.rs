@@ -1,19 +1,8 @@
 //! `aerial render` and `aerial scenes`, run as the real binary.
 
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-fn aerial(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aerial"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run aerial")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use common::{aerial, stderr};
 
 #[test]
 fn scenes_lists_the_builtins_and_shows_their_toml() {

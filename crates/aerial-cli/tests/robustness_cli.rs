@@ -2,22 +2,14 @@
 //! and the key, limits refused before any work, output that is never half-written, and
 //! interruption by a signal.
 
+mod common;
+
+use common::{aerial, stderr};
+
 use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn aerial(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aerial"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run aerial")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
 
 /// The names in `dir`, sorted.
 fn listing(dir: &Path) -> Vec<String> {
@@ -301,13 +293,7 @@ fn sigterm_stops_a_render_within_a_second_leaving_nothing() {
 fn depth_ends_quietly_when_stdout_is_closed() {
     // `aerial depth | head -1` with a long input: the reader goes away after one line.
     let line = r#"{"model": {"kind": "homogeneous", "density": 0.5}, "origin": [0, 0, 0], "direction": [1, 0, 0], "t_end": 2}"#;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
-        .arg("depth")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = common::spawn_depth();
     let mut stdin = child.stdin.take().unwrap();
     let writer = std::thread::spawn(move || {
         for _ in 0..200_000 {
@@ -359,13 +345,7 @@ fn depth_answers_every_kind_of_bad_line_and_goes_on() {
     input.extend_from_slice(&vec![b' '; (1 << 20) + 10]);
     input.extend_from_slice(b"\n");
     input.extend_from_slice(good.as_bytes());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
-        .arg("depth")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = common::spawn_depth();
     let mut stdin = child.stdin.take().unwrap();
     let writer = std::thread::spawn(move || stdin.write_all(&input).unwrap());
     let out = child.wait_with_output().unwrap();
