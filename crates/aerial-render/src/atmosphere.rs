@@ -103,6 +103,23 @@ impl Atmosphere {
         Ok(self.model.optical_depth(ray, t_end, &self.method)?.tau)
     }
 
+    /// Whether the radial-Gaussian cull skips this ray (τ < [`NEGLIGIBLE_TAU`] all along
+    /// its line).
+    #[inline]
+    fn culls(&self, ray: &Ray) -> bool {
+        self.reach.is_some_and(|(center, r2)| {
+            let v = ray.origin() - center;
+            let closest = v - ray.direction().dot(v) * ray.direction();
+            closest.length_squared() > r2
+        })
+    }
+
+    /// Only the haze: neither single scattering nor the physical sky.
+    #[inline]
+    fn is_plain_haze(&self) -> bool {
+        self.single.is_none() && self.physical.is_none()
+    }
+
     /// `color` seen through this atmosphere from the ray's origin to `t_end`. `lights`
     /// calls its visitor with (unit direction toward, radiance) of every light not blocked
     /// by an object from a point; only single scattering uses it.
@@ -117,12 +134,8 @@ impl Atmosphere {
         color: Rgb,
         lights: &Lights<'_>,
     ) -> Result<Rgb, DepthError> {
-        if let Some((center, r2)) = self.reach {
-            let v = ray.origin() - center;
-            let closest = v - ray.direction().dot(v) * ray.direction();
-            if closest.length_squared() > r2 {
-                return Ok(color);
-            }
+        if self.culls(ray) {
+            return Ok(color);
         }
         if let Some(sky) = &self.physical {
             let mut surface = color;
@@ -166,7 +179,7 @@ pub type Lights<'a> = dyn Fn(DVec3, &mut dyn FnMut(DVec3, Rgb)) + 'a;
 /// `color` seen through several atmospheres: each is applied in turn, the first listed
 /// nearest the surface, C ← haze_i.composite(C, τ_i). The transmitted surface term is
 /// exact whatever the order (the product of the e^(−k·τ_i)); only the mixing of the
-/// atmospheres' colours depends on it.
+/// atmospheres' colours depends on it. For many rays, build a [`Composition`] once.
 ///
 /// # Errors
 /// As [`DensityModel::optical_depth`].
@@ -174,13 +187,146 @@ pub fn composite_all(
     atmospheres: &[Atmosphere],
     ray: &Ray,
     t_end: f64,
-    mut color: Rgb,
+    color: Rgb,
     lights: &Lights<'_>,
 ) -> Result<Rgb, DepthError> {
-    for a in atmospheres {
-        color = a.composite(ray, t_end, color, lights)?;
+    Composition::new(atmospheres, ray.origin()).composite(ray, t_end, color, lights)
+}
+
+/// A scene's atmospheres prepared for compositing many rays: their cull spheres in one
+/// contiguous array, and which of them are plain hazes of the same colour and extinction.
+///
+/// Two exact economies over applying the atmospheres one by one:
+/// - an atmosphere the ray's line misses (the radial-Gaussian cull) is the identity and
+///   is skipped;
+/// - a run of plain hazes with the same colour h and extinction k, once the skipped ones
+///   are left out, is applied as one haze of the summed depth, the same composition:
+///   T₁·(T₂·C + (1 − T₂)·h) + (1 − T₁)·h = T₁T₂·C + (1 − T₁T₂)·h with
+///   T₁T₂ = e^(−k·(τ₁ + τ₂)). One three-channel exponential per run instead of one per
+///   atmosphere (the `mandala`'s 25 atmospheres are one run).
+#[derive(Clone, Debug)]
+pub struct Composition<'a> {
+    atmospheres: &'a [Atmosphere],
+    /// Per atmosphere: centre and squared reach of its cull, r² = +∞ where it has none.
+    cull: Vec<[f64; 4]>,
+    /// The origin shared by most rays (the camera's), and per atmosphere v = origin − c
+    /// with w = |v|²·(1 − 16u) − r² (u = 2⁻⁵³): a ray from there is culled iff (d·v)² < w.
+    origin: DVec3,
+    from_origin: Vec<[f64; 4]>,
+    /// Per atmosphere: the index of the first atmosphere with an equal plain haze, or
+    /// [`NOT_PLAIN`] when it also scatters light.
+    haze_class: Vec<usize>,
+}
+
+const NOT_PLAIN: usize = usize::MAX;
+
+impl<'a> Composition<'a> {
+    /// Prepares `atmospheres` (in the order [`composite_all`] applies them) for rays from
+    /// anywhere, the quickest from `origin`.
+    ///
+    /// From `origin` the cull asks whether |v|² − (d·v)², the squared distance of closest
+    /// approach, exceeds r². Computed so, it may be off by a few ulp of |v|² (rounding of
+    /// |v|², of d·v and of |d| = 1); the margin 16u·|v|² exceeds that bound, so a ray is
+    /// culled only when its exact closest approach is beyond the reach.
+    pub fn new(atmospheres: &'a [Atmosphere], origin: DVec3) -> Self {
+        let cull: Vec<[f64; 4]> = atmospheres
+            .iter()
+            .map(|a| match a.reach {
+                Some((c, r2)) => [c.x, c.y, c.z, r2],
+                None => [0.0, 0.0, 0.0, f64::INFINITY],
+            })
+            .collect();
+        let from_origin = cull
+            .iter()
+            .map(|&[cx, cy, cz, r2]| {
+                let v = origin - DVec3::new(cx, cy, cz);
+                let w = v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2;
+                // NaN (r² = +∞ with |v|² = +∞) or −∞: never culled.
+                [v.x, v.y, v.z, if w > 0.0 { w } else { f64::NEG_INFINITY }]
+            })
+            .collect();
+        let haze_class = atmospheres
+            .iter()
+            .map(|a| {
+                if a.is_plain_haze() {
+                    atmospheres
+                        .iter()
+                        .position(|b| b.is_plain_haze() && b.haze == a.haze)
+                        .unwrap_or(NOT_PLAIN)
+                } else {
+                    NOT_PLAIN
+                }
+            })
+            .collect();
+        Self {
+            atmospheres,
+            cull,
+            origin,
+            from_origin,
+            haze_class,
+        }
     }
-    Ok(color)
+
+    /// Bit i of the answer: whether atmosphere `first + i` can act on the ray's line.
+    #[inline]
+    fn visible(&self, ray: &Ray, first: usize) -> u64 {
+        let (o, d) = (ray.origin(), ray.direction());
+        let last = self.cull.len().min(first + 64);
+        let mut bits = 0u64;
+        if o == self.origin {
+            for (i, &[vx, vy, vz, w]) in self.from_origin[first..last].iter().enumerate() {
+                let dv = d.x * vx + d.y * vy + d.z * vz;
+                bits |= u64::from(dv * dv >= w) << i;
+            }
+        } else {
+            for (i, &[cx, cy, cz, r2]) in self.cull[first..last].iter().enumerate() {
+                let v = o - DVec3::new(cx, cy, cz);
+                bits |= u64::from((v - d.dot(v) * d).length_squared() <= r2) << i;
+            }
+        }
+        bits
+    }
+
+    /// `color` seen through all the atmospheres, as [`composite_all`].
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`].
+    pub fn composite(
+        &self,
+        ray: &Ray,
+        t_end: f64,
+        mut color: Rgb,
+        lights: &Lights<'_>,
+    ) -> Result<Rgb, DepthError> {
+        // The run of equal plain hazes being summed: its class and depth so far.
+        let mut run: Option<(usize, f64)> = None;
+        let flush = |run: Option<(usize, f64)>, color: Rgb| match run {
+            Some((class, tau)) if tau > 0.0 => self.atmospheres[class].haze.composite(color, tau),
+            _ => color,
+        };
+        for first in (0..self.atmospheres.len()).step_by(64) {
+            let mut bits = self.visible(ray, first);
+            while bits != 0 {
+                let i = first + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let (a, class) = (&self.atmospheres[i], self.haze_class[i]);
+                if class == NOT_PLAIN {
+                    color = flush(run.take(), color);
+                    color = a.composite(ray, t_end, color, lights)?;
+                    continue;
+                }
+                let tau = a.optical_depth(ray, t_end)?;
+                match &mut run {
+                    Some((current, sum)) if *current == class => *sum += tau,
+                    _ => {
+                        color = flush(run.take(), color);
+                        run = Some((class, tau));
+                    }
+                }
+            }
+        }
+        Ok(flush(run, color))
+    }
 }
 
 #[cfg(test)]
@@ -214,5 +360,109 @@ mod tests {
                 assert!(!culled, "r = {r}: τ = {tau}");
             }
         }
+    }
+
+    /// Independent check of the run merging: the same atmospheres applied one at a time by
+    /// [`Atmosphere::composite`] (a product of per-atmosphere transmittances and mixes),
+    /// with a differently coloured haze splitting the runs, on rays through and past the
+    /// Gaussians, to a finite and an infinite end.
+    #[test]
+    fn merged_runs_of_equal_hazes_match_compositing_one_at_a_time() {
+        use aerial::density::ExponentialMist;
+        let glow = Haze::new(Rgb::new(1.0, 0.65, 0.5), Rgb::new(60.0, 7.5, 3.0)).unwrap();
+        let blue = Haze::new(Rgb::new(0.2, 0.4, 1.0), Rgb::new(3.0, 7.5, 60.0)).unwrap();
+        let gaussian = |x: f64, haze| {
+            let model = GaussianRadial::new(0.5, 6.0, DVec3::new(x, 0.0, 0.0)).unwrap();
+            Atmosphere::new(model.into(), Method::ClosedForm, haze).unwrap()
+        };
+        let mist = ExponentialMist::new(0.02, 0.3).unwrap();
+        let atmospheres = vec![
+            gaussian(0.0, glow),
+            gaussian(1.5, glow),
+            gaussian(-1.5, glow),
+            Atmosphere::new(mist.into(), Method::ClosedForm, blue).unwrap(),
+            gaussian(3.0, glow),
+            gaussian(30.0, glow),
+        ];
+        let surface = Rgb::new(0.05, 0.12, 0.2);
+        for (i, y) in [-0.2, 0.0, 0.3, 0.9, 2.5].into_iter().enumerate() {
+            let ray = Ray::new(
+                DVec3::new(-8.0, y, 0.5),
+                DVec3::new(1.0, 0.05 * i as f64, -0.02),
+            )
+            .unwrap();
+            for t_end in [9.0, f64::INFINITY] {
+                let merged = composite_all(&atmospheres, &ray, t_end, surface, &|_, _| {}).unwrap();
+                let mut one_at_a_time = surface;
+                for a in &atmospheres {
+                    one_at_a_time = a.composite(&ray, t_end, one_at_a_time, &|_, _| {}).unwrap();
+                }
+                let error = (merged - one_at_a_time).abs().max_element();
+                assert!(
+                    error <= 1e-14 * one_at_a_time.max_element(),
+                    "y = {y}, t_end = {t_end}: {merged} vs {one_at_a_time}"
+                );
+                assert_ne!(merged, surface, "the test ray must see the air");
+            }
+        }
+    }
+
+    /// The cull from the prepared origin, |v|² − (d·v)² with its margin, against the
+    /// general one, |v − (d·v)·d|² (no cancellation), and against the optical depth itself:
+    /// it never skips a ray the general test keeps unless that ray's whole-line τ is below
+    /// [`NEGLIGIBLE_TAU`], and it disagrees only on rays grazing the reach (within 10⁻⁹).
+    #[test]
+    fn the_prepared_origin_cull_is_sound() {
+        let centers: Vec<DVec3> = (0..70)
+            .map(|i| {
+                let a = f64::from(i) * 0.7;
+                DVec3::new(3.0 * a.cos(), 3.0 * a.sin(), 0.1 * f64::from(i % 5))
+            })
+            .collect();
+        let atmospheres: Vec<Atmosphere> = centers
+            .iter()
+            .map(|&c| {
+                let model = GaussianRadial::new(0.5, 6.0, c).unwrap();
+                Atmosphere::new(model.into(), Method::ClosedForm, Haze::default()).unwrap()
+            })
+            .collect();
+        let eye = DVec3::new(0.3, -0.2, 16.0);
+        let prepared = Composition::new(&atmospheres, eye);
+        let general = Composition::new(&atmospheres, DVec3::splat(f64::NAN));
+        let (mut kept, mut skipped) = (0, 0);
+        for i in 0..20_000 {
+            let (x, y) = (
+                f64::from(i % 200) / 100.0 - 1.0,
+                f64::from(i / 200) / 50.0 - 1.0,
+            );
+            let ray = Ray::new(eye, DVec3::new(0.4 * x, 0.25 * y, -1.0)).unwrap();
+            for first in [0, 64] {
+                let (fast, slow) = (prepared.visible(&ray, first), general.visible(&ray, first));
+                for bit in 0..(atmospheres.len() - first).min(64) {
+                    let a = &atmospheres[first + bit];
+                    let (f, g) = ((fast >> bit) & 1 == 1, (slow >> bit) & 1 == 1);
+                    if f {
+                        kept += 1
+                    } else {
+                        skipped += 1
+                    }
+                    if f != g {
+                        let (c, r2) = a.reach.unwrap();
+                        let v = ray.origin() - c;
+                        let closest2 =
+                            (v - ray.direction().dot(v) * ray.direction()).length_squared();
+                        assert!((closest2 / r2 - 1.0).abs() < 1e-9, "{closest2} vs {r2}");
+                    }
+                    if !f {
+                        let line = ray.reversed_at(100.0);
+                        assert!(a.optical_depth(&line, f64::INFINITY).unwrap() < NEGLIGIBLE_TAU);
+                    }
+                }
+            }
+        }
+        assert!(
+            kept > 10_000 && skipped > 10_000,
+            "kept {kept}, skipped {skipped}"
+        );
     }
 }

@@ -2,7 +2,7 @@
 //! within each pixel, rendered in tiles on a rayon thread pool.
 
 use crate::Rgb;
-use crate::atmosphere::composite_all;
+use crate::atmosphere::Composition;
 use crate::camera::Camera;
 use crate::sampler::{PixelRng, sample_offset, strata};
 use crate::scene::Scene;
@@ -156,10 +156,17 @@ impl Scene {
     /// # Errors
     /// An optical depth failed.
     pub fn radiance(&self, ray: &Ray) -> Result<Rgb, DepthError> {
-        self.radiance_counted(ray, &mut Counts::default())
+        let air = Composition::new(&self.atmospheres, ray.origin());
+        self.radiance_counted(ray, &air, &mut Counts::default())
     }
 
-    fn radiance_counted(&self, ray: &Ray, counts: &mut Counts) -> Result<Rgb, DepthError> {
+    /// [`Scene::radiance`] with the atmospheres prepared once per render.
+    fn radiance_counted(
+        &self,
+        ray: &Ray,
+        air: &Composition<'_>,
+        counts: &mut Counts,
+    ) -> Result<Rgb, DepthError> {
         counts.camera += 1;
         let (surface, t_end) = match self.nearest_hit(ray) {
             Some(hit) => (self.shade(&hit, counts), hit.t),
@@ -173,7 +180,7 @@ impl Scene {
                 }
             }
         };
-        composite_all(&self.atmospheres, ray, t_end, surface, &lights)
+        air.composite(ray, t_end, surface, &lights)
     }
 
     /// The camera for this scene's image size.
@@ -236,13 +243,14 @@ impl Scene {
         options: &RenderOptions<'_>,
     ) -> Result<(Vec<[f32; 3]>, Counts), RenderError> {
         let camera = self.camera_for(width, height);
+        let air = Composition::new(&self.atmospheres, self.view.position);
         let (tx, ty) = (width.div_ceil(TILE), height.div_ceil(TILE));
         let tiles: Vec<(Vec<[f32; 3]>, Counts)> = (0..tx * ty)
             .into_par_iter()
             .map(|i| {
                 let (x0, y0) = ((i % tx) * TILE, (i / tx) * TILE);
                 let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
-                let tile = self.render_tile(&camera, x0..x1, y0..y1, options.cancel)?;
+                let tile = self.render_tile(&camera, &air, x0..x1, y0..y1, options.cancel)?;
                 if let Some(progress) = options.progress {
                     progress(u64::from((x1 - x0) * (y1 - y0)));
                 }
@@ -268,6 +276,7 @@ impl Scene {
     fn render_tile(
         &self,
         camera: &Camera,
+        air: &Composition<'_>,
         xs: std::ops::Range<u32>,
         ys: std::ops::Range<u32>,
         cancel: Option<&AtomicBool>,
@@ -287,7 +296,7 @@ impl Scene {
                 for i in 0..samples {
                     let (u, v) = sample_offset(i, grid, &mut rng);
                     let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
-                    sum += self.radiance_counted(&ray, &mut counts)?;
+                    sum += self.radiance_counted(&ray, air, &mut counts)?;
                 }
                 let c = (sum * scale).as_vec3();
                 out.push([c.x, c.y, c.z]);

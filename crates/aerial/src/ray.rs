@@ -71,9 +71,22 @@ pub(crate) enum UnitVectorError {
     Zero,
 }
 
-/// `v / |v|`, computed without overflow or underflow for any finite non-zero `v`
-/// (the vector is first scaled by its largest component).
+/// `v / |v|`, computed without overflow or underflow for any finite non-zero `v`: directly
+/// when |v|² is comfortably inside the normal range (every camera and shadow ray), else
+/// after scaling by the largest component.
+#[inline]
 pub(crate) fn unit_vector(v: DVec3) -> Result<DVec3, UnitVectorError> {
+    let length_squared = v.length_squared();
+    // Within these bounds no square overflowed, and the squares that underflowed are below
+    // 2⁻¹⁰²² of the sum: |v| is as accurate as after scaling. NaN fails the test.
+    if (1e-290..=1e290).contains(&length_squared) {
+        return Ok(v / length_squared.sqrt());
+    }
+    unit_vector_scaled(v)
+}
+
+#[cold]
+fn unit_vector_scaled(v: DVec3) -> Result<DVec3, UnitVectorError> {
     if !v.is_finite() {
         return Err(UnitVectorError::NonFinite);
     }
@@ -98,6 +111,29 @@ mod tests {
                 (d - DVec3::new(0.6, 0.0, 0.8)).length() < 1e-15,
                 "{scale}: {d}"
             );
+        }
+    }
+
+    /// The direct path against the scaled one (a different computation of the same
+    /// quotient) on directions whose components span 10⁻¹⁴⁰ to 10¹⁴⁰ and differ in scale:
+    /// the same unit vector to within 2 ulp per component.
+    #[test]
+    fn the_direct_and_the_scaled_normalisation_agree() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..100_000 {
+            let scale = 10f64.powf(280.0 * next() - 140.0);
+            let mut component = || (2.0 * next() - 1.0) * 10f64.powf(-6.0 * next());
+            let v = DVec3::new(component(), component(), component()) * scale;
+            let direct = unit_vector(v).unwrap();
+            let scaled = unit_vector_scaled(v).unwrap();
+            let error = (direct - scaled).abs().max_element();
+            assert!(error <= 4.5e-16, "{v}: {direct} vs {scaled}");
         }
     }
 
