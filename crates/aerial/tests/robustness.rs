@@ -347,3 +347,125 @@ fn gaussian_closed_form_with_overflowing_scale_over_a_tiny_crossing() {
         e.tau
     );
 }
+
+/// Every method but the march on one model and ray, to infinity.
+fn all_depths(m: &DensityModel, ray: &Ray, epsilon: f64) -> Vec<(Method, f64, u64)> {
+    [
+        Method::Bounded { epsilon },
+        Method::BoundedChapter { epsilon: 1e-3 },
+        Method::Reference { rel_tol: 1e-9 },
+    ]
+    .into_iter()
+    .map(|method| {
+        let e = m
+            .optical_depth(ray, f64::INFINITY, &method)
+            .unwrap_or_else(|err| panic!("{method:?}: {err}"));
+        (method, e.tau, e.evaluations)
+    })
+    .collect()
+}
+
+/// The three inputs of fuzz/open (now seeds `*-gaussian-wider-than-sqrt-max*`): a
+/// Gaussian whose scale 1/√B (~10¹⁵⁵) lies beyond where s² overflows, so σ was evaluated
+/// as 0 there; `bounded` bisected toward a density it could not see and then streamed
+/// 2·10⁸ evaluations (4–10 s) to report ε not met, `reference` returned 0 or 4e−6, the
+/// chapter's method failed with a NaN error. Checked against the closed form (erf, no
+/// quadrature): reference to 1e−9 relative, the bounded methods certify T = 0, each in
+/// a few hundred evaluations.
+#[test]
+fn gaussians_wider_than_the_square_root_of_f64_max_against_the_closed_form() {
+    let slow = |y: f64| {
+        (
+            GaussianRadial::new(
+                4.65841985210791e-10,
+                2.44611764561e-312,
+                DVec3::new(
+                    6.058405037016092e-86,
+                    7.041529113171147e-9,
+                    3.781900098643028e-9,
+                ),
+            ),
+            Ray::new(
+                DVec3::new(8.043912497678489e-305, y, 2.1167907608782505e-6),
+                DVec3::new(
+                    -595821443.5175245,
+                    7.041529113198572e-9,
+                    7.041529113171147e-9,
+                ),
+            ),
+            1.3257942947686887e-6,
+        )
+    };
+    let timeout = (
+        GaussianRadial::new(
+            4.65841985210791e-10,
+            8.682150938096726e-309,
+            DVec3::new(
+                7.041529113171147e-9,
+                1.1025320198984105e-302,
+                7.041529113171096e-9,
+            ),
+        ),
+        Ray::new(
+            DVec3::new(
+                7.041529113171147e-9,
+                7.041529113171147e-9,
+                -86952231362.24313,
+            ),
+            DVec3::new(
+                -0.13872549019607472,
+                7.1970527071742674e-9,
+                7.041529113171147e-9,
+            ),
+        ),
+        3.1039858061144827e-6,
+    );
+    for (g, ray, epsilon) in [
+        slow(1.4916681475911094e-154),
+        slow(1.491678105550307e-154),
+        timeout,
+    ] {
+        let (m, ray) = (DensityModel::from(g.unwrap()), ray.unwrap());
+        let exact = m
+            .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+            .unwrap()
+            .tau;
+        assert!(exact > 1e144 && exact.is_finite(), "{exact}");
+        for (method, tau, evaluations) in all_depths(&m, &ray, epsilon) {
+            assert!(evaluations < 1000, "{method:?}: {evaluations} evaluations");
+            if matches!(method, Method::Reference { .. }) {
+                assert!(
+                    (tau / exact - 1.0).abs() < 1e-9,
+                    "{method:?}: {tau} vs {exact}"
+                );
+            } else {
+                // Certified transmittance e^(−τ) within ε of e^(−exact) = 0.
+                assert!((-tau).exp() <= epsilon.max(1e-3), "{method:?}: τ = {tau}");
+            }
+        }
+    }
+}
+
+/// A radial exponential layer 10¹⁶⁰ across, seen from its centre (s² overflows beyond
+/// ~1.3·10¹⁵⁴, r_max² at once, so the layer was seen as empty, τ = 0): against
+/// ∫₀^r_max A·e^(−B·s) ds = A·(1 − e^(−B·r_max))/B with B·r_max = 1.
+#[test]
+fn radial_exponential_wider_than_the_square_root_of_f64_max_against_its_integral() {
+    let (a, b, r_max) = (2e-160, 1e-160, 1e160);
+    let m = DensityModel::from(ExponentialRadial::new(a, b, 0.0, r_max, DVec3::ZERO).unwrap());
+    let exact = a * -(-b * r_max).exp_m1() / b;
+    for direction in [DVec3::X, DVec3::new(0.3, -0.4, 0.5)] {
+        let ray = Ray::new(DVec3::ZERO, direction).unwrap();
+        for (method, tau, _) in all_depths(&m, &ray, 1e-6) {
+            let tolerance = match method {
+                Method::Reference { .. } => 1e-9 * exact,
+                Method::Bounded { epsilon } => epsilon / (-exact).exp(),
+                _ => 1e-3 / (-exact).exp(),
+            };
+            assert!(
+                (tau - exact).abs() <= tolerance,
+                "{method:?}: {tau} vs {exact}"
+            );
+        }
+    }
+}

@@ -76,9 +76,57 @@ enum Coord {
         center: crate::DVec3,
         /// β = d·(o − c): s = t + β.
         beta: f64,
-        /// r_c², squared distance of closest approach.
-        rc2: f64,
+        /// The distance of closest approach.
+        approach: Approach,
     },
+}
+
+/// The ray's closest approach to a centre, r_c, and radii along the ray
+/// ρ(s) = √(s² + r_c²) computed without overflow: from r_c² where the squares are finite,
+/// by scaling where they are not (|s| or r_c beyond ~1.3·10¹⁵⁴), so that a layer whose
+/// scale is that large is not seen as 0 there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Approach {
+    /// r_c² (+∞ when it overflowed).
+    rc2: f64,
+    /// r_c, finite whenever the offset from the centre is.
+    rc: f64,
+}
+
+impl Approach {
+    /// ρ at ray coordinate |s| = `x`.
+    #[inline]
+    fn radius(&self, x: f64) -> f64 {
+        let r2 = x.mul_add(x, self.rc2);
+        if r2.is_finite() {
+            r2.sqrt()
+        } else {
+            x.hypot(self.rc)
+        }
+    }
+
+    /// |s| where ρ = `r` (0 when the ray passes outside `r`).
+    #[inline]
+    fn s_at(&self, r: f64) -> f64 {
+        let r2 = r * r;
+        if r2.is_finite() && self.rc2.is_finite() {
+            (r2 - self.rc2).max(0.0).sqrt()
+        } else {
+            (r - self.rc).max(0.0).sqrt() * (r + self.rc).sqrt()
+        }
+    }
+
+    /// B·ρ² at |s| = `x` for a Gaussian of falloff B, finite wherever it is below f64::MAX.
+    #[inline]
+    fn gaussian_exponent(&self, falloff: f64, x: f64) -> f64 {
+        let r2 = x.mul_add(x, self.rc2);
+        if r2.is_finite() {
+            falloff * r2
+        } else {
+            let q = falloff.sqrt() * x.hypot(self.rc);
+            q * q
+        }
+    }
 }
 
 /// Layers that share a coordinate along one ray.
@@ -155,10 +203,18 @@ fn radial_coord(ray: &Ray, center: crate::DVec3) -> Coord {
     let v = ray.origin() - center;
     let d = ray.direction();
     let beta = d.dot(v);
+    let w = v - beta * d;
+    let rc2 = w.length_squared();
+    let rc = if rc2.is_finite() {
+        rc2.sqrt()
+    } else {
+        let m = w.abs().max_element();
+        m * (w / m).length()
+    };
     Coord::Radial {
         center,
         beta,
-        rc2: (v - beta * d).length_squared(),
+        approach: Approach { rc2, rc },
     }
 }
 
@@ -178,50 +234,54 @@ fn onto_support(r: f64, r_max: f64) -> f64 {
 }
 
 impl Leaf<'_> {
-    /// σ at radius `r` (radial leaves) or at the point `p` (planar leaves).
+    /// σ at ray coordinate |s| = `x` (radial leaves).
     #[inline]
-    fn radial(&self, r2: f64) -> f64 {
+    fn radial(&self, x: f64, c: &Approach) -> f64 {
         match *self {
-            Leaf::Gaussian(g) => g.density_value() * (-g.falloff() * r2).exp(),
-            Leaf::Exponential(e) => e.density_at_radius(onto_support(r2.sqrt(), e.max_radius())),
-            Leaf::Profile(p) => p.density_at_radius(onto_support(r2.sqrt(), p.max_radius())),
+            Leaf::Gaussian(g) => g.density_value() * (-c.gaussian_exponent(g.falloff(), x)).exp(),
+            Leaf::Exponential(e) => e.density_at_radius(onto_support(c.radius(x), e.max_radius())),
+            Leaf::Profile(p) => p.density_at_radius(onto_support(c.radius(x), p.max_radius())),
             Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!("planar leaf"),
         }
     }
 
     /// The end of the leaf's support in |s| (∞ for the Gaussian, 0 when the ray misses it).
-    fn support_end(&self, rc2: f64) -> f64 {
+    fn support_end(&self, c: &Approach) -> f64 {
         let r_max = match *self {
             Leaf::Exponential(e) => e.max_radius(),
             Leaf::Profile(p) => p.max_radius(),
             _ => return f64::INFINITY,
         };
-        (r_max * r_max - rc2).max(0.0).sqrt()
+        c.s_at(r_max)
     }
 
     /// The first place after `x` where the leaf's shape may change (radial leaves, |s|).
-    fn next_break(&self, x: f64, rc2: f64) -> f64 {
+    fn next_break(&self, x: f64, c: &Approach) -> f64 {
         let mut next = f64::INFINITY;
         let mut consider = |b: f64| {
             if b > x && b < next {
                 next = b;
             }
         };
-        consider(self.support_end(rc2));
+        consider(self.support_end(c));
         match *self {
             Leaf::Gaussian(_) | Leaf::Exponential(_) => {}
             Leaf::Profile(p) => {
                 // The first sample radius whose crossing lies beyond x (the search on r²
                 // can land on the crossing at x itself through rounding: step past it).
-                let r_x2 = x.mul_add(x, rc2);
+                let r_x2 = x.mul_add(x, c.rc2);
                 let radii = p.radii();
-                let mut i = radii.partition_point(|&r| r * r <= r_x2);
-                let s_at = |r: f64| (r * r - rc2).max(0.0).sqrt();
-                while i < radii.len() && s_at(radii[i]) <= x {
+                let mut i = if r_x2.is_finite() {
+                    radii.partition_point(|&r| r * r <= r_x2)
+                } else {
+                    let r_x = c.radius(x);
+                    radii.partition_point(|&r| r <= r_x)
+                };
+                while i < radii.len() && c.s_at(radii[i]) <= x {
                     i += 1;
                 }
                 if i < radii.len() {
-                    consider(s_at(radii[i]));
+                    consider(c.s_at(radii[i]));
                 }
             }
             Leaf::Homogeneous(_) | Leaf::Mist(_) => {}
@@ -230,8 +290,8 @@ impl Leaf<'_> {
     }
 
     /// The leaf's shape on a piece whose midpoint is `x` (radial, |s|).
-    fn radial_shape(&self, x: f64, rc2: f64) -> Shape {
-        if x >= self.support_end(rc2) {
+    fn radial_shape(&self, x: f64, c: &Approach) -> Shape {
+        if x >= self.support_end(c) {
             return Shape::Absent;
         }
         match *self {
@@ -241,7 +301,7 @@ impl Leaf<'_> {
             Leaf::Profile(p) => {
                 // σ linear in r with slope ≤ 0 between samples and ρ convex in s: f is
                 // concave on each piece (linear where r_c = 0), constant below r₀.
-                let r = x.mul_add(x, rc2).sqrt();
+                let r = c.radius(x);
                 let (radii, densities) = (p.radii(), p.densities());
                 if r <= radii[0] {
                     return Shape::Constant;
@@ -279,10 +339,9 @@ impl Group<'_> {
                     };
                 }
             }
-            Coord::Radial { rc2, .. } => {
-                let r2 = x.mul_add(x, rc2);
+            Coord::Radial { approach, .. } => {
                 for (o, leaf) in out.iter_mut().zip(&self.leaves) {
-                    *o = leaf.radial(r2);
+                    *o = leaf.radial(x, &approach);
                 }
             }
         }
@@ -294,13 +353,14 @@ impl Group<'_> {
     /// sample slope there. Zero for the other layers (only profiles use it).
     #[inline]
     pub fn profile_slope(&self, i: usize, x: f64, inside: f64) -> f64 {
-        let (Coord::Radial { rc2, .. }, Leaf::Profile(p)) = (self.coord, self.leaves[i]) else {
+        let (Coord::Radial { approach, .. }, Leaf::Profile(p)) = (self.coord, self.leaves[i])
+        else {
             return 0.0;
         };
-        let rho = x.mul_add(x, rc2).sqrt();
+        let rho = approach.radius(x);
         // dρ/ds = s/ρ (→ 1 at s = 0 when r_c = 0, where ρ = s).
         let drho = if rho > 0.0 { x / rho } else { 1.0 };
-        let r = inside.mul_add(inside, rc2).sqrt();
+        let r = approach.radius(inside);
         let (radii, densities) = (p.radii(), p.densities());
         if r <= radii[0] {
             return 0.0;
@@ -316,8 +376,8 @@ impl Group<'_> {
         match (self.coord, self.leaves[i]) {
             (Coord::Planar, Leaf::Mist(m)) => -m.falloff() * m.up().dot(self.ray.direction()),
             (Coord::Radial { .. }, Leaf::Gaussian(g)) => -2.0 * g.falloff() * x,
-            (Coord::Radial { rc2, .. }, Leaf::Exponential(e)) => {
-                let rho = x.mul_add(x, rc2).sqrt();
+            (Coord::Radial { approach, .. }, Leaf::Exponential(e)) => {
+                let rho = approach.radius(x);
                 -e.falloff() * if rho > 0.0 { x / rho } else { 1.0 }
             }
             _ => 0.0,
@@ -334,10 +394,19 @@ impl Group<'_> {
             (Coord::Planar, Leaf::Mist(m)) => {
                 -m.falloff() * m.up().dot(self.ray.direction()) * (x_r - x_l)
             }
-            (Coord::Radial { .. }, Leaf::Gaussian(g)) => -g.falloff() * squares,
-            (Coord::Radial { rc2, .. }, Leaf::Exponential(e)) => {
-                let (rho_l, rho_r) = (x_l.mul_add(x_l, rc2).sqrt(), x_r.mul_add(x_r, rc2).sqrt());
-                if rho_l + rho_r > 0.0 {
+            // Where the squares overflow, in factors that do not (each ≤ the exact value).
+            (Coord::Radial { .. }, Leaf::Gaussian(g)) if squares.is_finite() => {
+                -g.falloff() * squares
+            }
+            (Coord::Radial { .. }, Leaf::Gaussian(g)) => {
+                let root = g.falloff().sqrt();
+                -(root * (x_r - x_l)) * (root * (x_r + x_l))
+            }
+            (Coord::Radial { approach, .. }, Leaf::Exponential(e)) => {
+                let (rho_l, rho_r) = (approach.radius(x_l), approach.radius(x_r));
+                if !squares.is_finite() {
+                    -e.falloff() * ((x_r - x_l) * ((x_r + x_l) / (rho_l + rho_r)))
+                } else if rho_l + rho_r > 0.0 {
                     -e.falloff() * squares / (rho_l + rho_r)
                 } else {
                     0.0
@@ -437,11 +506,11 @@ impl Group<'_> {
                     tail_hi: tail,
                 }
             }
-            Coord::Radial { beta, rc2, .. } => {
+            Coord::Radial { beta, approach, .. } => {
                 let support = self
                     .leaves
                     .iter()
-                    .map(|l| l.support_end(rc2))
+                    .map(|l| l.support_end(&approach))
                     .fold(0.0, f64::max);
                 let (a, mut b) = (beta.max(-support), (beta + t_end).min(support));
                 let mut tail_hi = 0.0;
@@ -454,7 +523,12 @@ impl Group<'_> {
                         .iter()
                         .filter_map(|l| match *l {
                             Leaf::Gaussian(g) => {
-                                Some((s0 * s0 + gaussian_tail / g.falloff()).sqrt())
+                                let cut = (s0 * s0 + gaussian_tail / g.falloff()).sqrt();
+                                Some(if cut.is_finite() {
+                                    cut
+                                } else {
+                                    s0.hypot(gaussian_tail.sqrt() / g.falloff().sqrt())
+                                })
                             }
                             _ => None,
                         })
@@ -463,10 +537,9 @@ impl Group<'_> {
                     // the largest float rather than make an infinite piece (NaN
                     // quadrature), so that sums of piece ends cannot overflow either.
                     b = s_cut.min(f64::MAX / 4.0);
-                    let r2 = s_cut.mul_add(s_cut, rc2);
                     for leaf in &self.leaves {
                         if let Leaf::Gaussian(g) = *leaf {
-                            tail_hi += leaf.radial(r2) / (2.0 * g.falloff() * s_cut);
+                            tail_hi += leaf.radial(b, &approach) / (2.0 * g.falloff() * b);
                         }
                     }
                 }
@@ -482,14 +555,14 @@ impl Group<'_> {
                         let next = if split_by_shape {
                             self.leaves
                                 .iter()
-                                .map(|l| l.next_break(x, rc2))
+                                .map(|l| l.next_break(x, &approach))
                                 .fold(hi, f64::min)
                         } else {
                             hi
                         };
-                        let mid = 0.5 * (x + next);
+                        let mid = 0.5 * x + 0.5 * next;
                         for (shape, leaf) in shapes.iter_mut().zip(&self.leaves) {
-                            *shape = match leaf.radial_shape(mid, rc2) {
+                            *shape = match leaf.radial_shape(mid, &approach) {
                                 Shape::Absent => Shape::Absent,
                                 _ if !split_by_shape => Shape::Monotone,
                                 s => s,

@@ -31,7 +31,8 @@
 //! ray. If it fills before ε is met, the method switches to a streaming pass that cuts
 //! every piece into m equal regions and keeps only running sums, raising m by the observed
 //! O(m⁻²) convergence until the bracket meets ε; it fails with
-//! [`DepthError::EpsilonNotMet`] only past [`MAX_EVALUATIONS`].
+//! [`DepthError::EpsilonNotMet`] past [`MAX_EVALUATIONS`] or as soon as a finer pass does
+//! not narrow the bracket (the rest is in the tails, or σ is beyond what f64 resolves).
 //!
 //! Floating-point rounding of σ and of the sums (~10⁻¹⁵ relative) is far below the
 //! smallest ε served (10⁻⁹) and is not included in the bound.
@@ -350,7 +351,15 @@ fn streaming(
         if half <= epsilon {
             return Ok(midpoint(lo, width, evaluations));
         }
-        best = best.min(half);
+        if half >= best {
+            // Finer regions did not narrow the bracket: what is left is in the tails or
+            // beyond what the brackets can resolve, and more passes would not help.
+            return Err(DepthError::EpsilonNotMet {
+                epsilon,
+                achieved: best,
+            });
+        }
+        best = half;
         // The bracket shrinks as m⁻²: aim a quarter beyond the predicted m.
         let predicted = (m as f64 * (half / epsilon).sqrt() * 1.25).ceil() as u64;
         m = predicted.max(2 * m).min(MAX_EVALUATIONS);

@@ -79,7 +79,11 @@ pub fn optical_depth(
                 evaluations,
             });
         }
-        let error = (-tau).exp() * delta.exp_m1();
+        let mut error = (-tau).exp() * delta.exp_m1();
+        if error.is_nan() {
+            // 0·∞ where τ and δ are both huge: the same bound as e^(δ−τ) − e^(−τ).
+            error = (delta - tau).exp() - (-tau).exp();
+        }
         if error <= epsilon {
             return Ok(Estimate { tau, evaluations });
         }
