@@ -48,3 +48,44 @@ fn single_scattering_parameters_are_checked_with_their_location() {
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
     assert!(e.contains("unknown field `glow`"), "{e}");
 }
+
+#[test]
+fn the_step_rule_is_read_from_a_step_table_or_the_chapters_flat_keys() {
+    use aerial::scatter::StepRule;
+    let toml = builtin::find("planet-shadowed").unwrap().toml;
+    let flat = "k = 35.0, min_step = 0.0002, max_step = 0.0015";
+    assert!(toml.contains(flat));
+    let read = |src: &str| {
+        let scene = Scene::from_toml(src, "s.toml")?;
+        Ok::<_, aerial_render::scene::SceneError>(scene.atmospheres[0].single.unwrap().step)
+    };
+    let chapter = StepRule::Chapter {
+        k: 35.0,
+        min_step: 0.0002,
+        max_step: 0.0015,
+    };
+    assert_eq!(read(toml).unwrap(), chapter);
+    let table = toml.replace(
+        flat,
+        r#"step = { kind = "chapter", k = 35.0, min_step = 0.0002, max_step = 0.0015 }"#,
+    );
+    assert_eq!(read(&table).unwrap(), chapter);
+    let adaptive = toml.replace(flat, r#"step = { kind = "adaptive", tolerance = 1e-3 }"#);
+    assert_eq!(
+        read(&adaptive).unwrap(),
+        StepRule::Adaptive {
+            tolerance: 1e-3,
+            min_step: StepRule::DEFAULT_ADAPTIVE_MIN_STEP,
+            max_step: 1.0
+        }
+    );
+    let both = toml.replace(flat, r#"k = 35.0, step = { kind = "adaptive" }"#);
+    let e = read(&both).unwrap_err().to_string();
+    assert!(e.starts_with("s.toml:") && e.contains("not both"), "{e}");
+    let bad = toml.replace(flat, r#"step = { kind = "adaptive", tolerance = 0.0 }"#);
+    let e = read(&bad).unwrap_err().to_string();
+    assert!(e.contains("tolerance") && e.contains("[1e-8, 0.5]"), "{e}");
+    let unknown = toml.replace(flat, r#"step = { kind = "fixed" }"#);
+    let e = read(&unknown).unwrap_err().to_string();
+    assert!(e.contains("fixed"), "{e}");
+}

@@ -1,5 +1,5 @@
 //! Shadowed single scattering: the chapter's ray-marched volume shader (Figure 18.6), as
-//! corrected in DESIGN.md.
+//! corrected in DESIGN.md, with the chapter's step rule or an error-controlled one.
 //!
 //! Along the view ray, with the light I_c(p) reaching each sample p (per colour channel c:
 //! the caller's Σ over lights of colour·intensity·visibility·e^(−k_c·τ_light(p)), see
@@ -10,48 +10,262 @@
 //! - dO_c = 1 − e^(−k_c·τ_i), dC_c = Ī_c·dO_c,
 //!
 //! accumulated front to back, C += (1 − O)·dC, O += (1 − O)·dO. The pixel is
-//! exposure·C + (1 − O)·surface. No phase function. Steps follow the chapter's rule
-//! h = clamp(1/(k·σ + 0.001), min_step, max_step), the last cut to land on the end; the
-//! march stops early once every channel's opacity exceeds 1 − 10⁻⁹.
+//! exposure·C + (1 − O)·surface. No phase function. As h → 0 this converges to
+//! C_c = ∫ I_c·k_c·σ·e^(−k_c·τ(0,t)) dt and 1 − O_c = e^(−k_c·τ(0,L)); a step's error is
+//! O(h³) where σ and I are smooth and O(h·|ΔI|·dO) across a shadow edge where I jumps.
+//! The march stops early once every channel's opacity exceeds 1 − 10⁻⁹.
+//!
+//! Steps follow a [`StepRule`]: the chapter's h = clamp(1/(k·σ + 0.001), min_step,
+//! max_step), or [`StepRule::Adaptive`], which chooses each step from a local error
+//! estimate so that the estimated pixel error stays within a tolerance (see there).
 
 use super::Rgb;
 use crate::Ray;
 use crate::density::{Density, DensityModel};
 use crate::depth::{DepthError, Method, Support, support};
+use arrayvec::ArrayVec;
 use glam::DVec3;
 
-/// The chapter's single-scattering march. With the `serde` feature every field is
-/// optional (defaults as in [`Default`]) and unknown fields are rejected.
+/// How the single-scattering march chooses its steps. With the `serde` feature: a table
+/// tagged by `kind` (`"chapter"` or `"adaptive"`), every other field optional (defaults
+/// below), unknown fields rejected.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
-    serde(default, deny_unknown_fields)
+    serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)
+)]
+pub enum StepRule {
+    /// The chapter's rule: h = clamp(1/(k·σ + 0.001), `min_step`, `max_step`) from σ at the
+    /// current sample, the last step cut to land on the end. It promises no error: with
+    /// the defaults a step can jump a thin shell or smear a shadow edge over `max_step`.
+    Chapter {
+        /// Step control k ≥ 0 (per unit optical depth); default 35.
+        #[cfg_attr(feature = "serde", serde(default = "default_k"))]
+        k: f64,
+        /// Smallest step, scene units, > 0; default 0.001.
+        #[cfg_attr(feature = "serde", serde(default = "default_min_step"))]
+        min_step: f64,
+        /// Largest step, scene units, ≥ `min_step`; default 1.
+        #[cfg_attr(feature = "serde", serde(default = "default_max_step"))]
+        max_step: f64,
+    },
+    /// Error-controlled steps. Each trial step [t, t + 2h] (two sample spacings h) is
+    /// integrated twice by the per-step formula, as one step of 2h (coarse) and as two
+    /// steps of h composed (fine); the march keeps the fine result and takes the
+    /// difference as its error. Where σ and I are smooth the local error is O(h³) and
+    /// fine − coarse ≈ −3·(error of fine), so the estimate is 3× on the safe side; across
+    /// one jump of I (a shadow edge) in a step of constant σ, |fine − coarse| =
+    /// k·σ·h·|ΔI|/2 bounds the fine result's error k·σ·|ΔI|·|x − h/2| wherever the edge
+    /// lies (x ∈ [0, h] its distance from the start of its half).
+    ///
+    /// Per channel c the step's estimated share of the pixel's error is
+    /// e_c = T_c·(exposure·|dC_fine − dC_coarse| + w_c·|dO_fine − dO_coarse|), with T_c the
+    /// transmittance before the step and w_c = max(1, exposure·max I_c of its three
+    /// samples). This is the first-order propagation of a step's errors (Δb, Δa) in
+    /// (dC, 1 − dO) to the pixel exposure·C + T·S: ΔP = T_(i−1)·(exposure·Δb + Δa·R), R
+    /// the pixel seen from the step's end, ≤ 1 for surfaces ≤ 1 and taken to be like the
+    /// local light in the air.
+    ///
+    /// A step is accepted when e_c ≤ (`tolerance`/2)·T_c·dO_c for every channel: its share
+    /// of the visible opacity, so these budgets sum to at most (`tolerance`/2)·(1 −
+    /// T_final) over the ray. Otherwise it is bisected (its midpoint becomes its end; the
+    /// right half is kept and tried next, so no sample is evaluated twice). Where a
+    /// bisection does not at least halve e/budget (a discontinuity: across a jump e ∝ h
+    /// like the budget, where smooth e ∝ h³), the step is also accepted once e_c ≤
+    /// budget_c + `tolerance`/(2·j·(j + 1)), j the number of such steps so far on the ray;
+    /// Σ_j 1/(j·(j + 1)) = 1, so these allowances sum to at most `tolerance`/2 however
+    /// many shadow edges the ray crosses.
+    ///
+    /// **Contract.** The accepted estimates sum to at most `tolerance` per channel, so the
+    /// pixel exposure·C + T·S is within `tolerance` in every channel for surface colours
+    /// S ≤ 1, to the extent that each step's estimate bounds its error (asymptotically
+    /// with the factor 3 to spare, exactly for one edge per step) and no feature narrower
+    /// than `max_step` hides between samples; steps whose spacing has shrunk to
+    /// `min_step` are accepted as they are. The early stop at opacity 1 − 10⁻⁹ adds at
+    /// most 10⁻⁹·R. Tested against closed forms and fine marches.
+    ///
+    /// After a smooth step the next spacing is h·min(2, 0.9/√r), r = max_c e_c/budget_c
+    /// (e ∝ h³ against a budget ∝ h), after a discontinuity the spacing tried before it,
+    /// never above `max_step`.
+    Adaptive {
+        /// Tolerance on each channel of the pixel, linear colour, in [1e−8, 0.5];
+        /// default 1/512.
+        #[cfg_attr(feature = "serde", serde(default = "default_tolerance"))]
+        tolerance: f64,
+        /// Smallest sample spacing, scene units, > 0: a floor against endless bisection;
+        /// default 10⁻¹² (bisection ends without it wherever σ and I are bounded).
+        #[cfg_attr(feature = "serde", serde(default = "default_adaptive_min_step"))]
+        min_step: f64,
+        /// Largest sample spacing, scene units, ≥ `min_step`: features narrower than this
+        /// (a thin shell, a thin shadow) can fall between samples unseen; default 1.
+        #[cfg_attr(feature = "serde", serde(default = "default_max_step"))]
+        max_step: f64,
+    },
+}
+
+#[cfg(feature = "serde")]
+fn default_k() -> f64 {
+    35.0
+}
+#[cfg(feature = "serde")]
+fn default_min_step() -> f64 {
+    0.001
+}
+#[cfg(feature = "serde")]
+fn default_max_step() -> f64 {
+    1.0
+}
+#[cfg(feature = "serde")]
+fn default_tolerance() -> f64 {
+    StepRule::DEFAULT_TOLERANCE
+}
+#[cfg(feature = "serde")]
+fn default_adaptive_min_step() -> f64 {
+    StepRule::DEFAULT_ADAPTIVE_MIN_STEP
+}
+
+impl StepRule {
+    /// The chapter's values in its units: k = 35, steps in [0.001, 1].
+    pub const CHAPTER: Self = Self::Chapter {
+        k: 35.0,
+        min_step: 0.001,
+        max_step: 1.0,
+    };
+    /// Default tolerance of [`StepRule::Adaptive`]: 1/512, invisible in 8-bit output.
+    pub const DEFAULT_TOLERANCE: f64 = 1.0 / 512.0;
+    /// Default `min_step` of [`StepRule::Adaptive`].
+    pub const DEFAULT_ADAPTIVE_MIN_STEP: f64 = 1e-12;
+
+    /// The adaptive rule at `tolerance` with the default step limits (10⁻¹², 1).
+    pub fn adaptive(tolerance: f64) -> Self {
+        Self::Adaptive {
+            tolerance,
+            min_step: Self::DEFAULT_ADAPTIVE_MIN_STEP,
+            max_step: 1.0,
+        }
+    }
+
+    /// Checks the parameters: k finite and ≥ 0, tolerance in [1e−8, 0.5], `min_step`
+    /// finite and > 0, `max_step` finite and ≥ `min_step`.
+    ///
+    /// # Errors
+    /// [`DepthError::BadParameter`] naming the parameter.
+    pub fn validate(&self) -> Result<(), DepthError> {
+        match *self {
+            Self::Chapter {
+                k,
+                min_step,
+                max_step,
+            } => Method::March {
+                k,
+                min_step,
+                max_step,
+            }
+            .validate(),
+            Self::Adaptive {
+                tolerance,
+                min_step,
+                max_step,
+            } => {
+                if !(1e-8..=0.5).contains(&tolerance) {
+                    return Err(DepthError::BadParameter {
+                        field: "tolerance",
+                        rule: "must be in [1e-8, 0.5]",
+                        value: tolerance,
+                    });
+                }
+                // The same limits as the chapter's rule.
+                Method::March {
+                    k: 0.0,
+                    min_step,
+                    max_step,
+                }
+                .validate()
+            }
+        }
+    }
+}
+
+/// The chapter's single-scattering march. With the `serde` feature every field is
+/// optional (defaults as in [`Default`]), unknown fields are rejected, and the chapter's
+/// rule may also be given by the flat keys `k`, `min_step`, `max_step` instead of `step`
+/// (not both).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "RawSingleScattering")
 )]
 pub struct SingleScattering {
     /// Per-channel extinction ratios k_c (the chapter's (1, 2.25, 21)).
     pub extinction: Rgb,
     /// Scale of the in-scattered light in the pixel.
     pub exposure: f64,
-    /// Step control k: h = 1/(k·σ + 0.001).
-    pub k: f64,
-    /// Smallest step, scene units.
-    pub min_step: f64,
-    /// Largest step, scene units (small enough not to step over shadows).
-    pub max_step: f64,
+    /// How steps are chosen.
+    pub step: StepRule,
 }
 
 impl Default for SingleScattering {
     /// The chapter's values in its units (planet radius 1): k_c = (1, 2.25, 21), exposure 1,
-    /// k = 35, steps in [0.001, 1].
+    /// the chapter's step rule (k = 35, steps in [0.001, 1]).
     fn default() -> Self {
         Self {
             extinction: Rgb::new(1.0, 2.25, 21.0),
             exposure: 1.0,
-            k: 35.0,
-            min_step: 0.001,
-            max_step: 1.0,
+            step: StepRule::CHAPTER,
         }
+    }
+}
+
+/// The scene-file form: `step`, or the chapter's rule by its flat keys.
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSingleScattering {
+    extinction: Option<Rgb>,
+    exposure: Option<f64>,
+    step: Option<StepRule>,
+    k: Option<f64>,
+    min_step: Option<f64>,
+    max_step: Option<f64>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<RawSingleScattering> for SingleScattering {
+    type Error = &'static str;
+
+    fn try_from(raw: RawSingleScattering) -> Result<Self, Self::Error> {
+        let d = Self::default();
+        let flat = raw.k.is_some() || raw.min_step.is_some() || raw.max_step.is_some();
+        let step = match raw.step {
+            Some(_) if flat => {
+                return Err(
+                    "give the step rule either as `step = { kind = ... }` or by the flat keys `k`, `min_step`, `max_step` (the chapter's rule), not both",
+                );
+            }
+            Some(step) => step,
+            None => {
+                let StepRule::Chapter {
+                    k,
+                    min_step,
+                    max_step,
+                } = StepRule::CHAPTER
+                else {
+                    unreachable!("CHAPTER is the chapter's rule")
+                };
+                StepRule::Chapter {
+                    k: raw.k.unwrap_or(k),
+                    min_step: raw.min_step.unwrap_or(min_step),
+                    max_step: raw.max_step.unwrap_or(max_step),
+                }
+            }
+        };
+        Ok(Self {
+            extinction: raw.extinction.unwrap_or(d.extinction),
+            exposure: raw.exposure.unwrap_or(d.exposure),
+            step,
+        })
     }
 }
 
@@ -77,9 +291,69 @@ impl Inscatter {
 pub const MAX_STEPS: u64 = 10_000_000;
 const OPAQUE: f64 = 1.0 - 1e-9;
 
+/// One sample of the view ray: where, σ there, the light there.
+#[derive(Clone, Copy)]
+struct Sample {
+    t: f64,
+    sigma: f64,
+    light: Rgb,
+}
+
+/// One step between samples `a` and `b` by the chapter's formula: (dO, dC) per channel,
+/// dO_c = 1 − e^(−k_c·τ) (by expm1, exact to rounding for small τ), dC = Ī·dO.
+#[inline]
+fn step(extinction: Rgb, a: &Sample, b: &Sample) -> (Rgb, Rgb) {
+    let sum = a.sigma + b.sigma;
+    if !(sum > 0.0) {
+        return (Rgb::ZERO, Rgb::ZERO);
+    }
+    let tau = 0.5 * (b.t - a.t) * sum;
+    let mean_light = (b.light * b.sigma + a.light * a.sigma) / sum;
+    let d_opacity = Rgb::new(
+        -libm::expm1(-extinction.x * tau),
+        -libm::expm1(-extinction.y * tau),
+        -libm::expm1(-extinction.z * tau),
+    );
+    (d_opacity, mean_light * d_opacity)
+}
+
+/// The running front-to-back sums and the samples spent.
+struct Accumulator {
+    color: Rgb,
+    opacity: Rgb,
+    evaluations: u64,
+}
+
+impl Accumulator {
+    /// C += (1 − O)·dC, O += (1 − O)·dO.
+    #[inline]
+    fn add(&mut self, (d_opacity, d_color): (Rgb, Rgb)) {
+        let visible = Rgb::ONE - self.opacity;
+        self.color += visible * d_color;
+        self.opacity += visible * d_opacity;
+    }
+
+    fn opaque(&self) -> bool {
+        self.opacity.min_element() >= OPAQUE
+    }
+
+    /// Counts one more sample; fails past [`MAX_STEPS`].
+    fn count(&mut self, min_step: f64) -> Result<(), DepthError> {
+        self.evaluations += 1;
+        if self.evaluations > MAX_STEPS {
+            return Err(DepthError::BadParameter {
+                field: "min_step",
+                rule: "must let the march finish within 10⁷ steps",
+                value: min_step,
+            });
+        }
+        Ok(())
+    }
+}
+
 impl SingleScattering {
     /// Checks the parameters: extinction finite and ≥ 0, exposure finite and ≥ 0, and the
-    /// step rule as for [`Method::March`].
+    /// step rule ([`StepRule::validate`]).
     ///
     /// # Errors
     /// [`DepthError::BadParameter`] naming the parameter.
@@ -98,20 +372,16 @@ impl SingleScattering {
                 value: self.exposure,
             });
         }
-        Method::March {
-            k: self.k,
-            min_step: self.min_step,
-            max_step: self.max_step,
-        }
-        .validate()
+        self.step.validate()
     }
 
     /// Marches `ray` over [0, `t_end`] (`f64::INFINITY`: until the air ends or is opaque)
-    /// through `model`, with `light(p)` the per-channel light reaching p.
+    /// through `model`, with `light(p)` the per-channel light reaching p (called once per
+    /// sample, in order along the ray).
     ///
     /// # Errors
-    /// [`DepthError::BadParameter`] for a step rule that is not finite and positive or a
-    /// march that would exceed [`MAX_STEPS`].
+    /// [`DepthError::BadParameter`] for parameters out of range ([`Self::validate`]) or a
+    /// march that would exceed [`MAX_STEPS`] samples.
     pub fn march(
         &self,
         model: &DensityModel,
@@ -120,53 +390,170 @@ impl SingleScattering {
         mut light: impl FnMut(DVec3) -> Rgb,
     ) -> Result<Inscatter, DepthError> {
         self.validate()?;
-        let clear = Inscatter {
-            color: Rgb::ZERO,
-            transmittance: Rgb::ONE,
-            evaluations: 0,
-        };
         let (t_in, t_out) = match support(model, ray, t_end) {
-            Support::Empty => return Ok(clear),
+            Support::Empty => {
+                return Ok(Inscatter {
+                    color: Rgb::ZERO,
+                    transmittance: Rgb::ONE,
+                    evaluations: 0,
+                });
+            }
             Support::Interval(a, b) => (a, b),
             // Dense without end: march until opaque.
             Support::Infinite => (0.0, t_end),
         };
-        let mut t = t_in;
-        let mut sigma = model.density(ray.at(t));
-        let mut lit = light(ray.at(t));
-        let (mut color, mut opacity) = (Rgb::ZERO, Rgb::ZERO);
-        let mut evaluations = 1u64;
-        while t < t_out && opacity.min_element() < OPAQUE {
-            let step = (1.0 / (self.k * sigma + 0.001)).clamp(self.min_step, self.max_step);
-            let t_next = if step >= t_out - t { t_out } else { t + step };
-            if !(t_next > t) {
-                break;
+        let mut sample = |t: f64| {
+            let p = ray.at(t);
+            Sample {
+                t,
+                sigma: model.density(p),
+                light: light(p),
             }
-            let p = ray.at(t_next);
-            let (sigma_next, lit_next) = (model.density(p), light(p));
-            evaluations += 1;
-            if evaluations > MAX_STEPS {
-                return Err(DepthError::BadParameter {
-                    field: "min_step",
-                    rule: "must let the march finish within 10⁷ steps",
-                    value: self.min_step,
-                });
+        };
+        let mut acc = Accumulator {
+            color: Rgb::ZERO,
+            opacity: Rgb::ZERO,
+            evaluations: 1,
+        };
+        let first = sample(t_in);
+        match self.step {
+            StepRule::Chapter {
+                k,
+                min_step,
+                max_step,
+            } => {
+                let mut a = first;
+                while a.t < t_out && !acc.opaque() {
+                    let h = (1.0 / (k * a.sigma + 0.001)).clamp(min_step, max_step);
+                    let t_next = if h >= t_out - a.t { t_out } else { a.t + h };
+                    if !(t_next > a.t) {
+                        break;
+                    }
+                    acc.count(min_step)?;
+                    let b = sample(t_next);
+                    acc.add(step(self.extinction, &a, &b));
+                    a = b;
+                }
             }
-            let sum = sigma + sigma_next;
-            if sum > 0.0 {
-                let tau = 0.5 * (t_next - t) * sum;
-                let mean_light = (lit_next * sigma_next + lit * sigma) / sum;
-                let d_opacity = Rgb::ONE - (-self.extinction * tau).exp();
-                color += (Rgb::ONE - opacity) * mean_light * d_opacity;
-                opacity += (Rgb::ONE - opacity) * d_opacity;
-            }
-            (t, sigma, lit) = (t_next, sigma_next, lit_next);
+            StepRule::Adaptive {
+                tolerance,
+                min_step,
+                max_step,
+            } => self.adaptive(
+                &mut acc,
+                first,
+                t_out,
+                [tolerance, min_step, max_step],
+                &mut sample,
+            )?,
         }
         Ok(Inscatter {
-            color: self.exposure * color,
-            transmittance: Rgb::ONE - opacity,
-            evaluations,
+            color: self.exposure * acc.color,
+            transmittance: Rgb::ONE - acc.opacity,
+            evaluations: acc.evaluations,
         })
+    }
+
+    /// The march of [`StepRule::Adaptive`] from sample `a` to `t_out`.
+    fn adaptive(
+        &self,
+        acc: &mut Accumulator,
+        mut a: Sample,
+        t_out: f64,
+        [tolerance, min_step, max_step]: [f64; 3],
+        sample: &mut impl FnMut(f64) -> Sample,
+    ) -> Result<(), DepthError> {
+        let share = 0.5 * tolerance;
+        // Right halves of rejected steps, nearest last, tried next with their end sample.
+        let mut pending: ArrayVec<Sample, 64> = ArrayVec::new();
+        let mut spacing = max_step;
+        let mut edges = 0u32;
+        while a.t < t_out && !acc.opaque() {
+            let mut b = match pending.pop() {
+                Some(b) => b,
+                None => {
+                    let t_b = if 2.0 * spacing >= t_out - a.t {
+                        t_out
+                    } else {
+                        a.t + 2.0 * spacing
+                    };
+                    if !(t_b > a.t) {
+                        break;
+                    }
+                    acc.count(min_step)?;
+                    sample(t_b)
+                }
+            };
+            let tried = 0.5 * (b.t - a.t);
+            let mut last_ratio = f64::INFINITY;
+            let mut rough = false;
+            loop {
+                let t_m = a.t + 0.5 * (b.t - a.t);
+                if !(t_m > a.t && t_m < b.t) {
+                    // Spacing below rounding: take the step as it is.
+                    acc.add(step(self.extinction, &a, &b));
+                    break;
+                }
+                acc.count(min_step)?;
+                let m = sample(t_m);
+                let (o_c, c_c) = step(self.extinction, &a, &b);
+                let (o_1, c_1) = step(self.extinction, &a, &m);
+                let (o_2, c_2) = step(self.extinction, &m, &b);
+                let o_f = o_1 + (Rgb::ONE - o_1) * o_2;
+                let c_f = c_1 + (Rgb::ONE - o_1) * c_2;
+                let visible = Rgb::ONE - acc.opacity;
+                let behind = (self.exposure * a.light.max(m.light).max(b.light)).max(Rgb::ONE);
+                let error =
+                    visible * (self.exposure * (c_f - c_c).abs() + behind * (o_f - o_c).abs());
+                let budget = share * visible * o_f;
+                let ratio = (0..3)
+                    .map(|c| {
+                        if error[c] == 0.0 {
+                            0.0
+                        } else {
+                            error[c] / budget[c]
+                        }
+                    })
+                    .fold(0.0, f64::max);
+                let h = t_m - a.t;
+                rough |= ratio > 0.5 * last_ratio;
+                let accepted = if ratio <= 1.0 || h <= min_step {
+                    Some(false)
+                } else if rough {
+                    let allowance = share / (f64::from(edges + 1) * f64::from(edges + 2));
+                    (error.cmple(budget + allowance).all()).then_some(true)
+                } else {
+                    None
+                };
+                match accepted {
+                    Some(edge) => {
+                        acc.add((o_f, c_f));
+                        spacing = if edge {
+                            edges += 1;
+                            tried
+                        } else if ratio > 0.0 {
+                            h * (0.9 / ratio.sqrt()).min(2.0)
+                        } else {
+                            2.0 * h
+                        }
+                        .min(max_step);
+                        a = b;
+                        break;
+                    }
+                    None => {
+                        if pending.try_push(b).is_err() {
+                            // Deeper than 64 halvings (below f64's resolution of the
+                            // ray): drop the oldest waypoint, it is sampled again later.
+                            pending.remove(0);
+                            pending.push(b);
+                        }
+                        b = m;
+                        last_ratio = ratio;
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -205,7 +592,11 @@ mod tests {
         let (a, b, h, length) = (0.3, 0.8, 1.5, 40.0);
         let model: DensityModel = ExponentialMist::new(a, b).unwrap().into();
         let shader = SingleScattering {
-            max_step: 0.37,
+            step: StepRule::Chapter {
+                k: 35.0,
+                min_step: 0.001,
+                max_step: 0.37,
+            },
             ..SingleScattering::default()
         };
         let ray = Ray::new(DVec3::new(0.0, 0.0, h), DVec3::X).unwrap();
@@ -262,5 +653,186 @@ mod tests {
         assert!(got.transmittance.max_element() < 1e-8);
         // With I = 1 everywhere, C = O: all extinguished light is replaced by the light.
         assert!((got.color - Rgb::ONE).abs().max_element() < 1e-8);
+    }
+
+    /// φ(x) = (1 − e^(−x))/x, φ(0) = 1.
+    fn phi(x: f64) -> f64 {
+        if x == 0.0 { 1.0 } else { -libm::expm1(-x) / x }
+    }
+
+    /// The march's limit h → 0, in closed form, for a straight ray from altitude `h0` in
+    /// direction (d_x, 0, z_d) through σ = A·e^(−B·z) under a light straight up
+    /// (τ_light = σ/B, I = e^(−k·σ/B)) over [0, `length`], lit only where ⌊x/`stripe`⌋ is
+    /// even (`stripe` = ∞: everywhere). With u = σ along the ray, σ·dt = −du/(B·z_d), so
+    /// a lit interval [t_a, t_b] adds, seen from t_a,
+    /// ∫ I·k·σ·e^(−k·τ(t_a,t)) dt = k·τ_ab·e^(−k·u_a/B)·φ(α·(u_a − u_b)) with
+    /// α = (k/B)·(1/z_d − 1), τ_ab = (u_a − u_b)/(B·z_d), u_a − u_b = −u_a·expm1(−B·z_d·Δt).
+    /// Independent of the march: no steps, only this integral. Returns (C, T) per channel.
+    fn closed_form(
+        (a, b): (f64, f64),
+        h0: f64,
+        (d_x, z_d): (f64, f64),
+        length: f64,
+        stripe: f64,
+        k: Rgb,
+    ) -> (Rgb, Rgb) {
+        let mut cuts = vec![0.0];
+        if stripe.is_finite() && d_x > 0.0 {
+            let mut n = 1.0;
+            while n * stripe / d_x < length {
+                cuts.push(n * stripe / d_x);
+                n += 1.0;
+            }
+        }
+        cuts.push(length);
+        let (mut color, mut tau) = (Rgb::ZERO, 0.0);
+        for w in cuts.windows(2) {
+            let (t_a, t_b) = (w[0], w[1]);
+            let u_a = a * (-b * (h0 + z_d * t_a)).exp();
+            let (du, tau_ab) = if z_d == 0.0 {
+                (0.0, u_a * (t_b - t_a))
+            } else {
+                let du = -u_a * libm::expm1(-b * z_d * (t_b - t_a));
+                (du, du / (b * z_d))
+            };
+            let lit = ((0.5 * (t_a + t_b) * d_x / stripe).floor() as i64) % 2 == 0;
+            if lit {
+                for c in 0..3 {
+                    let alpha_du = if z_d == 0.0 {
+                        k[c] * tau_ab
+                    } else {
+                        k[c] / b * (1.0 / z_d - 1.0) * du
+                    };
+                    color[c] += (-k[c] * tau).exp()
+                        * k[c]
+                        * tau_ab
+                        * (-k[c] * u_a / b).exp()
+                        * phi(alpha_du);
+                }
+            }
+            tau += tau_ab;
+        }
+        (color, (-k * tau).exp())
+    }
+
+    /// The rays of the closed-form tests: (altitude, (d_x, z_d), length).
+    fn oblique_rays() -> [(f64, (f64, f64), f64); 4] {
+        let dir = |z: f64| ((1.0 - z * z).sqrt(), z);
+        [
+            (1.5, dir(0.2), 30.0),
+            (2.5, dir(-0.04), 40.0),
+            (0.2, dir(0.7), 10.0),
+            (1.5, dir(0.0), 25.0),
+        ]
+    }
+
+    /// Worst of |ΔC_c| + |ΔT_c| over the channels and rays (the pixel error for surfaces
+    /// ≤ 1 at exposure 1) of `rule` against [`closed_form`], and the samples spent.
+    fn error_against_closed_form(rule: StepRule, stripe: f64) -> (f64, u64) {
+        let (a, b) = (0.3, 0.8);
+        let model: DensityModel = ExponentialMist::new(a, b).unwrap().into();
+        let shader = SingleScattering {
+            step: rule,
+            ..SingleScattering::default()
+        };
+        let k = shader.extinction;
+        let (mut worst, mut samples) = (0.0f64, 0);
+        for (h0, (d_x, z_d), length) in oblique_rays() {
+            let ray = Ray::new(DVec3::new(0.0, 0.0, h0), DVec3::new(d_x, 0.0, z_d)).unwrap();
+            let light = |p: DVec3| {
+                if stripe.is_finite() && (p.x / stripe).floor() as i64 % 2 != 0 {
+                    Rgb::ZERO
+                } else {
+                    (-k * a * (-b * p.z).exp() / b).exp()
+                }
+            };
+            let got = shader.march(&model, &ray, length, light).unwrap();
+            let (color, transmittance) = closed_form((a, b), h0, (d_x, z_d), length, stripe, k);
+            let err = (got.color - color).abs() + (got.transmittance - transmittance).abs();
+            worst = worst.max(err.max_element());
+            samples += got.evaluations;
+        }
+        (worst, samples)
+    }
+
+    const TOLERANCES: [f64; 8] = [0.1, 1e-2, 1.0 / 512.0, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
+
+    /// The adaptive rule against the closed form (no march involved) on smooth oblique,
+    /// grazing and level views, tolerance swept over six decades: the error stays within
+    /// the tolerance and the cost grows as it tightens.
+    #[test]
+    fn adaptive_steps_meet_their_tolerance_against_the_oblique_view_closed_form() {
+        let mut last = 0;
+        for tolerance in TOLERANCES {
+            let (err, samples) =
+                error_against_closed_form(StepRule::adaptive(tolerance), f64::INFINITY);
+            assert!(err <= tolerance, "tolerance {tolerance:e}: error {err:e}");
+            assert!(
+                samples >= last,
+                "tolerance {tolerance:e}: {samples} < {last} samples"
+            );
+            last = samples;
+        }
+    }
+
+    /// As above with the light cut off in stripes across the rays (shadow edges: I jumps
+    /// between 0 and its full value every 0.7 along x), against the closed form summed
+    /// over the lit intervals.
+    #[test]
+    fn adaptive_steps_meet_their_tolerance_across_shadow_edges_against_the_closed_form() {
+        for tolerance in TOLERANCES {
+            let (err, _) = error_against_closed_form(StepRule::adaptive(tolerance), 0.7);
+            assert!(err <= tolerance, "tolerance {tolerance:e}: error {err:e}");
+        }
+    }
+
+    /// The closed form itself against a brute-force march (10⁶ chapter steps per ray,
+    /// whose O(h) error at the edges is ~1e−5): a check of the test's reference.
+    #[test]
+    fn the_striped_closed_form_agrees_with_a_very_fine_march() {
+        let fine = StepRule::Chapter {
+            k: 0.0,
+            min_step: 4e-5,
+            max_step: 4e-5,
+        };
+        let (err, _) = error_against_closed_form(fine, 0.7);
+        assert!(err < 1e-4, "{err:e}");
+        let (err, _) = error_against_closed_form(fine, f64::INFINITY);
+        assert!(err < 1e-8, "{err:e}");
+    }
+
+    /// The chapter's rule on the same rays for comparison: with its defaults its error is
+    /// far above 1/512 (a fact the benchmarks quantify, not a contract).
+    #[test]
+    fn the_chapters_rule_converges_to_the_same_closed_form() {
+        let (coarse, _) = error_against_closed_form(StepRule::CHAPTER, f64::INFINITY);
+        let fine = StepRule::Chapter {
+            k: 35.0,
+            min_step: 1e-4,
+            max_step: 1e-3,
+        };
+        let (err, _) = error_against_closed_form(fine, f64::INFINITY);
+        assert!(err < 1e-5 && err < coarse, "{err:e} vs defaults {coarse:e}");
+    }
+
+    #[test]
+    fn step_rules_are_validated() {
+        for bad in [
+            StepRule::adaptive(0.0),
+            StepRule::adaptive(0.6),
+            StepRule::adaptive(f64::NAN),
+            StepRule::Adaptive {
+                tolerance: 1e-3,
+                min_step: 0.0,
+                max_step: 1.0,
+            },
+            StepRule::Adaptive {
+                tolerance: 1e-3,
+                min_step: 2.0,
+                max_step: 1.0,
+            },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
     }
 }
