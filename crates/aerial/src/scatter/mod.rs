@@ -16,7 +16,9 @@ pub use physical::{
     Mie, Ozone, PhysicalSky, Preset, Rayleigh, Sky, cornette_shanks_mean_cosine,
     cornette_shanks_phase, rayleigh_phase,
 };
-pub use single::{Inscatter, MAX_STEPS, SingleScattering, StepRule, light_extinction};
+pub use single::{
+    Inscatter, MAX_STEPS, SingleScattering, StepRule, light_extinction, mist_under_overhead_light,
+};
 
 /// Beer's law: T = e^(−τ) for τ ≥ 0 (T = 0 for τ = +∞).
 #[inline]

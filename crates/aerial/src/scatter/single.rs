@@ -579,6 +579,67 @@ pub fn light_extinction(
     Ok((-extinction * tau).exp())
 }
 
+/// φ(x) = (1 − e^(−x))/x, φ(0) = 1, without cancellation for small |x|.
+fn phi(x: f64) -> f64 {
+    if x == 0.0 { 1.0 } else { -libm::expm1(-x) / x }
+}
+
+/// The exact limit (steps → 0) of [`SingleScattering::march`] with exposure 1 for a
+/// straight ray through exponential mist σ = A·e^(−B·z) (z the altitude along the mist's
+/// `up`) over [0, `length`], lit by one light of colour 1 straight up the mist's `up`
+/// (τ_light = σ/B, so I_c = e^(−k_c·σ/B)), the light cut off on alternate intervals: lit
+/// on [0, `edges[0]`), dark on [`edges[0]`, `edges[1]`), lit again, … (`edges` increasing
+/// in (0, `length`); empty: lit throughout). A reference for the march's step rules that
+/// takes no steps.
+///
+/// With u = σ along the ray and z_d = up·d, σ·dt = −du/(B·z_d), so a lit interval
+/// [t_a, t_b] adds, seen from t_a, ∫ I_c·k_c·σ·e^(−k_c·τ(t_a,t)) dt =
+/// k_c·τ_ab·e^(−k_c·u_a/B)·φ(α_c·(u_a − u_b)), α_c = (k_c/B)·(1/z_d − 1),
+/// τ_ab = (u_a − u_b)/(B·z_d), u_a − u_b = −u_a·expm1(−B·z_d·(t_b − t_a)), φ(x) =
+/// (1 − e^(−x))/x (for z_d = 0: τ_ab = u_a·(t_b − t_a) and α_c·(u_a − u_b) → k_c·τ_ab);
+/// intervals compose front to back through T_c = e^(−k_c·τ(0, t_a)). Errors: a few ulps
+/// per interval (every difference is taken by expm1).
+///
+/// `evaluations` is 0.
+pub fn mist_under_overhead_light(
+    mist: &crate::density::ExponentialMist,
+    ray: &Ray,
+    length: f64,
+    edges: &[f64],
+    extinction: Rgb,
+) -> Inscatter {
+    let (a, b) = (mist.density_value(), mist.falloff());
+    let (h0, z_d) = (mist.altitude(ray.origin()), mist.up().dot(ray.direction()));
+    let (mut color, mut tau, mut t_a) = (Rgb::ZERO, 0.0, 0.0);
+    for (i, &t_b) in edges.iter().chain([length].iter()).enumerate() {
+        let u_a = a * (-b * (h0 + z_d * t_a)).exp();
+        let (du, tau_ab) = if z_d == 0.0 {
+            (0.0, u_a * (t_b - t_a))
+        } else {
+            let du = -u_a * libm::expm1(-b * z_d * (t_b - t_a));
+            (du, du / (b * z_d))
+        };
+        if i % 2 == 0 {
+            for c in 0..3 {
+                let k = extinction[c];
+                let alpha_du = if z_d == 0.0 {
+                    k * tau_ab
+                } else {
+                    k / b * (1.0 / z_d - 1.0) * du
+                };
+                color[c] += (-k * tau).exp() * k * tau_ab * (-k * u_a / b).exp() * phi(alpha_du);
+            }
+        }
+        tau += tau_ab;
+        t_a = t_b;
+    }
+    Inscatter {
+        color,
+        transmittance: (-extinction * tau).exp(),
+        evaluations: 0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -655,64 +716,19 @@ mod tests {
         assert!((got.color - Rgb::ONE).abs().max_element() < 1e-8);
     }
 
-    /// φ(x) = (1 − e^(−x))/x, φ(0) = 1.
-    fn phi(x: f64) -> f64 {
-        if x == 0.0 { 1.0 } else { -libm::expm1(-x) / x }
-    }
-
-    /// The march's limit h → 0, in closed form, for a straight ray from altitude `h0` in
-    /// direction (d_x, 0, z_d) through σ = A·e^(−B·z) under a light straight up
-    /// (τ_light = σ/B, I = e^(−k·σ/B)) over [0, `length`], lit only where ⌊x/`stripe`⌋ is
-    /// even (`stripe` = ∞: everywhere). With u = σ along the ray, σ·dt = −du/(B·z_d), so
-    /// a lit interval [t_a, t_b] adds, seen from t_a,
-    /// ∫ I·k·σ·e^(−k·τ(t_a,t)) dt = k·τ_ab·e^(−k·u_a/B)·φ(α·(u_a − u_b)) with
-    /// α = (k/B)·(1/z_d − 1), τ_ab = (u_a − u_b)/(B·z_d), u_a − u_b = −u_a·expm1(−B·z_d·Δt).
-    /// Independent of the march: no steps, only this integral. Returns (C, T) per channel.
-    fn closed_form(
-        (a, b): (f64, f64),
-        h0: f64,
-        (d_x, z_d): (f64, f64),
-        length: f64,
-        stripe: f64,
-        k: Rgb,
-    ) -> (Rgb, Rgb) {
-        let mut cuts = vec![0.0];
+    /// The points where a ray from the origin with horizontal component `d_x` crosses
+    /// x = n·`stripe` (n ≥ 1) before `length`: the edges of shadow stripes lit where
+    /// ⌊x/stripe⌋ is even.
+    fn stripe_edges(d_x: f64, length: f64, stripe: f64) -> Vec<f64> {
+        let mut edges = Vec::new();
         if stripe.is_finite() && d_x > 0.0 {
             let mut n = 1.0;
             while n * stripe / d_x < length {
-                cuts.push(n * stripe / d_x);
+                edges.push(n * stripe / d_x);
                 n += 1.0;
             }
         }
-        cuts.push(length);
-        let (mut color, mut tau) = (Rgb::ZERO, 0.0);
-        for w in cuts.windows(2) {
-            let (t_a, t_b) = (w[0], w[1]);
-            let u_a = a * (-b * (h0 + z_d * t_a)).exp();
-            let (du, tau_ab) = if z_d == 0.0 {
-                (0.0, u_a * (t_b - t_a))
-            } else {
-                let du = -u_a * libm::expm1(-b * z_d * (t_b - t_a));
-                (du, du / (b * z_d))
-            };
-            let lit = ((0.5 * (t_a + t_b) * d_x / stripe).floor() as i64) % 2 == 0;
-            if lit {
-                for c in 0..3 {
-                    let alpha_du = if z_d == 0.0 {
-                        k[c] * tau_ab
-                    } else {
-                        k[c] / b * (1.0 / z_d - 1.0) * du
-                    };
-                    color[c] += (-k[c] * tau).exp()
-                        * k[c]
-                        * tau_ab
-                        * (-k[c] * u_a / b).exp()
-                        * phi(alpha_du);
-                }
-            }
-            tau += tau_ab;
-        }
-        (color, (-k * tau).exp())
+        edges
     }
 
     /// The rays of the closed-form tests: (altitude, (d_x, z_d), length).
@@ -727,7 +743,7 @@ mod tests {
     }
 
     /// Worst of |ΔC_c| + |ΔT_c| over the channels and rays (the pixel error for surfaces
-    /// ≤ 1 at exposure 1) of `rule` against [`closed_form`], and the samples spent.
+    /// ≤ 1 at exposure 1) of `rule` against [`mist_under_overhead_light`], and the samples spent.
     fn error_against_closed_form(rule: StepRule, stripe: f64) -> (f64, u64) {
         let (a, b) = (0.3, 0.8);
         let model: DensityModel = ExponentialMist::new(a, b).unwrap().into();
@@ -747,8 +763,15 @@ mod tests {
                 }
             };
             let got = shader.march(&model, &ray, length, light).unwrap();
-            let (color, transmittance) = closed_form((a, b), h0, (d_x, z_d), length, stripe, k);
-            let err = (got.color - color).abs() + (got.transmittance - transmittance).abs();
+            let want = mist_under_overhead_light(
+                &ExponentialMist::new(a, b).unwrap(),
+                &ray,
+                length,
+                &stripe_edges(d_x, length, stripe),
+                k,
+            );
+            let err =
+                (got.color - want.color).abs() + (got.transmittance - want.transmittance).abs();
             worst = worst.max(err.max_element());
             samples += got.evaluations;
         }
