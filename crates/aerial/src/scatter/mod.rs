@@ -10,6 +10,7 @@
 mod haze;
 mod physical;
 mod single;
+pub mod table;
 
 pub use haze::{Haze, HazeError};
 pub use physical::{
@@ -19,6 +20,7 @@ pub use physical::{
 pub use single::{
     Inscatter, MAX_STEPS, SingleScattering, StepRule, light_extinction, mist_under_overhead_light,
 };
+pub use table::TransmittanceTable;
 
 /// Beer's law: T = e^(−τ) for τ ≥ 0 (T = 0 for τ = +∞).
 #[inline]

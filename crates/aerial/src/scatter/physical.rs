@@ -22,12 +22,15 @@
 //! [`DensityModel::optical_depth`] with [`Method::Bounded`] at the sky's `epsilon`
 //! (certified, ~2 evaluations per ray for exponential layers); that of the ozone tent is
 //! a 5-point Gauss–Legendre rule on each piece between the ray's crossings of the tent's
-//! three spheres (where the tent is smooth along the ray), accurate to rounding.
+//! three spheres (where the tent is smooth along the ray), accurate to rounding. With
+//! [`Sky::with_transmittance_table`] the per-channel τ toward the light is instead
+//! interpolated from a [`TransmittanceTable`] of (radius, zenith cosine), built from the
+//! same integrators at ε/16 and measured to be within ε in transmittance (O(1) per sample).
 //!
 //! **Units.** Physical fields are in metres, m⁻¹, radians and W·m⁻²·nm⁻¹; positions
 //! (`center`, rays) are in scene units, `meters_per_unit` metres each.
 
-use super::{Inscatter, Rgb};
+use super::{Inscatter, Rgb, TransmittanceTable};
 use crate::Ray;
 use crate::density::{
     Density, DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, Homogeneous,
@@ -36,6 +39,7 @@ use crate::density::{
 use crate::depth::{DepthError, Method};
 use glam::DVec3;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Rayleigh phase function 3/(16π)·(1 + μ²), per steradian; μ = cosine of the scattering
 /// angle. Integrates to 1 over the sphere, mean cosine 0.
@@ -257,24 +261,46 @@ fn check_positive(field: &'static str, v: f64) -> Result<(), DepthError> {
 }
 
 /// One scattering/absorbing species, in scene units. The profile is stored multiplied by
-/// the species' largest extinction per scene unit κ_max, so that its optical depth is the
-/// largest channel's τ and `bounded`'s certified |ΔT| ≤ ε is about that channel's
-/// transmittance (on the dimensionless profile it would bound e^(−∫ρ), which is 0 for
-/// any ray of more than a few hundred metres and certifies nothing).
+/// the species' smallest non-zero extinction per scene unit κ_min, so that its optical
+/// depth τ_s is the least extinguished channel's and channel c's is x_c·τ_s with
+/// x_c = κ_c/κ_min ≥ 1. `bounded` certifies e^(−τ_s) within ε′ by an interval
+/// [τ_lo, τ_hi] around its answer; since x·e^(−xτ) ≤ x·e^(−τ) for x ≥ 1, channel c's
+/// transmittance then errs by at most 2·x_c·ε′ (the answer is the interval's midpoint in
+/// e^(−τ_s), not in e^(−x_c·τ_s)). Hence each species is integrated at
+/// ε′ = ε/(4·spread), spread = κ_max/κ_min, and the two species together keep every
+/// channel within ε. (Scaled by κ_max instead, the certificate says nothing about the
+/// redder channels where blue is opaque: near the horizon their τ was off by 0.4. On the
+/// dimensionless profile it would bound e^(−∫ρ), 0 for any ray of more than a few hundred
+/// metres.)
 #[derive(Clone, Debug, PartialEq)]
 struct Species {
-    /// κ_max·ρ, per scene unit.
+    /// κ_min·ρ, per scene unit.
     density: DensityModel,
-    /// β/κ_max per channel.
+    /// β/κ_min per channel.
     scattering: Rgb,
-    /// κ/κ_max per channel.
+    /// κ/κ_min per channel.
     extinction: Rgb,
-    /// κ_max per scene unit (1 where the species has no extinction).
+    /// κ_min per scene unit (1 where the species has no extinction).
     scale: f64,
+    /// κ_max/κ_min ≥ 1.
+    spread: f64,
+}
+
+impl Species {
+    /// The integrator for this species' τ_s that keeps every channel within what
+    /// `method` promises (see [`Species`]); other methods as given.
+    fn method(&self, method: &Method) -> Method {
+        match *method {
+            Method::Bounded { epsilon } => Method::Bounded {
+                epsilon: (epsilon / (4.0 * self.spread)).max(1e-9),
+            },
+            other => other,
+        }
+    }
 }
 
 /// `model` with its density multiplied by `k` > 0.
-fn scaled(model: &DensityModel, k: f64) -> Result<DensityModel, ModelError> {
+pub(crate) fn scaled(model: &DensityModel, k: f64) -> Result<DensityModel, ModelError> {
     Ok(match model {
         DensityModel::Homogeneous(m) => Homogeneous::new(m.density_value() * k)?.into(),
         DensityModel::ExponentialMist(m) => {
@@ -315,7 +341,16 @@ fn species(
     field: &'static str,
 ) -> Result<Species, DepthError> {
     let top = extinction.max_element();
-    let scale = if top > 0.0 { top } else { 1.0 };
+    let least = extinction
+        .to_array()
+        .into_iter()
+        .filter(|&k| k > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let (scale, spread) = if top > 0.0 {
+        (least, top / least)
+    } else {
+        (1.0, 1.0)
+    };
     let density = scaled(&profile, scale)
         .map_err(|_| bad(field, "gives a density out of range once scaled", scale))?;
     Ok(Species {
@@ -323,6 +358,7 @@ fn species(
         scattering: scattering / scale,
         extinction: extinction / scale,
         scale,
+        spread,
     })
 }
 
@@ -345,6 +381,9 @@ pub struct Sky {
     exposure: f64,
     steps: u32,
     method: Method,
+    epsilon: f64,
+    /// The light's per-channel τ by (r, μ), when built.
+    table: Option<Arc<TransmittanceTable>>,
 }
 
 impl PhysicalSky {
@@ -455,6 +494,8 @@ impl PhysicalSky {
             exposure: self.exposure,
             steps: self.steps,
             method,
+            epsilon: self.epsilon,
+            table: None,
         })
     }
 }
@@ -548,7 +589,9 @@ impl Sky {
     }
 
     /// Per-channel optical depth from `point` along the unit `direction` to space, or
-    /// `None` where the ground sphere blocks the way.
+    /// `None` where the ground sphere blocks the way. Always integrated (the table is not
+    /// used here): Rayleigh and Mie by `bounded` so that every channel's transmittance is
+    /// within the sky's ε (see [`Species`]), ozone by Gauss–Legendre.
     ///
     /// # Errors
     /// As [`DensityModel::optical_depth`].
@@ -556,6 +599,21 @@ impl Sky {
         &self,
         point: DVec3,
         direction: DVec3,
+    ) -> Result<Option<Rgb>, DepthError> {
+        self.optical_depth_by(point, direction, &self.method)
+    }
+
+    /// As [`Sky::optical_depth_to_space`], Rayleigh and Mie integrated by `method` (a
+    /// `bounded` ε is split between the species and channels so that each channel's
+    /// transmittance is within it; ε/(4·κ_max/κ_min) per species, at least 10⁻⁹).
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`].
+    pub fn optical_depth_by(
+        &self,
+        point: DVec3,
+        direction: DVec3,
+        method: &Method,
     ) -> Result<Option<Rgb>, DepthError> {
         let ray = Ray::new(point, direction).map_err(|_| {
             bad(
@@ -569,32 +627,84 @@ impl Sky {
         {
             return Ok(None);
         }
+        self.optical_depth_through(&ray, method).map(Some)
+    }
+
+    /// Per-channel τ along `ray` to space through the species, ignoring the ground.
+    fn optical_depth_through(&self, ray: &Ray, method: &Method) -> Result<Rgb, DepthError> {
+        let tau_o = self.ozone_depth(ray, f64::INFINITY);
+        Ok(self.scattering_depth(ray, method)? + self.ozone * tau_o)
+    }
+
+    /// Per-channel τ of the Rayleigh and Mie species along `ray` to space, ignoring the
+    /// ground.
+    fn scattering_depth(&self, ray: &Ray, method: &Method) -> Result<Rgb, DepthError> {
         let tau_r = self
             .rayleigh
             .density
-            .optical_depth(&ray, f64::INFINITY, &self.method)?
+            .optical_depth(ray, f64::INFINITY, &self.rayleigh.method(method))?
             .tau;
         let tau_m = self
             .mie
             .density
-            .optical_depth(&ray, f64::INFINITY, &self.method)?
+            .optical_depth(ray, f64::INFINITY, &self.mie.method(method))?
             .tau;
-        let tau_o = self.ozone_depth(&ray, f64::INFINITY);
-        Ok(Some(
-            self.rayleigh.extinction * tau_r + self.mie.extinction * tau_m + self.ozone * tau_o,
-        ))
+        Ok(self.rayleigh.extinction * tau_r + self.mie.extinction * tau_m)
+    }
+
+    /// The same sky with the Rayleigh and Mie part of its light extinction interpolated
+    /// from a [`TransmittanceTable`] over the shell from the ground to the top radius,
+    /// built at the sky's ε from `bounded` at ε/16 (per channel, see [`Species`]); what it
+    /// stores and its error contract: see [`TransmittanceTable`]. Rays that meet the ground
+    /// are blocked, as on the exact path. The ozone tent stays integrated per lookup (its
+    /// Gauss–Legendre pieces, accurate to rounding): its τ has (μ − μ_t)^(3/2) kinks where
+    /// the ray grazes one of the tent's three spheres, which a bilinear table resolves
+    /// only at O(h^1.5), ~8 times the nodes of the smooth species at ε = 1/512.
+    ///
+    /// # Errors
+    /// As [`TransmittanceTable::build`] (an ε below ~10⁻⁵ needs more than
+    /// [`super::table::MAX_NODES`] nodes).
+    pub fn with_transmittance_table(mut self) -> Result<Self, DepthError> {
+        let method = Method::Bounded {
+            epsilon: self.epsilon / 16.0,
+        };
+        let table =
+            TransmittanceTable::build(self.center, self.ground, self.top, self.epsilon, |p, w| {
+                let ray = Ray::new(p, w).expect("unit node direction");
+                self.scattering_depth(&ray, &method)
+            })?;
+        self.table = Some(Arc::new(table));
+        Ok(self)
+    }
+
+    /// The transmittance table, if [`Sky::with_transmittance_table`] built one.
+    pub fn transmittance_table(&self) -> Option<&TransmittanceTable> {
+        self.table.as_deref()
     }
 
     /// e^(−τ) per channel from `point` toward the light in the unit `direction` (0 where
-    /// the ground blocks it).
+    /// the ground blocks it): from the table when there is one, else integrated.
     ///
     /// # Errors
-    /// As [`Sky::optical_depth_to_space`].
+    /// As [`Sky::optical_depth_to_space`] (never with the table).
     pub fn transmittance_to_space(
         &self,
         point: DVec3,
         direction: DVec3,
     ) -> Result<Rgb, DepthError> {
+        if let Some(table) = &self.table {
+            let Some(tau) = table.optical_depth(point, direction) else {
+                return Ok(Rgb::ZERO);
+            };
+            let ray = Ray::new(point, direction).map_err(|_| {
+                bad(
+                    "direction",
+                    "must be a finite non-zero vector",
+                    direction.length(),
+                )
+            })?;
+            return Ok((-(tau + self.ozone * self.ozone_depth(&ray, f64::INFINITY))).exp());
+        }
         Ok(match self.optical_depth_to_space(point, direction)? {
             Some(tau) => (-tau).exp(),
             None => Rgb::ZERO,
@@ -759,7 +869,7 @@ mod tests {
         ] {
             let got = species
                 .density
-                .optical_depth(&up, f64::INFINITY, &sky.method)
+                .optical_depth(&up, f64::INFINITY, &species.method(&sky.method))
                 .unwrap()
                 .tau;
             let want = species.scale * h * (1.0 - (-span / h).exp());
@@ -791,7 +901,7 @@ mod tests {
         for species in [&sky.rayleigh, &sky.mie] {
             let got = species
                 .density
-                .optical_depth(&ray, f64::INFINITY, &sky.method)
+                .optical_depth(&ray, f64::INFINITY, &species.method(&sky.method))
                 .unwrap()
                 .tau;
             let want = species

@@ -1,0 +1,465 @@
+//! A precomputed transmittance table for radial atmospheres, so that the extinction of the
+//! light on its way to a sample costs O(1) instead of an integration.
+//!
+//! **What it stores.** For a shell of air about a centre c between the ground radius r_g and
+//! the top radius r_t, the per-channel optical depth τ_c(r, μ) from a point at radius r
+//! along a direction of zenith cosine μ (μ = (p − c)·ω/r) to the top of the atmosphere, for
+//! every ray that does *not* meet the ground sphere r_g. A ray that meets the ground (μ below
+//! the horizon μ_h = −√(1 − (r_g/r)²), or a point below the ground) is reported as blocked
+//! ([`TransmittanceTable::optical_depth`] returns `None`, transmittance 0): the ground is
+//! opaque. The density model is not consulted there at all. Points above the top are moved
+//! along the ray to where it enters the top sphere (τ = 0 if it never does).
+//!
+//! **Parametrisation** (Bruneton, "Precomputed atmospheric scattering", 2017 version): with
+//! H = √(r_t² − r_g²), ρ = √(r² − r_g²) and d the distance to the top along the ray,
+//! d_min = r_t − r, d_max = ρ + H,
+//!
+//! x_r = ρ/H, x_μ = (d − d_min)/(d_max − d_min),
+//!
+//! both in [0, 1]; x_μ = 0 is the zenith and x_μ = 1 the horizon (the ray grazing the
+//! ground). The map spends its nodes where τ changes fastest, near the horizon and near the
+//! ground. The table holds τ_c at an n_r × n_μ grid of equally spaced (x_r, x_μ) and
+//! interpolates bilinearly.
+//!
+//! **Error contract.** The build refines the grid (doubling n_r − 1 and/or n_μ − 1, from
+//! 9 × 33) until, at every midpoint between two neighbouring nodes along x_r, along x_μ, and
+//! at every cell centre (where bilinear interpolation of a smooth function errs most), the
+//! interpolated transmittance e^(−τ_c) of every channel is within 7ε/8 of the node
+//! function's own value there. The node function (the caller's `tau`) must itself be within
+//! ε/16 of the true transmittance; the interpolated transmittance is then within ε of the
+//! truth at every checked point. This is **measured, not certified** between the checked
+//! points; [`TransmittanceTable::measured_error`] reports the largest difference found and
+//! the tests measure it again against the `reference` integrator at random (r, μ). The grid
+//! is capped at [`MAX_NODES`] nodes; an ε that needs more fails with
+//! [`DepthError::EpsilonNotMet`].
+
+use super::Rgb;
+use crate::density::DensityModel;
+use crate::depth::{DepthError, Method};
+use crate::{DVec3, Ray};
+
+/// The most nodes a table may hold (n_r·n_μ); 2²⁰ RGB nodes take 24 MiB.
+pub const MAX_NODES: usize = 1 << 20;
+
+/// The first grid: 9 × 33 nodes (8 × 32 cells).
+const START: (usize, usize) = (9, 33);
+
+/// Per-channel optical depth to the top of a radial atmosphere as a function of radius and
+/// zenith cosine, interpolated from a grid (see the module documentation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransmittanceTable {
+    center: DVec3,
+    ground: f64,
+    top: f64,
+    /// H = √(r_t² − r_g²).
+    horizon: f64,
+    n_r: usize,
+    n_mu: usize,
+    /// τ per channel, row `i` (x_r = i/(n_r − 1)) then column `j` (x_μ = j/(n_μ − 1)).
+    values: Vec<Rgb>,
+    epsilon: f64,
+    measured: f64,
+    evaluations: u64,
+}
+
+/// The point at radius `r` on the centre's +z axis and the unit direction of zenith cosine
+/// `mu` in the x–z plane: the ray a node stands for.
+fn node_ray(center: DVec3, r: f64, mu: f64) -> (DVec3, DVec3) {
+    let mu = mu.clamp(-1.0, 1.0);
+    let sin = ((1.0 - mu) * (1.0 + mu)).sqrt();
+    (center + DVec3::new(0.0, 0.0, r), DVec3::new(sin, 0.0, mu))
+}
+
+impl TransmittanceTable {
+    /// Builds the table of the shell about `center` from `ground` to `top` (scene units,
+    /// 0 ≤ `ground` < `top`), refining until the measured interpolation error is within
+    /// `epsilon` (see the module's error contract).
+    ///
+    /// `tau(point, direction)` is the per-channel optical depth from `point` along the unit
+    /// `direction` to the top of the atmosphere, ignoring the ground; it must be within
+    /// ε/16 in transmittance of the truth in every channel, finite and ≥ 0.
+    ///
+    /// # Errors
+    /// [`DepthError::BadParameter`] for a shell or ε out of range ([1e−9, 0.5]) or a `tau`
+    /// that is negative or NaN; [`DepthError::EpsilonNotMet`] if more than [`MAX_NODES`]
+    /// nodes would be needed; any error of `tau`.
+    pub fn build(
+        center: DVec3,
+        ground: f64,
+        top: f64,
+        epsilon: f64,
+        mut tau: impl FnMut(DVec3, DVec3) -> Result<Rgb, DepthError>,
+    ) -> Result<Self, DepthError> {
+        Method::Bounded { epsilon }.validate()?;
+        if !center.is_finite() {
+            return Err(bad("center", "must be finite", center.length()));
+        }
+        if !(ground >= 0.0 && ground.is_finite()) {
+            return Err(bad("ground", "must be finite and ≥ 0", ground));
+        }
+        if !(top > ground && top.is_finite()) {
+            return Err(bad("top", "must be finite and > ground", top));
+        }
+        let horizon = ((top - ground) * (top + ground)).sqrt();
+        let mut table = Self {
+            center,
+            ground,
+            top,
+            horizon,
+            n_r: START.0,
+            n_mu: START.1,
+            values: Vec::new(),
+            epsilon,
+            measured: 0.0,
+            evaluations: 0,
+        };
+        let budget = 7.0 / 8.0 * epsilon;
+        // The check grid: every node, every edge midpoint and every cell centre.
+        let (mut rows, mut cols) = (2 * START.0 - 1, 2 * START.1 - 1);
+        let mut fine: Vec<Rgb> = Vec::new();
+        let mut evaluate = |table: &mut Self, i: usize, j: usize, rows: usize, cols: usize| {
+            let x_r = i as f64 / (rows - 1) as f64;
+            let x_mu = j as f64 / (cols - 1) as f64;
+            let (r, mu) = table.unmap(x_r, x_mu);
+            let (p, w) = node_ray(center, r, mu);
+            table.evaluations += 1;
+            let t = tau(p, w)?;
+            if !(t.min_element() >= 0.0) {
+                return Err(bad("tau", "must be ≥ 0 and not NaN", t.min_element()));
+            }
+            Ok(t)
+        };
+        for i in 0..rows {
+            for j in 0..cols {
+                let t = evaluate(&mut table, i, j, rows, cols)?;
+                fine.push(t);
+            }
+        }
+        loop {
+            // The coarse grid is the fine one's even rows and columns.
+            table.n_r = rows.div_ceil(2);
+            table.n_mu = cols.div_ceil(2);
+            table.values = (0..table.n_r)
+                .flat_map(|i| (0..table.n_mu).map(move |j| (i, j)))
+                .map(|(i, j)| fine[2 * i * cols + 2 * j])
+                .collect();
+            // Largest |ΔT| at r-midpoints, μ-midpoints and cell centres.
+            let mut worst = [0.0f64; 3];
+            for i in 0..rows {
+                for j in 0..cols {
+                    let kind = match (i % 2, j % 2) {
+                        (0, 0) => continue,
+                        (1, 0) => 0,
+                        (0, 1) => 1,
+                        _ => 2,
+                    };
+                    let got = table.interpolate(i as f64 / 2.0, j as f64 / 2.0);
+                    let want = fine[i * cols + j];
+                    let dt = ((-got).exp() - (-want).exp()).abs().max_element();
+                    worst[kind] = worst[kind].max(dt);
+                }
+            }
+            table.measured = worst[0].max(worst[1]).max(worst[2]);
+            if table.measured <= budget {
+                return Ok(table);
+            }
+            let (mut more_r, mut more_mu) = (worst[0] > budget / 2.0, worst[1] > budget / 2.0);
+            if !more_r && !more_mu {
+                (more_r, more_mu) = (true, true);
+            }
+            let new_rows = if more_r { 2 * rows - 1 } else { rows };
+            let new_cols = if more_mu { 2 * cols - 1 } else { cols };
+            if new_rows.div_ceil(2) * new_cols.div_ceil(2) > MAX_NODES {
+                return Err(DepthError::EpsilonNotMet {
+                    epsilon,
+                    achieved: table.measured,
+                });
+            }
+            // The new check grid contains the old one: reuse its values.
+            let mut next = Vec::with_capacity(new_rows * new_cols);
+            for i in 0..new_rows {
+                for j in 0..new_cols {
+                    let old_i = if more_r {
+                        (i % 2 == 0).then_some(i / 2)
+                    } else {
+                        Some(i)
+                    };
+                    let old_j = if more_mu {
+                        (j % 2 == 0).then_some(j / 2)
+                    } else {
+                        Some(j)
+                    };
+                    next.push(match (old_i, old_j) {
+                        (Some(a), Some(b)) => fine[a * cols + b],
+                        _ => evaluate(&mut table, i, j, new_rows, new_cols)?,
+                    });
+                }
+            }
+            (fine, rows, cols) = (next, new_rows, new_cols);
+        }
+    }
+
+    /// The table of `model`'s light extinction: τ_c = k_c·τ with k = `extinction`. τ by
+    /// [`Method::Bounded`] on the model scaled by the smallest non-zero k_min, at
+    /// ε/(32·k_max/k_min), so that every channel's node transmittance is within ε/16
+    /// (channel c's error is at most 2·(k_c/k_min) times the certified one, see
+    /// [`super::PhysicalSky`]'s species). The shell: centre and ground radius of the model
+    /// (the `radius` of an `exponential_radial`, the first radius of a `radial_profile`,
+    /// the smallest of a sum's layers), top where its density ends (the largest
+    /// `max_radius` or last profile radius).
+    ///
+    /// # Errors
+    /// [`DepthError::BadParameter`] (field `model`) for a model that is not radial with a
+    /// bounded support about one centre (homogeneous, mist, Gaussian, sums with those or
+    /// with layers about different centres); otherwise as [`TransmittanceTable::build`].
+    pub fn for_model(
+        model: &DensityModel,
+        extinction: Rgb,
+        epsilon: f64,
+    ) -> Result<Self, DepthError> {
+        let (center, ground, top) = radial_shell(model).ok_or(bad(
+            "model",
+            "must be exponential_radial, radial_profile or a sum of them about one centre for the transmittance table",
+            0.0,
+        ))?;
+        if !(extinction.is_finite() && extinction.min_element() >= 0.0) {
+            return Err(bad(
+                "extinction",
+                "must be finite and ≥ 0 in every channel",
+                extinction.min_element(),
+            ));
+        }
+        let k_max = extinction.max_element();
+        if k_max == 0.0 {
+            return Self::build(center, ground, top, epsilon, |_, _| Ok(Rgb::ZERO));
+        }
+        let k_min = extinction
+            .to_array()
+            .into_iter()
+            .filter(|&k| k > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let scaled = super::physical::scaled(model, k_min)
+            .map_err(|_| bad("extinction", "overflows the model's density", k_min))?;
+        let method = Method::Bounded {
+            epsilon: (epsilon / (32.0 * k_max / k_min)).max(1e-9),
+        };
+        Self::build(center, ground, top, epsilon, |p, w| {
+            let ray = Ray::new(p, w).expect("unit node direction");
+            Ok(extinction / k_min * scaled.optical_depth(&ray, f64::INFINITY, &method)?.tau)
+        })
+    }
+
+    /// (r, μ) of the table coordinates (x_r, x_μ) ∈ [0, 1]².
+    fn unmap(&self, x_r: f64, x_mu: f64) -> (f64, f64) {
+        let rho = self.horizon * x_r;
+        let r = (rho * rho + self.ground * self.ground)
+            .sqrt()
+            .clamp(self.ground, self.top);
+        let d_min = self.top - r;
+        let d_max = rho + self.horizon;
+        let d = d_min + x_mu * (d_max - d_min);
+        // r_t² = r² + d² + 2rdμ along the ray.
+        let mu = if d > 0.0 {
+            ((self.top - r) * (self.top + r) - d * d) / (2.0 * r * d)
+        } else {
+            1.0
+        };
+        (r, mu.clamp(-1.0, 1.0))
+    }
+
+    /// Bilinear interpolation at fractional node indices (`u`, `v`) ∈ [0, n_r − 1] ×
+    /// [0, n_μ − 1].
+    #[inline]
+    fn interpolate(&self, u: f64, v: f64) -> Rgb {
+        let i = (u as usize).min(self.n_r - 2);
+        let j = (v as usize).min(self.n_mu - 2);
+        let (fu, fv) = (u - i as f64, v - j as f64);
+        let row = i * self.n_mu + j;
+        let (a, b) = (self.values[row], self.values[row + 1]);
+        let (c, d) = (
+            self.values[row + self.n_mu],
+            self.values[row + self.n_mu + 1],
+        );
+        let lower = a + (b - a) * fv;
+        let upper = c + (d - c) * fv;
+        lower + (upper - lower) * fu
+    }
+
+    /// Per-channel τ from `point` along the unit `direction` to the top of the atmosphere,
+    /// interpolated; `None` where the ground sphere blocks the ray (see the module).
+    /// Directions are taken as unit vectors; a non-finite input is blocked.
+    #[inline]
+    pub fn optical_depth(&self, point: DVec3, direction: DVec3) -> Option<Rgb> {
+        let v = point - self.center;
+        let mut r = v.length();
+        // b = r·μ.
+        let mut b = v.dot(direction);
+        if !(r.is_finite() && b.is_finite()) {
+            return None;
+        }
+        let (g, top) = (self.ground, self.top);
+        if r < g || (b < 0.0 && b * b >= (r - g) * (r + g)) {
+            return None;
+        }
+        if r >= top {
+            // Enter the top sphere, if the ray does: t = −b − √(b² − (r² − r_t²)).
+            let disc = b * b - (r - top) * (r + top);
+            if b >= 0.0 || disc <= 0.0 {
+                return Some(Rgb::ZERO);
+            }
+            let t = -b - disc.sqrt();
+            b = (b + t).min(0.0);
+            r = top;
+        }
+        let rho = ((r - g) * (r + g)).max(0.0).sqrt();
+        let disc = (b * b + (top - r) * (top + r)).max(0.0);
+        let d = (disc.sqrt() - b).max(0.0);
+        let (d_min, d_max) = (top - r, rho + self.horizon);
+        let x_mu = ((d - d_min) / (d_max - d_min)).clamp(0.0, 1.0);
+        let x_r = (rho / self.horizon).clamp(0.0, 1.0);
+        Some(self.interpolate(x_r * (self.n_r - 1) as f64, x_mu * (self.n_mu - 1) as f64))
+    }
+
+    /// e^(−τ_c) per channel from `point` toward the unit `direction`, 0 where the ground
+    /// blocks the way.
+    #[inline]
+    pub fn transmittance(&self, point: DVec3, direction: DVec3) -> Rgb {
+        match self.optical_depth(point, direction) {
+            Some(tau) => (-tau).exp(),
+            None => Rgb::ZERO,
+        }
+    }
+
+    /// (n_r, n_μ): the grid's nodes along x_r and x_μ.
+    pub fn resolution(&self) -> (usize, usize) {
+        (self.n_r, self.n_mu)
+    }
+
+    /// The ε the table was built for.
+    pub fn epsilon(&self) -> f64 {
+        self.epsilon
+    }
+
+    /// The largest |ΔT| found between the interpolated table and the node function at the
+    /// checked points (≤ 7ε/8).
+    pub fn measured_error(&self) -> f64 {
+        self.measured
+    }
+
+    /// Calls of the node function spent building (nodes and checked points of every grid
+    /// tried, each evaluated once).
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// (centre, ground radius, top radius) of the shell, scene units.
+    pub fn shell(&self) -> (DVec3, f64, f64) {
+        (self.center, self.ground, self.top)
+    }
+}
+
+fn bad(field: &'static str, rule: &'static str, value: f64) -> DepthError {
+    DepthError::BadParameter { field, rule, value }
+}
+
+/// (centre, ground, top) of a radial model with bounded support about one centre.
+fn radial_shell(model: &DensityModel) -> Option<(DVec3, f64, f64)> {
+    match model {
+        DensityModel::ExponentialRadial(m) => Some((m.center(), m.radius(), m.max_radius())),
+        DensityModel::RadialProfile(m) => Some((m.center(), m.radii()[0], m.max_radius())),
+        DensityModel::Sum(s) => {
+            let mut shells = s.layers().iter().map(radial_shell);
+            let (c, mut g, mut t) = shells.next()??;
+            for shell in shells {
+                let (c2, g2, t2) = shell?;
+                if c2 != c {
+                    return None;
+                }
+                (g, t) = (g.min(g2), t.max(t2));
+            }
+            (t > g).then_some((c, g, t))
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::{ExponentialMist, ExponentialRadial};
+
+    #[test]
+    fn the_map_and_its_inverse_agree() {
+        let table =
+            TransmittanceTable::build(DVec3::ZERO, 6360.0, 6420.0, 0.5, |_, _| Ok(Rgb::ZERO))
+                .unwrap();
+        for (x_r, x_mu) in [
+            (0.0, 0.0),
+            (0.3, 0.999),
+            (1.0, 0.5),
+            (0.01, 1.0),
+            (0.7, 0.2),
+        ] {
+            let (r, mu) = table.unmap(x_r, x_mu);
+            let (p, w) = node_ray(DVec3::ZERO, r, mu);
+            // Recompute the coordinates the way a lookup does.
+            let rho = ((r - 6360.0) * (r + 6360.0)).sqrt();
+            let b = p.dot(w);
+            let d = (b * b + (6420.0 - r) * (6420.0 + r)).sqrt() - b;
+            let x = (d - (6420.0 - r)) / (rho + table.horizon - (6420.0 - r));
+            assert!((rho / table.horizon - x_r).abs() < 1e-12, "{x_r}");
+            assert!((x - x_mu).abs() < 1e-9, "{x_mu}: {x}");
+        }
+    }
+
+    #[test]
+    fn the_ground_blocks_and_above_the_top_is_clear() {
+        let model: DensityModel = ExponentialRadial::new(1.0, 1.0, 10.0, 12.0, DVec3::ZERO)
+            .unwrap()
+            .into();
+        let table = TransmittanceTable::for_model(&model, Rgb::ONE, 1.0 / 64.0).unwrap();
+        let p = DVec3::new(0.0, 0.0, 10.5);
+        let below = DVec3::new(1.0, 0.0, -0.5).normalize();
+        assert_eq!(table.optical_depth(p, below), None);
+        assert_eq!(
+            table.transmittance(DVec3::new(0.0, 0.0, 9.0), DVec3::Z),
+            Rgb::ZERO
+        );
+        // Looking away from the atmosphere from outside it: nothing in the way.
+        assert_eq!(
+            table.optical_depth(DVec3::new(0.0, 0.0, 20.0), DVec3::Z),
+            Some(Rgb::ZERO)
+        );
+        // From outside toward it: the same as from where the ray enters.
+        // Through the air into the ground (impact parameter 5.9): blocked.
+        let into_ground = DVec3::new(0.2, 0.0, -1.0).normalize();
+        assert_eq!(table.optical_depth(DVec3::new(0.0, 0.0, 30.0), into_ground), None);
+        // Impact parameter 30·sin θ ≈ 10.9: through the air, above the ground.
+        let w = DVec3::new(0.39, 0.0, -1.0).normalize();
+        let outside = table.optical_depth(DVec3::new(0.0, 0.0, 30.0), w).unwrap();
+        let t_enter = {
+            let b = 30.0 * w.z;
+            -b - (b * b - (30.0f64 * 30.0 - 144.0)).sqrt()
+        };
+        let entry = DVec3::new(0.0, 0.0, 30.0) + t_enter * w;
+        let inside = table.optical_depth(entry, w).unwrap();
+        assert!((outside - inside).abs().max_element() < 1e-9 * inside.max_element());
+    }
+
+    #[test]
+    fn non_radial_models_and_bad_shells_are_refused() {
+        let mist: DensityModel = ExponentialMist::new(1.0, 1.0).unwrap().into();
+        assert!(matches!(
+            TransmittanceTable::for_model(&mist, Rgb::ONE, 0.01),
+            Err(DepthError::BadParameter { field: "model", .. })
+        ));
+        let zero = |_: DVec3, _: DVec3| Ok(Rgb::ZERO);
+        assert!(TransmittanceTable::build(DVec3::ZERO, 2.0, 1.0, 0.01, zero).is_err());
+        assert!(TransmittanceTable::build(DVec3::ZERO, 1.0, 2.0, 0.0, zero).is_err());
+        let nan = |_: DVec3, _: DVec3| Ok(Rgb::NAN);
+        assert!(matches!(
+            TransmittanceTable::build(DVec3::ZERO, 1.0, 2.0, 0.01, nan),
+            Err(DepthError::BadParameter { field: "tau", .. })
+        ));
+    }
+}
