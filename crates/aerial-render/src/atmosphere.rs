@@ -4,8 +4,24 @@
 use crate::Rgb;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::{Haze, SingleScattering, Sky, light_extinction};
+use aerial::scatter::{Haze, SingleScattering, Sky, TransmittanceTable, light_extinction};
 use aerial::{DVec3, Ray};
+use std::sync::Arc;
+
+/// How the light's extinction toward each sample is computed (the scene key
+/// `transmittance`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Transmittance {
+    /// The table where it serves (the physical sky; single scattering on a radial model
+    /// without a closed form), the exact path elsewhere.
+    #[default]
+    Auto,
+    /// Interpolated from a [`TransmittanceTable`] (an error where none can be built).
+    Table,
+    /// Integrated per sample by the atmosphere's method (the physical sky: `bounded`).
+    Exact,
+}
 
 /// One atmosphere of a scene.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,6 +38,8 @@ pub struct Atmosphere {
     /// The physical sky instead of both: Rayleigh + Mie single scattering of the lights
     /// with ozone absorption, the sun's disc on rays that reach space.
     pub physical: Option<Sky>,
+    /// For single scattering with the table: the light's per-channel τ by (r, μ).
+    light_table: Option<Arc<TransmittanceTable>>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
@@ -64,6 +82,7 @@ impl Atmosphere {
             haze,
             single: None,
             physical: None,
+            light_table: None,
             reach,
         })
     }
@@ -79,6 +98,7 @@ impl Atmosphere {
             haze: Haze::default(),
             single: None,
             physical: Some(sky),
+            light_table: None,
             reach: None,
         }
     }
@@ -92,6 +112,58 @@ impl Atmosphere {
         shader.validate()?;
         self.single = Some(shader);
         Ok(self)
+    }
+
+    /// Single scattering's light extinction from a [`TransmittanceTable`] of this
+    /// atmosphere's model and the shader's extinction ratios, at the method's ε
+    /// (`bounded` or `bounded_chapter`; 1/512 for the others). Rays toward the light that
+    /// meet the model's sea-level sphere (`radius`, first profile radius) are blocked,
+    /// where the exact path integrates through the model's interior.
+    ///
+    /// # Errors
+    /// No single scattering set; as [`TransmittanceTable::for_model`].
+    pub fn with_light_table(mut self) -> Result<Self, DepthError> {
+        let Some(shader) = &self.single else {
+            return Err(DepthError::BadParameter {
+                field: "transmittance",
+                rule: "`table` is only used by `single_scattering` and `physical`",
+                value: 0.0,
+            });
+        };
+        let epsilon = match self.method {
+            Method::Bounded { epsilon } | Method::BoundedChapter { epsilon } => epsilon,
+            _ => Method::DEFAULT_EPSILON,
+        };
+        let table = TransmittanceTable::for_model(&self.model, shader.extinction, epsilon)?;
+        self.light_table = Some(Arc::new(table));
+        Ok(self)
+    }
+
+    /// Applies the scene's `transmittance` choice: builds the table where `choice` asks
+    /// for it (see [`Transmittance`]).
+    ///
+    /// # Errors
+    /// `table` where none can be built; as [`TransmittanceTable::build`].
+    pub fn with_transmittance(mut self, choice: Transmittance) -> Result<Self, DepthError> {
+        if choice == Transmittance::Exact {
+            return Ok(self);
+        }
+        if let Some(sky) = self.physical.take() {
+            self.physical = Some(sky.with_transmittance_table()?);
+            return Ok(self);
+        }
+        let serves = self.single.is_some()
+            && TransmittanceTable::supports(&self.model)
+            && !self.model.has_closed_form();
+        if choice == Transmittance::Auto && !serves {
+            return Ok(self);
+        }
+        self.with_light_table()
+    }
+
+    /// The table single scattering's light extinction is read from, if any.
+    pub fn light_table(&self) -> Option<&TransmittanceTable> {
+        self.light_table.as_deref()
     }
 
     /// The optical depth from the ray's origin to `t_end` (`f64::INFINITY`: unbounded).
@@ -151,6 +223,16 @@ impl Atmosphere {
             return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
         };
         let mut failure = None;
+        if let Some(table) = &self.light_table {
+            let inscatter = shader.march(&self.model, ray, t_end, |p| {
+                let mut light = Rgb::ZERO;
+                lights(p, &mut |toward, radiance| {
+                    light += radiance * table.transmittance(p, toward);
+                });
+                light
+            })?;
+            return Ok(inscatter.composite(color));
+        }
         let inscatter = shader.march(&self.model, ray, t_end, |p| {
             let mut light = Rgb::ZERO;
             lights(p, &mut |toward, radiance| match light_extinction(

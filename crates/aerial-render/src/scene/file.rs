@@ -9,7 +9,7 @@
 use super::values::{Albedo, Color, Count, Direction, Finite, Finite3, NonNegative, Positive};
 use super::{ImageSettings, Scene, View};
 use crate::Rgb;
-use crate::atmosphere::Atmosphere;
+use crate::atmosphere::{Atmosphere, Transmittance};
 use crate::camera::{Camera, CameraError};
 use crate::light::DistantLight;
 use crate::shapes::terrain::{Terrain, TerrainSpec};
@@ -513,6 +513,7 @@ fn read_atmosphere(
     let mut haze = Haze::default();
     let mut single: Option<(SingleScattering, Range<usize>)> = None;
     let mut physical: Option<(PhysicalSky, Spanned<DeValue<'_>>)> = None;
+    let mut transmittance = (Transmittance::default(), span.clone());
     for (k, v) in table {
         let name = k.get_ref().as_ref();
         let field = join(key, name);
@@ -525,6 +526,10 @@ fn read_atmosphere(
                 let copy = v.clone();
                 let m: Method = ctx.read(v, &field)?;
                 method = Some((m, copy));
+            }
+            "transmittance" => {
+                let s = v.span();
+                transmittance = (ctx.read(v, &field)?, s);
             }
             "scattering" => {
                 let s = v.span();
@@ -551,7 +556,9 @@ fn read_atmosphere(
                 return Err(ctx.error(
                     k.span(),
                     key,
-                    format!("unknown field `{name}`, expected `model`, `method` or `scattering`"),
+                    format!(
+                        "unknown field `{name}`, expected `model`, `method`, `scattering` or `transmittance`"
+                    ),
                 ));
             }
         }
@@ -573,7 +580,11 @@ fn read_atmosphere(
         }
         let scattering = join(key, "scattering");
         return match sky.build() {
-            Ok(sky) => Ok(Atmosphere::physical(sky)),
+            Ok(sky) => Atmosphere::physical(sky)
+                .with_transmittance(transmittance.0)
+                .map_err(|e| {
+                    ctx.error(transmittance.1, &join(key, "transmittance"), e.to_string())
+                }),
             Err(e) => {
                 let (k, s) = match &e {
                     DepthError::BadParameter { field, .. } => find_path(&spec, field)
@@ -613,6 +624,11 @@ fn read_atmosphere(
             Some((shader, span)) => atmosphere
                 .with_single_scattering(shader)
                 .map_err(|e| ctx.error(span, &join(key, "scattering"), e.to_string())),
+        })
+        .and_then(|atmosphere| {
+            atmosphere
+                .with_transmittance(transmittance.0)
+                .map_err(|e| ctx.error(transmittance.1, &join(key, "transmittance"), e.to_string()))
         })
 }
 

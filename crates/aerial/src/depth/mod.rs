@@ -56,6 +56,14 @@ pub enum DepthError {
         /// The smallest certified error reached.
         achieved: f64,
     },
+    /// The transmittance table was asked for a model it cannot tabulate.
+    #[error(
+        "model `{model}` has no transmittance table: it needs exponential_radial, radial_profile or a sum of them about one centre; use `exact`"
+    )]
+    NoTable {
+        /// The kind of the model.
+        model: &'static str,
+    },
     /// A method parameter is out of its range.
     #[error("`{field}` {rule}, got {value}")]
     BadParameter {

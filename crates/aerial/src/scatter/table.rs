@@ -7,7 +7,8 @@
 //! every ray that does *not* meet the ground sphere r_g. A ray that meets the ground (μ below
 //! the horizon μ_h = −√(1 − (r_g/r)²), or a point below the ground) is reported as blocked
 //! ([`TransmittanceTable::optical_depth`] returns `None`, transmittance 0): the ground is
-//! opaque. The density model is not consulted there at all. Points above the top are moved
+//! opaque. (A point less than [`GROUND_TOLERANCE`]·r_g below the ground, as a ray's hit on
+//! the ground sphere may round, is taken to stand on it.) The density model is not consulted there at all. Points above the top are moved
 //! along the ray to where it enters the top sphere (τ = 0 if it never does).
 //!
 //! **Parametrisation** (Bruneton, "Precomputed atmospheric scattering", 2017 version): with
@@ -40,6 +41,10 @@ use crate::{DVec3, Ray};
 
 /// The most nodes a table may hold (n_r·n_μ); 2²⁰ RGB nodes take 24 MiB.
 pub const MAX_NODES: usize = 1 << 20;
+
+/// Points less than this relative distance below the ground are taken to stand on it (a
+/// ray's hit on a sphere of the ground radius rounds to either side).
+pub const GROUND_TOLERANCE: f64 = 1e-9;
 
 /// The first grid: 9 × 33 nodes (8 × 32 cells).
 const START: (usize, usize) = (9, 33);
@@ -209,7 +214,7 @@ impl TransmittanceTable {
     /// `max_radius` or last profile radius).
     ///
     /// # Errors
-    /// [`DepthError::BadParameter`] (field `model`) for a model that is not radial with a
+    /// [`DepthError::NoTable`] for a model that is not radial with a
     /// bounded support about one centre (homogeneous, mist, Gaussian, sums with those or
     /// with layers about different centres); otherwise as [`TransmittanceTable::build`].
     pub fn for_model(
@@ -217,11 +222,9 @@ impl TransmittanceTable {
         extinction: Rgb,
         epsilon: f64,
     ) -> Result<Self, DepthError> {
-        let (center, ground, top) = radial_shell(model).ok_or(bad(
-            "model",
-            "must be exponential_radial, radial_profile or a sum of them about one centre for the transmittance table",
-            0.0,
-        ))?;
+        let (center, ground, top) = radial_shell(model).ok_or(DepthError::NoTable {
+            model: model.kind(),
+        })?;
         if !(extinction.is_finite() && extinction.min_element() >= 0.0) {
             return Err(bad(
                 "extinction",
@@ -247,6 +250,12 @@ impl TransmittanceTable {
             let ray = Ray::new(p, w).expect("unit node direction");
             Ok(extinction / k_min * scaled.optical_depth(&ray, f64::INFINITY, &method)?.tau)
         })
+    }
+
+    /// Whether [`TransmittanceTable::for_model`] can tabulate `model` (radial with a
+    /// bounded support about one centre).
+    pub fn supports(model: &DensityModel) -> bool {
+        radial_shell(model).is_some()
     }
 
     /// (r, μ) of the table coordinates (x_r, x_μ) ∈ [0, 1]².
@@ -298,7 +307,14 @@ impl TransmittanceTable {
             return None;
         }
         let (g, top) = (self.ground, self.top);
-        if r < g || (b < 0.0 && b * b >= (r - g) * (r + g)) {
+        if r < g {
+            // A point on the ground rounded to just below it (a ray's hit) stands on it.
+            if r < g * (1.0 - GROUND_TOLERANCE) {
+                return None;
+            }
+            r = g;
+        }
+        if b < 0.0 && b * b >= (r - g) * (r + g) {
             return None;
         }
         if r >= top {
@@ -433,7 +449,10 @@ mod tests {
         // From outside toward it: the same as from where the ray enters.
         // Through the air into the ground (impact parameter 5.9): blocked.
         let into_ground = DVec3::new(0.2, 0.0, -1.0).normalize();
-        assert_eq!(table.optical_depth(DVec3::new(0.0, 0.0, 30.0), into_ground), None);
+        assert_eq!(
+            table.optical_depth(DVec3::new(0.0, 0.0, 30.0), into_ground),
+            None
+        );
         // Impact parameter 30·sin θ ≈ 10.9: through the air, above the ground.
         let w = DVec3::new(0.39, 0.0, -1.0).normalize();
         let outside = table.optical_depth(DVec3::new(0.0, 0.0, 30.0), w).unwrap();
@@ -451,7 +470,9 @@ mod tests {
         let mist: DensityModel = ExponentialMist::new(1.0, 1.0).unwrap().into();
         assert!(matches!(
             TransmittanceTable::for_model(&mist, Rgb::ONE, 0.01),
-            Err(DepthError::BadParameter { field: "model", .. })
+            Err(DepthError::NoTable {
+                model: "exponential_mist"
+            })
         ));
         let zero = |_: DVec3, _: DVec3| Ok(Rgb::ZERO);
         assert!(TransmittanceTable::build(DVec3::ZERO, 2.0, 1.0, 0.01, zero).is_err());
