@@ -1,6 +1,8 @@
 //! Frame times of the built-in scenes (issue 4, item 10): each at 640×360 with 1 sample per
 //! pixel, on 1 and on 2 threads, and on 1 thread without its atmospheres, to show what the
-//! closed-form atmosphere costs. Throughput is in rays (camera + shadow) per second.
+//! closed-form atmosphere costs, and as two independent one-thread frames rendered at once,
+//! the two-thread speedup the machine itself allows. Throughput is in rays (camera +
+//! shadow) per second.
 //!
 //! `cargo bench -p aerial-render --bench render`
 
@@ -32,28 +34,41 @@ fn frames(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(4));
-    // The single-scattering scenes (issue 5) march every camera ray with a shadow ray
-    // per sample; their frame times are measured separately.
-    for b in builtin::SCENES
-        .iter()
-        .filter(|b| !matches!(b.name, "planet-shadowed" | "godrays"))
-    {
-        let full = scene(b.name);
+    // The four chapter figures with closed-form hazes (issue 4). The scenes that light the
+    // air (issue 5) march every camera ray with shadow rays per sample; their frame times
+    // are in their own bench.
+    for name in ["landscape", "planes", "planet", "mandala"] {
+        let full = scene(name);
         let rays = full.render(&options(2)).unwrap().1.rays();
         group.throughput(Throughput::Elements(rays));
         for threads in [1, 2] {
             group.bench_with_input(
-                BenchmarkId::new(b.name, format!("{threads}_threads")),
+                BenchmarkId::new(name, format!("{threads}_threads")),
                 &threads,
                 |bench, &t| bench.iter(|| black_box(full.render(&options(t)).unwrap())),
             );
         }
-        let mut bare = scene(b.name);
-        bare.atmospheres.clear();
+        // The machine's own ceiling for two threads: two independent one-thread renders at
+        // once, sharing nothing but the cores (time per iteration = time for two frames).
+        group.throughput(Throughput::Elements(2 * rays));
         group.bench_function(
-            BenchmarkId::new(b.name, "1_thread_no_atmosphere"),
-            |bench| bench.iter(|| black_box(bare.render(&options(1)).unwrap())),
+            BenchmarkId::new(name, "2_independent_1_thread_frames"),
+            |bench| {
+                bench.iter(|| {
+                    std::thread::scope(|s| {
+                        let other = s.spawn(|| black_box(full.render(&options(1)).unwrap()));
+                        black_box(full.render(&options(1)).unwrap());
+                        other.join().unwrap();
+                    })
+                })
+            },
         );
+        group.throughput(Throughput::Elements(rays));
+        let mut bare = scene(name);
+        bare.atmospheres.clear();
+        group.bench_function(BenchmarkId::new(name, "1_thread_no_atmosphere"), |bench| {
+            bench.iter(|| black_box(bare.render(&options(1)).unwrap()))
+        });
     }
     group.finish();
 }
