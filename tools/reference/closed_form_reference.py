@@ -54,7 +54,6 @@ Checks (the script asserts them and prints a summary):
 """
 import argparse
 import copy
-import json
 import math
 import os
 import random
@@ -64,6 +63,8 @@ from fractions import Fraction as Fr
 
 import mpmath
 from mpmath import mp, mpf
+
+import jsonl
 
 SEED = 20250613
 P_LO, P_HI = 60, 100  # the two working precisions (decimal digits)
@@ -831,11 +832,7 @@ GENS = {
 
 
 def fmt_tau(x):
-    if x == 0:
-        return "0"
-    if mpmath.isinf(x):
-        return "inf"
-    return mpmath.nstr(x, 25)
+    return jsonl.fmt(x)
 
 
 def evaluate(job):
@@ -894,7 +891,6 @@ def main():
         results = [evaluate(j) for j in jobs]
 
     # ---- write, dropping ill-conditioned cases
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
     stats = {f: {"written": 0, "dropped": 0, "inf": 0, "zero": 0, "below_1e-300": 0,
                  "above_f64_max": 0, "unbounded": 0, "min_digits": math.inf, "max_kappa": 0.0,
                  "quad_n": 0, "quad_min_digits": math.inf, "cats": {}, "dropped_cats": {},
@@ -902,7 +898,7 @@ def main():
              for f in FAMILIES}
     counters = {f: 0 for f in FAMILIES}
     bad = []
-    with open(args.out, "w") as fh:
+    with jsonl.Writer(args.out) as fh:
         for job, res in zip(jobs, results):
             fam, _, cat, m, o, d, t, _ = job
             st = stats[fam]
@@ -934,7 +930,7 @@ def main():
             line = {"name": f"{fam}/{counters[fam]}", "model": m, "origin": o,
                     "direction": d, "t_end": t, "tau": res["tau"]}
             counters[fam] += 1
-            fh.write(json.dumps(line, separators=(",", ":")) + "\n")
+            fh.write(line)
 
     # ---- summary
     print(f"wrote {args.out} ({os.path.getsize(args.out) / 1e6:.2f} MB)")

@@ -60,7 +60,6 @@ the output does not depend on the platform or on --jobs.  About 3-4 CPU minutes 
 mpmath), most of it in the conditioning estimate; exits 1 if any check fails.
 """
 import argparse
-import json
 import math
 import os
 import random
@@ -70,6 +69,8 @@ from fractions import Fraction as Fr
 
 import mpmath
 from mpmath import mp, mpf
+
+import jsonl
 
 SEED = 20250614
 DPS = 50  # working precision of both integrations (decimal digits)
@@ -530,7 +531,7 @@ def identity_case(R, B, x):
 
 
 def fmt_tau(x):
-    return "0" if x == 0 else mpmath.nstr(x, 25)
+    return jsonl.fmt(x)
 
 
 def evaluate(job):
@@ -578,10 +579,9 @@ def main():
     else:
         results = [evaluate(j) for j in jobs]
 
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
     stats = {}
     bad = []
-    with open(args.out, "w") as fh:
+    with jsonl.Writer(args.out) as fh:
         for (fam, idx, view, case, exact), res in zip(jobs, results):
             st = stats.setdefault(fam, {"n": 0, "views": {}, "unbounded": 0, "zero": 0,
                                         "min_digits": math.inf, "tau_min": math.inf, "kappa": 0.0,
@@ -603,7 +603,7 @@ def main():
             line = {"name": f"{fam}/{idx}", "model": case["model"], "origin": case["origin"],
                     "direction": case["direction"], "t_end": case["t_end"],
                     "tau": fmt_tau(res["tau"])}
-            fh.write(json.dumps(line, separators=(",", ":")) + "\n")
+            fh.write(line)
 
     print(f"wrote {args.out} ({len(jobs)} lines, {os.path.getsize(args.out) / 1e3:.0f} kB)")
     print("family          lines  unbounded  zero   tau_min    tau_max    min_agree_digits  max_kappa*eps  cpu_s")

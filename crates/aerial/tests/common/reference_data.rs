@@ -32,3 +32,22 @@ pub fn cases(data: &str) -> impl Iterator<Item = Case> + '_ {
     data.lines()
         .map(|line| serde_json::from_str(line).expect("reference line parses"))
 }
+
+/// One line of `physical_reference.jsonl`: a ray in metres about the planet's centre and the
+/// columns (m) of the preset earth's dimensionless Rayleigh, Mie and ozone densities from
+/// its origin to the top of the atmosphere, as decimal strings.
+#[derive(Deserialize)]
+pub struct PhysicalCase {
+    pub name: String,
+    pub origin: [f64; 3],
+    pub direction: [f64; 3],
+    pub rayleigh: String,
+    pub mie: String,
+    pub ozone: String,
+}
+
+/// The cases of `physical_reference.jsonl`'s text.
+pub fn physical_cases(data: &str) -> impl Iterator<Item = PhysicalCase> + '_ {
+    data.lines()
+        .map(|line| serde_json::from_str(line).expect("reference line parses"))
+}
