@@ -1,11 +1,13 @@
 //! Shapes: what camera and shadow rays hit.
 
 mod plane;
+pub mod planet;
 mod sphere;
 pub mod terrain;
 mod wall;
 
 pub use plane::Plane;
+pub use planet::{Planet, PlanetError, PlanetSpec};
 pub use sphere::{Continents, Sphere};
 pub use wall::Wall;
 
