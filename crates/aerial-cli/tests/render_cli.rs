@@ -10,7 +10,16 @@ fn scenes_lists_the_builtins_and_shows_their_toml() {
     let out = aerial(dir.path(), &["scenes"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let list = String::from_utf8(out.stdout).unwrap();
-    for name in ["planes", "landscape", "planet", "mandala"] {
+    for name in [
+        "planes",
+        "landscape",
+        "planet",
+        "mandala",
+        "planet-shadowed",
+        "sunset",
+        "godrays",
+        "earth-from-space",
+    ] {
         assert!(
             list.lines().any(|l| l.starts_with(name)),
             "{name} missing from\n{list}"

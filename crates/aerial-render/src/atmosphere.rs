@@ -166,6 +166,25 @@ impl Atmosphere {
         self.light_table.as_deref()
     }
 
+    /// The fraction of a light's radiance toward the unit direction `toward` that reaches a
+    /// surface at `point` (unit normal `normal`) through this atmosphere: for the physical
+    /// sky its transmittance to space, e^(−τ_c) with τ the optical depth of all species
+    /// from the point (lifted off the surface by 10⁻⁷ of its magnitude, as shadow rays are)
+    /// toward the light; 1 for the haze and single-scattering models, whose chapter
+    /// shaders light surfaces undimmed.
+    ///
+    /// # Errors
+    /// As [`Sky::transmittance_to_space`].
+    pub fn sunlight(&self, point: DVec3, normal: DVec3, toward: DVec3) -> Result<Rgb, DepthError> {
+        match &self.physical {
+            Some(sky) => {
+                let eps = 1e-7 * (1.0 + point.abs().max_element());
+                sky.transmittance_to_space(point + normal * eps, toward)
+            }
+            None => Ok(Rgb::ONE),
+        }
+    }
+
     /// The optical depth from the ray's origin to `t_end` (`f64::INFINITY`: unbounded).
     ///
     /// # Errors

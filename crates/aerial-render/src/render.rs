@@ -134,8 +134,14 @@ impl Scene {
             .any(|o| o.occludes(&ray, eps, f64::INFINITY))
     }
 
-    /// Surface colour at a hit: albedo × (ambient + Σ lights·max(0, n·l)·visible).
-    fn shade(&self, hit: &Hit, counts: &mut Counts) -> Rgb {
+    /// Surface colour at a hit: albedo × (ambient + Σ lights·max(0, n·l)·visible·T_sun),
+    /// T_sun the transmittance from the hit to space toward the light through every
+    /// physical atmosphere (1 without one: the chapter's models do not dim the light on
+    /// surfaces).
+    ///
+    /// # Errors
+    /// An optical depth toward the light failed.
+    fn shade(&self, hit: &Hit, counts: &mut Counts) -> Result<Rgb, DepthError> {
         let mut irradiance = self.ambient;
         for light in &self.lights {
             let cos = hit.normal.dot(light.direction());
@@ -144,10 +150,14 @@ impl Scene {
             }
             counts.shadow += 1;
             if !self.in_shadow(hit.point, hit.normal, light.direction()) {
-                irradiance += light.radiance() * cos;
+                let mut radiance = light.radiance() * cos;
+                for atmosphere in &self.atmospheres {
+                    radiance *= atmosphere.sunlight(hit.point, hit.normal, light.direction())?;
+                }
+                irradiance += radiance;
             }
         }
-        hit.albedo * irradiance
+        Ok(hit.albedo * irradiance)
     }
 
     /// The colour seen along a primary ray, before exposure: the shaded surface (or the
@@ -169,7 +179,7 @@ impl Scene {
     ) -> Result<Rgb, DepthError> {
         counts.camera += 1;
         let (surface, t_end) = match self.nearest_hit(ray) {
-            Some(hit) => (self.shade(&hit, counts), hit.t),
+            Some(hit) => (self.shade(&hit, counts)?, hit.t),
             None => (self.background, f64::INFINITY),
         };
         let lights = |p: aerial::DVec3, visit: &mut dyn FnMut(aerial::DVec3, Rgb)| {

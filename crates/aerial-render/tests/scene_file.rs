@@ -254,3 +254,47 @@ fn defaults_are_the_documented_ones() {
     assert_eq!(a.method, aerial::depth::Method::ClosedForm);
     assert_eq!(a.haze, aerial::scatter::Haze::default());
 }
+
+#[test]
+fn planet_errors_point_at_the_planet_key() {
+    let planet = "[[object]]\nkind = \"planet\"\n";
+    check(
+        &format!("{planet}resolution = 8\namplitude = 0.4\n"),
+        7,
+        13,
+        "object[0].amplitude",
+        "planet `amplitude` times the fractal's bound must be less than half the radius, got 0.4",
+    );
+    check(
+        &format!("{planet}resolution = 8\nfractal = {{ kind = \"fbm\", octaves = 40 }}\n"),
+        7,
+        37,
+        "object[0].fractal.octaves",
+        "planet `fractal.octaves` must be in (0, 30], got 40",
+    );
+    check(
+        &format!("{planet}resolution = 2000\n"),
+        6,
+        14,
+        "object[0].resolution",
+        "must be in [1, 1024]",
+    );
+    check(
+        &format!("{planet}sea_level = \"high\"\n"),
+        6,
+        13,
+        "object[0].sea_level",
+        "invalid type",
+    );
+    check(
+        &format!("{planet}mountains = 3\n"),
+        6,
+        1,
+        "object[0]",
+        "unknown field `mountains`",
+    );
+    let ok = format!(
+        "{CAMERA}{planet}resolution = 4\nsea_level = 0.01\nfractal = {{ kind = \"hybrid\", seed = 3 }}\n"
+    );
+    Scene::from_toml(&ok, "ok.toml").unwrap();
+}

@@ -50,13 +50,18 @@ pub const SCENES: &[Builtin] = &[
     },
     Builtin {
         name: "planet-shadowed",
-        about: "Figure 18.6: an e^(-r) atmosphere ray-marched with shadowed single scattering; the planet shadows its own air",
+        about: "Figure 18.6: an e^(-r) atmosphere around a planet with mountains, ray-marched with shadowed single scattering; the planet and its mountains shadow the air",
         toml: include_str!("../../scenes/planet-shadowed.toml"),
     },
     Builtin {
         name: "sunset",
         about: "The physical sky (Rayleigh + Mie + ozone, preset earth) from the ground, sun on the horizon: blue zenith, reddened sun and horizon",
         toml: include_str!("../../scenes/sunset.toml"),
+    },
+    Builtin {
+        name: "earth-from-space",
+        about: "The physical sky seen from 1000 km up at the limb across the terminator: blue limb, reddened terminator band, dark night side, over a relief planet with seas",
+        toml: include_str!("../../scenes/earth-from-space.toml"),
     },
     Builtin {
         name: "godrays",

@@ -13,7 +13,7 @@ use crate::atmosphere::{Atmosphere, Transmittance};
 use crate::camera::{Camera, CameraError};
 use crate::light::DistantLight;
 use crate::shapes::terrain::{Terrain, TerrainSpec};
-use crate::shapes::{Continents, Plane, Shape, Sphere, Wall};
+use crate::shapes::{Continents, Plane, Planet, PlanetSpec, Shape, Sphere, Wall};
 use aerial::DVec3;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
@@ -384,7 +384,7 @@ fn six() -> Count<1, 16> {
     Count(6)
 }
 
-const OBJECT_KINDS: &str = "`plane`, `wall`, `sphere` or `terrain`";
+const OBJECT_KINDS: &str = "`plane`, `wall`, `sphere`, `terrain` or `planet`";
 
 // ---- Atmospheres. ---------------------------------------------------------------------
 
@@ -434,6 +434,21 @@ fn one_or_many<'a>(
     }
 }
 
+/// A shape's validation error placed at the first backquoted key of `message` found in
+/// `value` (the object's table), else at the object.
+fn located(
+    ctx: &Ctx<'_>,
+    value: &Spanned<DeValue<'_>>,
+    key: &str,
+    span: Range<usize>,
+    message: String,
+) -> SceneError {
+    let (k, s) = backquoted(&message)
+        .find_map(|p| find_path(value, p).map(|s| (join(key, p), s)))
+        .unwrap_or((key.to_owned(), span));
+    ctx.error(s, &k, message)
+}
+
 fn read_object(
     ctx: &Ctx<'_>,
     value: Spanned<DeValue<'_>>,
@@ -480,13 +495,15 @@ fn read_object(
             let spec: TerrainSpec = ctx.read(rest, key)?;
             match Terrain::new(&spec) {
                 Ok(t) => Box::new(t),
-                Err(e) => {
-                    let message = e.to_string();
-                    let (k, s) = backquoted(&message)
-                        .find_map(|p| find_path(&copy, p).map(|s| (join(key, p), s)))
-                        .unwrap_or((key.to_owned(), span));
-                    return Err(ctx.error(s, &k, message));
-                }
+                Err(e) => return Err(located(ctx, &copy, key, span, e.to_string())),
+            }
+        }
+        "planet" => {
+            let copy = rest.clone();
+            let spec: PlanetSpec = ctx.read(rest, key)?;
+            match Planet::new(&spec) {
+                Ok(p) => Box::new(p),
+                Err(e) => return Err(located(ctx, &copy, key, span, e.to_string())),
             }
         }
         other => {

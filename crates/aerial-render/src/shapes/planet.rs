@@ -266,6 +266,14 @@ fn ball(o: DVec3, d: DVec3, c: DVec3, r: f64) -> Option<(f64, f64)> {
     Some((tc - h, tc + h))
 }
 
+/// One cell's corners (i, j), (i+1, j), (i, j+1), (i+1, j+1): positions relative to the
+/// centre and heights.
+struct Cell {
+    at: (usize, usize),
+    v: [DVec3; 4],
+    h: [f64; 4],
+}
+
 /// Where a ray met the mesh.
 #[derive(Clone, Copy, Debug)]
 struct MeshHit {
@@ -282,6 +290,34 @@ struct LocalRay {
     ld: DVec3,
     /// The far end of the search window.
     limit: f64,
+    /// The ray's closest approach to the centre: its parameter and distance.
+    tc: f64,
+    rc: f64,
+}
+
+impl LocalRay {
+    fn new(face: usize, o: DVec3, d: DVec3, limit: f64) -> Self {
+        let tc = -d.dot(o);
+        Self {
+            o,
+            d,
+            lo: to_face(face, o),
+            ld: to_face(face, d),
+            limit,
+            tc,
+            rc: (o + tc * d).length(),
+        }
+    }
+
+    /// Where the ray meets the sphere of radius r about the centre, nearest first.
+    #[inline]
+    fn shell(&self, r: f64) -> Option<(f64, f64)> {
+        let h2 = (r - self.rc) * (r + self.rc);
+        (h2 >= 0.0).then(|| {
+            let h = h2.sqrt();
+            (self.tc - h, self.tc + h)
+        })
+    }
 }
 
 /// A relief planet, ready to intersect. Immutable and `Sync`.
@@ -305,6 +341,8 @@ pub struct Planet {
     /// Level k of the quadtree (k = 0: cells) holds, per face, side_k² nodes of
     /// [ρ_lo − R, ρ_hi − R] as outward-rounded f32; side_k = ⌈N/2^k⌉.
     levels: Vec<Vec<[f32; 2]>>,
+    /// The loosest of the six faces' shells, [ρ_lo − R, ρ_hi − R].
+    top: [f64; 2],
     rock: Rgb,
     snow: Rgb,
     ocean: Rgb,
@@ -430,12 +468,17 @@ impl Planet {
             grid,
             heights: Vec::new(),
             levels: Vec::new(),
+            top: [0.0; 2],
             rock,
             snow,
             ocean,
         };
         planet.heights = planet.sample_heights();
         planet.levels = planet.build_levels();
+        let roots = planet.levels.last().expect("at least one level");
+        planet.top = roots.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |t, r| {
+            [t[0].min(f64::from(r[0])), t[1].max(f64::from(r[1]))]
+        });
         Ok(planet)
     }
 
@@ -631,49 +674,47 @@ impl Planet {
         if t0 > t1 + slack {
             return None;
         }
-        let (s0, s1) = ball(ray.o, ray.d, DVec3::ZERO, self.radius + f64::from(hi))?;
+        let (s0, s1) = ray.shell(self.radius + f64::from(hi))?;
         let (t0, t1) = (t0.max(s0), t1.min(s1));
         if t0 > t1 + slack {
             return None;
         }
-        let r_in = self.radius + f64::from(lo);
-        if r_in > 0.0
-            && let Some((u0, u1)) = ball(ray.o, ray.d, DVec3::ZERO, r_in)
-            && u0 < t0
-            && t1 < u1
-        {
-            return None;
+        // Inside the inner sphere there is no ground: skip a window wholly inside it, and
+        // enter where the ray leaves it.
+        match ray.shell(self.radius + f64::from(lo)) {
+            Some((u0, u1)) if u0 < t0 && t1 < u1 => None,
+            Some((u0, u1)) if u0 < t0 && t0 < u1 => Some((u1, t1)),
+            _ => Some((t0, t1)),
         }
-        let entry = match ball(ray.o, ray.d, DVec3::ZERO, r_in.max(0.0)) {
-            Some((u0, u1)) if u0 < t0 && t0 < u1 => u1,
-            _ => t0,
-        };
-        Some((entry, t1))
+    }
+
+    /// The corners of cell (i, j) of `face`.
+    fn cell(&self, face: usize, (i, j): (usize, usize)) -> Cell {
+        let at = [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)];
+        let h = at.map(|(a, b)| self.h(face, a, b));
+        let mut v = [DVec3::ZERO; 4];
+        for (k, &(a, b)) in at.iter().enumerate() {
+            v[k] = self.direction(face, a, b) * (self.radius + h[k]);
+        }
+        Cell { at: (i, j), v, h }
     }
 
     /// The nearest root in (t_lo, t_hi) of the ray with the patch over one triangle of
-    /// cell (i, j), `upper` choosing which.
+    /// `cell`, `upper` choosing which: lower {00, 10, 11}, upper {00, 11, 01}.
     fn triangle(
         &self,
         ray: &LocalRay,
-        face: usize,
-        (i, j): (usize, usize),
+        cell: &Cell,
         upper: bool,
         t_lo: f64,
         t_hi: f64,
     ) -> Option<f64> {
-        let corners = if upper {
-            [(i, j), (i + 1, j + 1), (i, j + 1)]
-        } else {
-            [(i, j), (i + 1, j), (i + 1, j + 1)]
-        };
+        let (i, j) = cell.at;
+        let pick = if upper { [0, 3, 2] } else { [0, 1, 3] };
         let r = self.radius;
         let base = self.k.sqrt();
-        let h = corners.map(|(a, b)| self.h(face, a, b));
-        let v = [0, 1, 2].map(|k| {
-            let (a, b) = corners[k];
-            self.direction(face, a, b) * (r + h[k])
-        });
+        let h = pick.map(|k| cell.h[k]);
+        let v = pick.map(|k| cell.v[k]);
         // L·v₁ = c₁, L·(v₂ − v₁) = c₂ − c₁, L·(v₃ − v₁) = c₃ − c₁, with
         // cₖ = (R + hₖ)² − K = (hₖ − s)(R + hₖ + R + s), by Cramer's rule.
         let c1 = (h[0] - (base - r)) * (r + h[0] + base);
@@ -727,9 +768,10 @@ impl Planet {
     ) -> bool {
         let t_hi = best.map_or(ray.limit, |b| b.t);
         if level == 0 {
+            let cell = self.cell(face, node);
             for upper in [false, true] {
                 let t_hi = best.map_or(ray.limit, |b| b.t);
-                if let Some(t) = self.triangle(ray, face, node, upper, t_lo, t_hi) {
+                if let Some(t) = self.triangle(ray, &cell, upper, t_lo, t_hi) {
                     *best = Some(MeshHit { t });
                     if any {
                         return true;
@@ -768,17 +810,20 @@ impl Planet {
         let o = ray.origin() - self.center;
         let d = ray.direction();
         let top = self.levels.len() - 1;
+        // The whole planet's shell first: most shadow rays from the air pass above it.
+        let (hi, lo) = (self.top[1], self.top[0]);
+        let whole = LocalRay::new(0, o, d, t_max);
+        match (whole.shell(self.radius + hi), whole.shell(self.radius + lo)) {
+            (None, _) => return None,
+            (Some((s0, s1)), _) if s1 <= t_min || s0 >= t_max => return None,
+            (_, Some((u0, u1))) if u0 < t_min && t_max < u1 => return None,
+            _ => {}
+        }
         let mut faces: [(f64, usize); 6] = [(f64::INFINITY, 0); 6];
         let mut count = 0;
         let mut locals: [Option<LocalRay>; 6] = Default::default();
         for (face, local) in locals.iter_mut().enumerate() {
-            let lr = LocalRay {
-                o,
-                d,
-                lo: to_face(face, o),
-                ld: to_face(face, d),
-                limit: t_max,
-            };
+            let lr = LocalRay::new(face, o, d, t_max);
             if let Some((entry, _)) = self.enter(&lr, face, top, (0, 0), t_min, t_max) {
                 faces[count] = (entry, face);
                 count += 1;
@@ -807,18 +852,13 @@ impl Planet {
         let d = ray.direction();
         let mut best: Option<f64> = None;
         for face in 0..6 {
-            let lr = LocalRay {
-                o,
-                d,
-                lo: to_face(face, o),
-                ld: to_face(face, d),
-                limit: t_max,
-            };
+            let lr = LocalRay::new(face, o, d, t_max);
             for j in 0..self.n {
                 for i in 0..self.n {
+                    let cell = self.cell(face, (i, j));
                     for upper in [false, true] {
                         let hi = best.unwrap_or(t_max);
-                        if let Some(t) = self.triangle(&lr, face, (i, j), upper, t_min, hi) {
+                        if let Some(t) = self.triangle(&lr, &cell, upper, t_min, hi) {
                             best = Some(t);
                         }
                     }
