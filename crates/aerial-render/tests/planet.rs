@@ -489,3 +489,60 @@ fn bad_parameters_name_their_field() {
         assert_eq!(e.field(), field, "{e}");
     }
 }
+
+#[test]
+fn a_peak_shadows_the_air_behind_it_where_the_plain_sphere_does_not() {
+    // V(p), the light visibility that single scattering and the physical sky ask for at
+    // points in the air, goes through the scene's objects: behind the highest vertex of
+    // the mesh (seen from a light along the local horizontal) the air is dark; with
+    // amplitude 0 the same point, above the sphere, is lit.
+    let scene = |amplitude: f64| {
+        let src = format!(
+            "[camera]\nposition = [0, -4, 0]\nlook_at = [0, 0, 0]\n\
+             [[object]]\nkind = \"planet\"\nresolution = 32\namplitude = {amplitude}\n\
+             feature_size = 0.6\nfractal = {{ kind = \"ridged\", octaves = 5, seed = 2 }}\n"
+        );
+        aerial_render::scene::Scene::from_toml(&src, "peak.toml").unwrap()
+    };
+    let planet = Planet::new(&PlanetSpec {
+        resolution: 32,
+        amplitude: 0.1,
+        feature_size: 0.6,
+        fractal: FractalSpec::Ridged {
+            h: 1.0,
+            lacunarity: 2.0,
+            octaves: 5.0,
+            offset: 1.0,
+            gain: 2.0,
+            seed: 2,
+        },
+        ..PlanetSpec::default()
+    })
+    .unwrap();
+    let peak = (0..6)
+        .flat_map(|f| (0..=32).flat_map(move |i| (0..=32).map(move |j| (f, i, j))))
+        .map(|(f, i, j)| planet.vertex(f, i, j).unwrap())
+        .max_by(|a, b| a.length().total_cmp(&b.length()))
+        .unwrap();
+    let up = peak.normalize();
+    let light = up.any_orthonormal_vector();
+    let p = peak - 0.01 * light - 0.002 * up;
+    assert!(p.length() > planet.mesh_radius(p.normalize()), "p is in the air");
+    assert!(p.length() > 1.0 + 0.05, "p is well above the plain sphere");
+    assert!(scene(0.1).in_shadow(p, DVec3::ZERO, light), "the peak shadows p");
+    assert!(!scene(0.0).in_shadow(p, DVec3::ZERO, light), "the sphere does not");
+    // And a camera ray along the same line meets the peak just past p, where the shadow
+    // ray from p does.
+    let ray = Ray::new(p - 3.0 * light, light).unwrap();
+    let camera = scene(0.1).nearest_hit(&ray).expect("the peak is hit");
+    let shadow = planet
+        .intersect(&Ray::new(p, light).unwrap(), 0.0, f64::INFINITY)
+        .unwrap();
+    assert!(shadow.t < 0.05, "{}", shadow.t);
+    assert!(
+        (camera.t - 3.0 - shadow.t).abs() < 1e-9,
+        "{} vs {}",
+        camera.t,
+        shadow.t
+    );
+}

@@ -6,8 +6,16 @@
 use aerial::{DVec3, Ray};
 use aerial_render::scene::{Scene, builtin};
 
+/// The built-in's source with its planet's mesh coarsened (512 → 64 cells per cube-face
+/// edge) so that the tests do not spend their time building it.
+fn source() -> String {
+    let toml = builtin::find("planet-shadowed").unwrap().toml;
+    assert!(toml.contains("resolution = 512"));
+    toml.replace("resolution = 512", "resolution = 64")
+}
+
 fn scene() -> Scene {
-    builtin::find("planet-shadowed").unwrap().scene().unwrap()
+    Scene::from_toml(&source(), "planet-shadowed.toml").unwrap()
 }
 
 #[test]
@@ -34,17 +42,11 @@ fn air_in_the_planets_shadow_adds_nothing_and_lit_air_glows_blue() {
 
 #[test]
 fn single_scattering_parameters_are_checked_with_their_location() {
-    let src = builtin::find("planet-shadowed")
-        .unwrap()
-        .toml
-        .replace("max_step = 0.0015", "max_step = -1.0");
+    let src = source().replace("max_step = 0.0015", "max_step = -1.0");
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
     assert!(e.starts_with("bad.toml:"), "{e}");
     assert!(e.contains("max_step"), "{e}");
-    let src = builtin::find("planet-shadowed")
-        .unwrap()
-        .toml
-        .replace("exposure = 1.6,", "exposure = 1.6, glow = 2.0,");
+    let src = source().replace("exposure = 1.6,", "exposure = 1.6, glow = 2.0,");
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
     assert!(e.contains("unknown field `glow`"), "{e}");
 }
