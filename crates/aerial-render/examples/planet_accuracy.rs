@@ -14,7 +14,11 @@ fn main() {
             .expect("the built-ins parse");
         let object = scene["object"]
             .as_array()
-            .and_then(|objects| objects.iter().find(|o| o["kind"].as_str() == Some("planet")))
+            .and_then(|objects| {
+                objects
+                    .iter()
+                    .find(|o| o["kind"].as_str() == Some("planet"))
+            })
             .and_then(toml::Value::as_table)
             .expect("a planet");
         let mut keys = object.clone();

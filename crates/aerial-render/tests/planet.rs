@@ -527,10 +527,19 @@ fn a_peak_shadows_the_air_behind_it_where_the_plain_sphere_does_not() {
     let up = peak.normalize();
     let light = up.any_orthonormal_vector();
     let p = peak - 0.01 * light - 0.002 * up;
-    assert!(p.length() > planet.mesh_radius(p.normalize()), "p is in the air");
+    assert!(
+        p.length() > planet.mesh_radius(p.normalize()),
+        "p is in the air"
+    );
     assert!(p.length() > 1.0 + 0.05, "p is well above the plain sphere");
-    assert!(scene(0.1).in_shadow(p, DVec3::ZERO, light), "the peak shadows p");
-    assert!(!scene(0.0).in_shadow(p, DVec3::ZERO, light), "the sphere does not");
+    assert!(
+        scene(0.1).in_shadow(p, DVec3::ZERO, light),
+        "the peak shadows p"
+    );
+    assert!(
+        !scene(0.0).in_shadow(p, DVec3::ZERO, light),
+        "the sphere does not"
+    );
     // And a camera ray along the same line meets the peak just past p, where the shadow
     // ray from p does.
     let ray = Ray::new(p - 3.0 * light, light).unwrap();

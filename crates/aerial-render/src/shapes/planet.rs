@@ -476,9 +476,11 @@ impl Planet {
         planet.heights = planet.sample_heights();
         planet.levels = planet.build_levels();
         let roots = planet.levels.last().expect("at least one level");
-        planet.top = roots.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |t, r| {
-            [t[0].min(f64::from(r[0])), t[1].max(f64::from(r[1]))]
-        });
+        planet.top = roots
+            .iter()
+            .fold([f64::INFINITY, f64::NEG_INFINITY], |t, r| {
+                [t[0].min(f64::from(r[0])), t[1].max(f64::from(r[1]))]
+            });
         Ok(planet)
     }
 
