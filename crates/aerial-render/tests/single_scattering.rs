@@ -54,7 +54,8 @@ fn single_scattering_parameters_are_checked_with_their_location() {
 #[test]
 fn the_step_rule_is_read_from_a_step_table_or_the_chapters_flat_keys() {
     use aerial::scatter::StepRule;
-    let toml = builtin::find("planet-shadowed").unwrap().toml;
+    let source = source();
+    let toml = source.as_str();
     let flat = "k = 35.0, min_step = 0.0002, max_step = 0.0015";
     assert!(toml.contains(flat));
     let read = |src: &str| {

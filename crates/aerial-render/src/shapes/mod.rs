@@ -2,6 +2,7 @@
 
 mod plane;
 pub mod planet;
+mod snow;
 mod sphere;
 pub mod terrain;
 mod wall;

@@ -54,6 +54,7 @@
 //! below the sea level, else `rock` below the snow line and `snow` above it (a smoothstep
 //! over `snow_blend`), with faces steeper than `snow_slope` kept rock, as on the terrain.
 
+use super::snow::{self, SnowCover};
 use super::{Hit, Shape};
 use crate::Rgb;
 use crate::fractal::{Fractal, FractalError, FractalSpec};
@@ -74,8 +75,6 @@ const NODE_PAD: f64 = 2e-9;
 const SLAB_REL: f64 = 1e-12;
 /// Offset added to the noise coordinates (keeps the basis's lattice zeros off the axes).
 const NOISE_OFFSET: DVec3 = DVec3::new(0.3127, 0.5791, 0.1931);
-/// Width (degrees) of the soft transition from snow to rock around `snow_slope`.
-const SNOW_SLOPE_BLEND_DEG: f64 = 10.0;
 
 /// A planet as written in a scene file. Every field may be omitted (defaults below);
 /// unknown fields are errors. Lengths are in scene units.
@@ -170,18 +169,6 @@ fn check(ok: bool, field: &'static str, rule: &'static str, value: f64) -> Resul
     } else {
         Err(PlanetError::BadParameter { field, rule, value })
     }
-}
-
-fn check_colour(c: [f64; 3], field: &'static str) -> Result<Rgb, PlanetError> {
-    for v in c {
-        check(
-            (0.0..=1.0).contains(&v),
-            field,
-            "components must be in [0, 1]",
-            v,
-        )?;
-    }
-    Ok(Rgb::from(c))
 }
 
 /// Face f = 2k + (1 if negative): the face of the cube whose outward normal is ±e_k. Its
@@ -343,8 +330,7 @@ pub struct Planet {
     levels: Vec<Vec<[f32; 2]>>,
     /// The loosest of the six faces' shells, [ρ_lo − R, ρ_hi − R].
     top: [f64; 2],
-    rock: Rgb,
-    snow: Rgb,
+    cover: SnowCover,
     ocean: Rgb,
 }
 
@@ -395,27 +381,16 @@ impl Planet {
             "must be in [1, 1024]",
             spec.resolution as f64,
         )?;
-        let rock = check_colour(spec.rock, "rock")?;
-        let snow = check_colour(spec.snow, "snow")?;
-        let ocean = check_colour(spec.ocean, "ocean")?;
-        check(
-            spec.snow_line.is_finite(),
-            "snow_line",
-            "must be finite",
+        let bad = |(field, rule, value)| PlanetError::BadParameter { field, rule, value };
+        let cover = SnowCover::new(
+            spec.rock,
+            spec.snow,
             spec.snow_line,
-        )?;
-        check(
-            spec.snow_blend.is_finite() && spec.snow_blend >= 0.0,
-            "snow_blend",
-            "must be finite and ≥ 0",
             spec.snow_blend,
-        )?;
-        check(
-            spec.snow_slope > 0.0 && spec.snow_slope <= 90.0,
-            "snow_slope",
-            "must be in (0, 90] degrees",
             spec.snow_slope,
-        )?;
+        )
+        .map_err(bad)?;
+        let ocean = snow::colour(spec.ocean, "ocean").map_err(bad)?;
         if let Some(s) = spec.sea_level {
             check(s.is_finite(), "sea_level", "must be finite", s)?;
             check(
@@ -469,8 +444,7 @@ impl Planet {
             heights: Vec::new(),
             levels: Vec::new(),
             top: [0.0; 2],
-            rock,
-            snow,
+            cover,
             ocean,
         };
         planet.heights = planet.sample_heights();
@@ -914,28 +888,12 @@ impl Planet {
         radial_root(lvec.dot(u), self.k)
     }
 
-    fn albedo(&self, height: f64, normal_slope_cos: f64) -> Rgb {
+    fn albedo(&self, height: f64, cos_slope: f64) -> Rgb {
         if self.sea.is_some_and(|s| height < s) {
-            return self.ocean;
-        }
-        let half = 0.5 * self.spec.snow_blend;
-        let by_height = smoothstep(
-            self.spec.snow_line - half,
-            self.spec.snow_line + half,
-            height,
-        );
-        let by_slope = if self.spec.snow_slope >= 90.0 {
-            1.0
+            self.ocean
         } else {
-            let slope = normal_slope_cos.clamp(-1.0, 1.0).acos().to_degrees();
-            let half = 0.5 * SNOW_SLOPE_BLEND_DEG;
-            1.0 - smoothstep(
-                self.spec.snow_slope - half,
-                self.spec.snow_slope + half,
-                slope,
-            )
-        };
-        self.rock.lerp(self.snow, by_height * by_slope)
+            self.cover.albedo(height, cos_slope)
+        }
     }
 
     fn shade(&self, ray: &Ray, t: f64) -> Option<Hit> {
@@ -976,14 +934,4 @@ impl Shape for Planet {
     fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
         self.trace(ray, t_min, t_max, true).is_some()
     }
-}
-
-/// 0 below `e0`, 1 above `e1`, the cubic smoothstep between (a step at `e0` when
-/// `e1 ≤ e0`).
-fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
-    if e1 <= e0 {
-        return if x >= e0 { 1.0 } else { 0.0 };
-    }
-    let s = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    s * s * (3.0 - 2.0 * s)
 }

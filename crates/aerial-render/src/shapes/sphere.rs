@@ -1,5 +1,6 @@
 //! A sphere, plain or painted with procedural continents.
 
+use super::snow::smoothstep;
 use super::{Hit, Shape};
 use crate::Rgb;
 use aerial::{DVec3, Ray};
@@ -64,11 +65,6 @@ impl Continents {
         );
         base.lerp(self.ice, ice)
     }
-}
-
-fn smoothstep(a: f64, b: f64, x: f64) -> f64 {
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 impl Sphere {

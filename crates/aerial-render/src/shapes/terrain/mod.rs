@@ -24,6 +24,7 @@
 
 mod heightfield;
 
+use super::snow::SnowCover;
 use super::{Hit, Shape};
 use crate::Rgb;
 use crate::fractal::{Fractal, FractalError, FractalSpec};
@@ -40,9 +41,6 @@ pub const MAX_RESOLUTION: usize = 8192;
 /// lattice where Perlin noise vanishes (1/π: for any rational lacunarity, no octave's
 /// scaled z is an integer).
 const NOISE_SLICE: f64 = std::f64::consts::FRAC_1_PI;
-
-/// Width (degrees) of the soft transition from snow to rock around `snow_slope`.
-const SNOW_SLOPE_BLEND_DEG: f64 = 10.0;
 
 /// A terrain as written in a scene file. Every field may be omitted (defaults below);
 /// unknown fields are errors. Lengths are in scene units; z is up.
@@ -142,25 +140,12 @@ fn check(
     }
 }
 
-fn check_colour(c: [f64; 3], field: &'static str) -> Result<Rgb, TerrainError> {
-    for v in c {
-        check(
-            (0.0..=1.0).contains(&v),
-            field,
-            "components must be in [0, 1]",
-            v,
-        )?;
-    }
-    Ok(Rgb::from(c))
-}
-
 /// A fractal heightfield, ready to intersect. Immutable and `Sync`: share it between
 /// render threads by reference.
 pub struct Terrain {
     spec: TerrainSpec,
     field: Heightfield,
-    rock: Rgb,
-    snow: Rgb,
+    cover: SnowCover,
 }
 
 impl std::fmt::Debug for Terrain {
@@ -237,26 +222,18 @@ impl Terrain {
             "must be finite and > 0",
             spec.feature_size,
         )?;
-        let rock = check_colour(spec.rock, "rock")?;
-        let snow = check_colour(spec.snow, "snow")?;
-        check(
-            spec.snow_line.is_finite(),
-            "snow_line",
-            "must be finite",
+        let cover = SnowCover::new(
+            spec.rock,
+            spec.snow,
             spec.snow_line,
-        )?;
-        check(
-            spec.snow_blend.is_finite() && spec.snow_blend >= 0.0,
-            "snow_blend",
-            "must be finite and ≥ 0",
             spec.snow_blend,
-        )?;
-        check(
-            spec.snow_slope > 0.0 && spec.snow_slope <= 90.0,
-            "snow_slope",
-            "must be in (0, 90] degrees",
             spec.snow_slope,
-        )?;
+        )
+        .map_err(|(field, rule, value)| TerrainError::BadParameter {
+            field,
+            rule,
+            value,
+        })?;
         let fractal = Fractal::new(&spec.fractal)?;
         let max_height = spec.height_scale.abs() * fractal.bound();
         check(
@@ -276,8 +253,7 @@ impl Terrain {
         Ok(Self {
             spec: spec.clone(),
             field: Heightfield::new(n, frame, heights),
-            rock,
-            snow,
+            cover,
         })
     }
 
@@ -318,24 +294,7 @@ impl Terrain {
 
     /// The albedo of ground at `height` above `base` with unit normal `normal`.
     fn albedo(&self, height: f64, normal: DVec3) -> Rgb {
-        let half = 0.5 * self.spec.snow_blend;
-        let by_height = smoothstep(
-            self.spec.snow_line - half,
-            self.spec.snow_line + half,
-            height,
-        );
-        let by_slope = if self.spec.snow_slope >= 90.0 {
-            1.0
-        } else {
-            let slope = normal.z.clamp(-1.0, 1.0).acos().to_degrees();
-            let half = 0.5 * SNOW_SLOPE_BLEND_DEG;
-            1.0 - smoothstep(
-                self.spec.snow_slope - half,
-                self.spec.snow_slope + half,
-                slope,
-            )
-        };
-        self.rock.lerp(self.snow, by_height * by_slope)
+        self.cover.albedo(height, normal.z)
     }
 
     fn shade(&self, ray: &Ray, hit: &CellHit) -> Option<Hit> {
@@ -367,16 +326,6 @@ impl Shape for Terrain {
     fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
         self.field.trace(ray, t_min, t_max, true).is_some()
     }
-}
-
-/// 0 below `e0`, 1 above `e1`, the cubic smoothstep between (a step at `e0` when
-/// `e1 ≤ e0`).
-fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
-    if e1 <= e0 {
-        return if x >= e0 { 1.0 } else { 0.0 };
-    }
-    let s = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    s * s * (3.0 - 2.0 * s)
 }
 
 /// Heights above `base` of every grid vertex, row-major, computed on all available cores
@@ -413,15 +362,6 @@ fn sample_heights(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn smoothstep_limits() {
-        assert_eq!(smoothstep(1.0, 3.0, 0.0), 0.0);
-        assert_eq!(smoothstep(1.0, 3.0, 2.0), 0.5);
-        assert_eq!(smoothstep(1.0, 3.0, 9.0), 1.0);
-        assert_eq!(smoothstep(1.0, 1.0, 0.999), 0.0);
-        assert_eq!(smoothstep(1.0, 1.0, 1.0), 1.0);
-    }
 
     #[test]
     fn albedo_blends_by_height_and_slope() {
