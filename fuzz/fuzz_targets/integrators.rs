@@ -1,12 +1,17 @@
 //! Every integrator on arbitrary models and rays: τ ≥ 0, finite or +∞, never NaN, or a
 //! typed error; constructors return errors, never panic.
+//!
+//! Executions are kept cheap (well under a millisecond) so that a run reaches 10⁶: the
+//! streaming pass of `bounded` and the `reference` refinement get an evaluation budget
+//! of [`BUDGET`] instead of their 10⁷–10⁸ (the code paths are the same, the best-effort and
+//! `EpsilonNotMet` exits come sooner), and the march at most 10⁴ steps.
 #![no_main]
 
 use aerial::density::{
     DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, Homogeneous, RadialProfile,
     Sum,
 };
-use aerial::depth::Method;
+use aerial::depth::{Method, bounded, reference};
 use aerial::{DVec3, Ray};
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
@@ -56,6 +61,9 @@ fn layer(l: Layer) -> Option<DensityModel> {
     })
 }
 
+/// Density evaluations allowed to `bounded`'s streaming pass and to `reference`.
+const BUDGET: u64 = 20_000;
+
 fuzz_target!(|input: Input| {
     let mut layers: Vec<DensityModel> = input.layers.into_iter().filter_map(layer).collect();
     let model = if input.sum {
@@ -86,23 +94,31 @@ fuzz_target!(|input: Input| {
         Which::Bounded(epsilon) => Method::Bounded { epsilon },
         Which::BoundedChapter(epsilon) => Method::BoundedChapter { epsilon },
         Which::March(k, min_step, max_step) => {
-            // Up to 10⁸ steps (seconds) over a long support: keep the march short.
+            // Up to 10⁸ steps (seconds) over a long support: at most 10⁴ here.
             t_end = t_end.min(1e3);
             Method::March {
                 k,
-                min_step: min_step.max(1e-3),
+                min_step: min_step.max(1e-3).max(t_end * 1e-4),
                 max_step,
             }
         }
         Which::Fixed(steps) => Method::Fixed {
             steps: u64::from(steps),
         },
-        // Tolerances far below σ's noise refine up to 5·10⁷ evaluations (seconds).
-        Which::Reference(rel_tol) => Method::Reference {
-            rel_tol: rel_tol.abs().max(1e-9),
-        },
+        Which::Reference(rel_tol) => Method::Reference { rel_tol },
     };
-    if let Ok(e) = model.optical_depth(&ray, t_end, &method) {
+    // (What the library checks before the budgeted calls, which skip the checks.)
+    let valid = method.validate().is_ok() && t_end >= 0.0;
+    let result = match method {
+        Method::Bounded { epsilon } if valid => {
+            bounded::optical_depth_within(&model, &ray, t_end, epsilon, BUDGET)
+        }
+        Method::Reference { rel_tol } if valid => {
+            reference::optical_depth_within(&model, &ray, t_end, rel_tol, BUDGET)
+        }
+        _ => model.optical_depth(&ray, t_end, &method),
+    };
+    if let Ok(e) = result {
         assert!(
             e.tau >= 0.0 && !e.tau.is_nan(),
             "τ = {} for {model:?} along {ray:?} to {t_end} by {method:?}",

@@ -469,3 +469,131 @@ fn radial_exponential_wider_than_the_square_root_of_f64_max_against_its_integral
         }
     }
 }
+
+/// A Gaussian 1.6·10⁵² ahead of the ray: the first regions' estimates (~10²¹) dwarf the
+/// true τ ≈ 3.8·10⁻⁵, and the totals kept by differences came out at τ = −3.8·10⁻⁵ in the
+/// chapter's method (found by the `integrators` fuzz target, seed
+/// `crash-chapter-negative-tau-by-cancellation`). Against the Gaussian's closed form (the
+/// radial exponential layer of the sum lies far off the ray): both bounded methods within
+/// their ε in transmittance (or, for the chapter's at the smallest ε, out of regions).
+#[test]
+fn bounded_methods_sum_their_totals_afresh_after_huge_regions() {
+    let gaussian = GaussianRadial::new(
+        4.65841985210791e-10,
+        4.656888212605258e-10,
+        DVec3::new(3.06e-322, 1.6482990183968e52, 5.1615253169390586e-272),
+    )
+    .unwrap();
+    let far = ExponentialRadial::new(
+        6.6180543e-317,
+        1.6482990169855808e52,
+        9.379803605113385e-307,
+        6.0198652718559565e-83,
+        DVec3::new(3.373863764917623e-241, -8577.5, 6.716542521232055e291),
+    )
+    .unwrap();
+    let sum = DensityModel::from(Sum::new(vec![far.into(), gaussian.into()]).unwrap());
+    let ray = Ray::new(
+        DVec3::new(
+            2.0615508228713795e-239,
+            -3.934865364420599e-262,
+            0.180449142349037,
+        ),
+        DVec3::new(
+            5.14643e-319,
+            1.0280097805342727e194,
+            1.6010613004595312e-251,
+        ),
+    )
+    .unwrap();
+    let exact = DensityModel::from(gaussian)
+        .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+        .unwrap()
+        .tau;
+    assert!(exact > 3e-5 && exact < 4e-5, "{exact}");
+    for epsilon in [7.041530676990387e-9, 1e-6, 1.0 / 512.0] {
+        for method in [
+            Method::BoundedChapter { epsilon },
+            Method::Bounded { epsilon },
+        ] {
+            let tau = match sum.optical_depth(&ray, f64::INFINITY, &method) {
+                Ok(e) => e.tau,
+                // The chapter's 1024 regions do not reach the smallest ε: it says so.
+                Err(aerial::depth::DepthError::EpsilonNotMet { .. })
+                    if epsilon < 1e-8 && matches!(method, Method::BoundedChapter { .. }) =>
+                {
+                    continue;
+                }
+                Err(e) => panic!("{method:?}: {e}"),
+            };
+            assert!(tau >= 0.0, "{method:?}: τ = {tau}");
+            assert!(
+                ((-tau).exp() - (-exact).exp()).abs() <= epsilon,
+                "{method:?}: τ = {tau} vs {exact}"
+            );
+        }
+    }
+}
+
+/// The budgeted entry points (used by the fuzz target to keep executions short).
+/// `bounded` on a ray whose 99 profile pieces overflow its stack, beside a narrow Gaussian
+/// (several streaming passes at ε = 1e−9): with the full budget within ε of `reference`,
+/// itself within 1e−7 of a 10⁶-step trapezoid; with half the evaluations that took, it
+/// says ε was not met. `reference` on one Gaussian piece at 1e−15: with the full budget
+/// the closed form to 1e−12; with half, it stops within the budget plus the interval at
+/// hand (20) and is still within 1e−6.
+#[test]
+fn budgeted_bounded_and_reference_stop_at_their_budget() {
+    use aerial::depth::{bounded, reference};
+    let radii: Vec<f64> = (1..=100).map(f64::from).collect();
+    let densities: Vec<f64> = radii.iter().map(|r| 1e-2 * (1.0 - r / 100.0)).collect();
+    let profile = RadialProfile::new(DVec3::ZERO, radii, densities).unwrap();
+    // A narrow Gaussian beside it needs several streaming passes at this ε.
+    let narrow = GaussianRadial::new(1.0, 1.0, DVec3::new(10.0, 3.0, 0.0)).unwrap();
+    let m = DensityModel::from(Sum::new(vec![profile.into(), narrow.into()]).unwrap());
+    let ray = Ray::new(DVec3::new(-200.0, 0.5, 0.0), DVec3::X).unwrap();
+    let trapezoid = m
+        .optical_depth(&ray, f64::INFINITY, &Method::Fixed { steps: 1_000_000 })
+        .unwrap()
+        .tau;
+    let epsilon = 1e-9;
+    let full = bounded::optical_depth(&m, &ray, f64::INFINITY, epsilon).unwrap();
+    let precise = reference::optical_depth(&m, &ray, f64::INFINITY, 1e-13).unwrap();
+    assert!(((-full.tau).exp() - (-precise.tau).exp()).abs() <= epsilon);
+    assert!(
+        (precise.tau / trapezoid - 1.0).abs() < 1e-7,
+        "{} {trapezoid}",
+        precise.tau
+    );
+    let budget = full.evaluations / 2;
+    assert!(budget > 1000, "{}", full.evaluations);
+    assert!(matches!(
+        bounded::optical_depth_within(&m, &ray, f64::INFINITY, epsilon, budget),
+        Err(aerial::depth::DepthError::EpsilonNotMet { .. })
+    ));
+    let g = DensityModel::from(GaussianRadial::new(1.0, 1e-12, DVec3::new(0.0, 1e6, 0.0)).unwrap());
+    let ray = Ray::new(DVec3::new(-3e6, 0.0, 0.0), DVec3::X).unwrap();
+    let precise = reference::optical_depth(&g, &ray, f64::INFINITY, 1e-15).unwrap();
+    let exact = g
+        .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+        .unwrap()
+        .tau;
+    assert!(
+        (precise.tau / exact - 1.0).abs() < 1e-12,
+        "{} {exact}",
+        precise.tau
+    );
+    let budget = precise.evaluations / 2;
+    let cut = reference::optical_depth_within(&g, &ray, f64::INFINITY, 1e-15, budget).unwrap();
+    assert!(
+        cut.evaluations <= budget + 20,
+        "{} > {budget}",
+        cut.evaluations
+    );
+    assert!(
+        (cut.tau / precise.tau - 1.0).abs() < 1e-6,
+        "{} {}",
+        cut.tau,
+        precise.tau
+    );
+}

@@ -238,6 +238,19 @@ pub fn optical_depth(
     t_end: f64,
     epsilon: f64,
 ) -> Result<Estimate, DepthError> {
+    optical_depth_within(model, ray, t_end, epsilon, MAX_EVALUATIONS)
+}
+
+/// As [`optical_depth`], failing with [`DepthError::EpsilonNotMet`] where the streaming
+/// pass would exceed `max_evaluations` (in place of [`MAX_EVALUATIONS`]; the first
+/// [`REGIONS`] bisections are always spent). `epsilon` is not range-checked here.
+pub fn optical_depth_within(
+    model: &DensityModel,
+    ray: &Ray,
+    t_end: f64,
+    epsilon: f64,
+    max_evaluations: u64,
+) -> Result<Estimate, DepthError> {
     let groups = groups_of(model, ray, Grouping::ByCoordinate)?;
     let mut pieces = ArrayVec::<Piece, PIECES>::new();
     let mut overflow = false;
@@ -275,7 +288,17 @@ pub fn optical_depth(
         }
         loop {
             if half_width(lo, width) <= epsilon {
-                return Ok(midpoint(lo, width, evaluations));
+                // Kept up to date by differences, the totals lose what is small beside a
+                // region that was once huge: certify on the sums taken afresh.
+                let fresh = (
+                    tails.lo + regions.iter().map(|r| r.lo).sum::<f64>(),
+                    tails.width + regions.iter().map(|r| r.width).sum::<f64>(),
+                );
+                if fresh == (lo, width) {
+                    return Ok(midpoint(lo, width, evaluations));
+                }
+                (lo, width) = fresh;
+                continue;
             }
             if regions.is_full() {
                 break;
@@ -300,7 +323,7 @@ pub fn optical_depth(
             regions.push(right);
         }
     }
-    streaming(&groups, t_end, epsilon, evaluations)
+    streaming(&groups, t_end, epsilon, evaluations, max_evaluations)
 }
 
 /// The storage-free fallback: each pass cuts every piece into `m` equal regions and keeps
@@ -310,6 +333,7 @@ fn streaming(
     t_end: f64,
     epsilon: f64,
     mut evaluations: u64,
+    max_evaluations: u64,
 ) -> Result<Estimate, DepthError> {
     let mut m: u64 = 64;
     let mut best = f64::INFINITY;
@@ -362,8 +386,8 @@ fn streaming(
         best = half;
         // The bracket shrinks as m⁻²: aim a quarter beyond the predicted m.
         let predicted = (m as f64 * (half / epsilon).sqrt() * 1.25).ceil() as u64;
-        m = predicted.max(2 * m).min(MAX_EVALUATIONS);
-        if evaluations.saturating_add((m + 1).saturating_mul(pieces)) > MAX_EVALUATIONS {
+        m = predicted.max(2 * m).min(max_evaluations);
+        if evaluations.saturating_add((m + 1).saturating_mul(pieces)) > max_evaluations {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
                 achieved: best,

@@ -69,8 +69,15 @@ pub fn optical_depth(
         return Ok(INFINITE);
     };
     // The tails enter as the middle of their bracket with half its width as error.
-    let mut tau = tails.lo + 0.5 * tails.width + regions.iter().map(Region::tau).sum::<f64>();
-    let mut delta = 0.5 * tails.width + regions.iter().map(Region::delta).sum::<f64>();
+    // The totals afresh: kept up to date by differences, they lose what is small beside
+    // a region that was once huge (τ came out negative); the answer is summed anew.
+    let totals = |regions: &ArrayVec<Region, REGIONS>| {
+        (
+            tails.lo + 0.5 * tails.width + regions.iter().map(Region::tau).sum::<f64>(),
+            0.5 * tails.width + regions.iter().map(Region::delta).sum::<f64>(),
+        )
+    };
+    let (mut tau, mut delta) = totals(&regions);
     loop {
         if tau == f64::INFINITY || tau.is_nan() {
             // σ overflowed somewhere: τ is beyond f64, the transmittance 0.
@@ -85,6 +92,11 @@ pub fn optical_depth(
             error = (delta - tau).exp() - (-tau).exp();
         }
         if error <= epsilon {
+            let fresh = totals(&regions);
+            if fresh != (tau, delta) {
+                (tau, delta) = fresh;
+                continue;
+            }
             return Ok(Estimate { tau, evaluations });
         }
         let widest = (0..regions.len())

@@ -48,7 +48,13 @@ pub const MAX_DEPTH: u32 = 40;
 /// the noise of σ would otherwise refine without end); the result is then best effort.
 pub const MAX_EVALUATIONS: u64 = 50_000_000;
 
-fn adaptive(group: &Group<'_>, p: &Piece, rel_tol: f64, evaluations: &mut u64) -> f64 {
+fn adaptive(
+    group: &Group<'_>,
+    p: &Piece,
+    rel_tol: f64,
+    max_evaluations: u64,
+    evaluations: &mut u64,
+) -> f64 {
     let mut total = 0.0;
     let first = gl10(group, p.lo, p.hi, evaluations);
     let tolerance_per_length = rel_tol * first / (p.hi - p.lo);
@@ -65,7 +71,7 @@ fn adaptive(group: &Group<'_>, p: &Piece, rel_tol: f64, evaluations: &mut u64) -
             || halves < 1e-300
             || !halves.is_finite()
             || depth >= MAX_DEPTH
-            || *evaluations > MAX_EVALUATIONS
+            || *evaluations > max_evaluations
         {
             total += halves;
         } else {
@@ -83,11 +89,24 @@ pub fn optical_depth(
     t_end: f64,
     rel_tol: f64,
 ) -> Result<Estimate, DepthError> {
+    optical_depth_within(model, ray, t_end, rel_tol, MAX_EVALUATIONS)
+}
+
+/// As [`optical_depth`], with `max_evaluations` in place of [`MAX_EVALUATIONS`]: past it
+/// the intervals are accepted as they stand (best effort; each piece not yet begun still
+/// gets its first three 10-point rules). `rel_tol` is not range-checked here.
+pub fn optical_depth_within(
+    model: &DensityModel,
+    ray: &Ray,
+    t_end: f64,
+    rel_tol: f64,
+    max_evaluations: u64,
+) -> Result<Estimate, DepthError> {
     let groups = groups_of(model, ray, Grouping::ByCoordinate)?;
     let mut evaluations = 0u64;
     let mut tau = 0.0;
     let tails = for_each_piece(&groups, t_end, true, 750.0, &mut |group, p| {
-        tau += adaptive(group, &p, rel_tol, &mut evaluations);
+        tau += adaptive(group, &p, rel_tol, max_evaluations, &mut evaluations);
     });
     Ok(match tails {
         None => INFINITE,
