@@ -624,44 +624,65 @@ impl Planet {
         levels
     }
 
-    /// The parameter interval where the ray is inside node (x, y)'s cone and shell and not
-    /// inside its inner sphere, clipped to [t_lo, t_hi]: (entry, exit), or `None`.
-    fn enter(
+    /// The parameter window [t0, t1] ⊂ [t_lo, t_hi] where the ray is inside the cone of
+    /// the whole `face` (widened by `NODE_PAD`).
+    fn face_window(&self, ray: &LocalRay, t_lo: f64, t_hi: f64) -> (f64, f64) {
+        let (a0, a1) = (-1.0 - NODE_PAD, 1.0 + NODE_PAD);
+        let (o, d) = (ray.lo, ray.ld);
+        let (mut t0, mut t1) = (t_lo, t_hi);
+        half_line(o.y - a0 * o.x, d.y - a0 * d.x, &mut t0, &mut t1);
+        half_line(a1 * o.x - o.y, a1 * d.x - d.y, &mut t0, &mut t1);
+        half_line(o.z - a0 * o.x, d.z - a0 * d.x, &mut t0, &mut t1);
+        half_line(a1 * o.x - o.z, a1 * d.x - d.z, &mut t0, &mut t1);
+        (t0, t1)
+    }
+
+    /// Whether the window [t0, t1] of the ray can meet the ground of node (x, y): it must
+    /// reach inside the node's outer sphere and not lie wholly inside its inner one (where
+    /// there is no ground). |p(t)|² = r_c² + (t − t_c)² is smallest at the window's point
+    /// nearest t_c and largest at one of its ends, so no square root is taken.
+    fn in_shell(
         &self,
         ray: &LocalRay,
         face: usize,
         level: usize,
         (x, y): (usize, usize),
-        t_lo: f64,
-        t_hi: f64,
-    ) -> Option<(f64, f64)> {
+        (t0, t1): (f64, f64),
+    ) -> bool {
         let side = self.side(level);
         let [lo, hi] = self.levels[level][face * side * side + y * side + x];
-        let (i0, i1, j0, j1) = self.node_span(level, x, y);
-        let (a0, a1) = (self.grid[i0] - NODE_PAD, self.grid[i1] + NODE_PAD);
-        let (b0, b1) = (self.grid[j0] - NODE_PAD, self.grid[j1] + NODE_PAD);
-        let (o, d) = (ray.lo, ray.ld);
-        let (mut t0, mut t1) = (t_lo, t_hi);
-        half_line(o.y - a0 * o.x, d.y - a0 * d.x, &mut t0, &mut t1);
-        half_line(a1 * o.x - o.y, a1 * d.x - d.y, &mut t0, &mut t1);
-        half_line(o.z - b0 * o.x, d.z - b0 * d.x, &mut t0, &mut t1);
-        half_line(b1 * o.x - o.z, b1 * d.x - d.z, &mut t0, &mut t1);
-        let slack = SLAB_REL * t0.abs().max(t1.abs()).max(1.0);
-        if t0 > t1 + slack {
-            return None;
-        }
-        let (s0, s1) = ray.shell(self.radius + f64::from(hi))?;
-        let (t0, t1) = (t0.max(s0), t1.min(s1));
-        if t0 > t1 + slack {
-            return None;
-        }
-        // Inside the inner sphere there is no ground: skip a window wholly inside it, and
-        // enter where the ray leaves it.
-        match ray.shell(self.radius + f64::from(lo)) {
-            Some((u0, u1)) if u0 < t0 && t1 < u1 => None,
-            Some((u0, u1)) if u0 < t0 && t0 < u1 => Some((u1, t1)),
-            _ => Some((t0, t1)),
-        }
+        let r2 = |t: f64| {
+            let s = t - ray.tc;
+            ray.rc * ray.rc + s * s
+        };
+        let outer = self.radius + f64::from(hi);
+        let inner = self.radius + f64::from(lo);
+        r2(ray.tc.clamp(t0, t1.max(t0))) <= outer * outer && r2(t0).max(r2(t1)) >= inner * inner
+    }
+
+    /// The two halves of `window` on either side of the plane through the centre holding
+    /// grid line `line` (u = a·n in `pick`'s coordinate: u = y for columns, z for rows),
+    /// each widened by `NODE_PAD` — the same half-planes the children's own cones have.
+    fn split(
+        &self,
+        ray: &LocalRay,
+        line: usize,
+        rows: bool,
+        window: (f64, f64),
+    ) -> [(f64, f64); 2] {
+        let a = self.grid[line];
+        let (ou, du) = if rows {
+            (ray.lo.z, ray.ld.z)
+        } else {
+            (ray.lo.y, ray.ld.y)
+        };
+        let (alpha, beta) = (ou - a * ray.lo.x, du - a * ray.ld.x);
+        let (pa, pb) = (NODE_PAD * ray.lo.x, NODE_PAD * ray.ld.x);
+        let mut below = window;
+        half_line(pa - alpha, pb - beta, &mut below.0, &mut below.1);
+        let mut above = window;
+        half_line(pa + alpha, pb + beta, &mut above.0, &mut above.1);
+        [below, above]
     }
 
     /// The corners of cell (i, j) of `face`.
@@ -729,8 +750,10 @@ impl Planet {
             .find(|&t| t > t_lo && t < t_hi && inside(t))
     }
 
-    /// Depth-first, nearest-first walk of one node; updates `best`. Returns true to stop
-    /// (an occlusion query found a hit).
+    /// Depth-first, nearest-first walk of one node, given the window of the ray inside its
+    /// cone; updates `best`. Returns true to stop (an occlusion query found a hit). Each
+    /// node splits its window at its children's two dividing planes (kd-tree fashion), so a
+    /// child costs only its shell test.
     #[allow(clippy::too_many_arguments)]
     fn visit(
         &self,
@@ -738,11 +761,17 @@ impl Planet {
         face: usize,
         level: usize,
         node: (usize, usize),
+        window: (f64, f64),
         t_lo: f64,
         best: &mut Option<MeshHit>,
         any: bool,
     ) -> bool {
         let t_hi = best.map_or(ray.limit, |b| b.t);
+        let (w0, w1) = (window.0, window.1.min(t_hi));
+        let slack = SLAB_REL * w0.abs().max(w1.abs()).max(1.0);
+        if w0 > w1 + slack || !self.in_shell(ray, face, level, node, (w0, w1)) {
+            return false;
+        }
         if level == 0 {
             let cell = self.cell(face, node);
             for upper in [false, true] {
@@ -757,25 +786,37 @@ impl Planet {
             return false;
         }
         let child_side = self.side(level - 1);
-        let mut children: [(f64, (usize, usize)); 4] = [(f64::INFINITY, (0, 0)); 4];
+        let (cx, cy) = (2 * node.0, 2 * node.1);
+        let whole = [(w0, w1), (f64::INFINITY, f64::NEG_INFINITY)];
+        let cols = if cx + 1 < child_side {
+            self.split(ray, (cx + 1) << (level - 1), false, (w0, w1))
+        } else {
+            whole
+        };
+        let rows = if cy + 1 < child_side {
+            self.split(ray, (cy + 1) << (level - 1), true, (w0, w1))
+        } else {
+            whole
+        };
+        let mut children: [(f64, f64, (usize, usize)); 4] =
+            [(f64::INFINITY, f64::NEG_INFINITY, (0, 0)); 4];
         let mut count = 0;
-        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            let (cx, cy) = (2 * node.0 + dx, 2 * node.1 + dy);
-            if cx >= child_side || cy >= child_side {
-                continue;
-            }
-            if let Some((entry, _)) = self.enter(ray, face, level - 1, (cx, cy), t_lo, t_hi) {
-                children[count] = (entry, (cx, cy));
-                count += 1;
+        for (dy, row) in rows.iter().enumerate() {
+            for (dx, col) in cols.iter().enumerate() {
+                let (a, b) = (row.0.max(col.0), row.1.min(col.1));
+                if a <= b + slack {
+                    children[count] = (a, b, (cx + dx, cy + dy));
+                    count += 1;
+                }
             }
         }
         let children = &mut children[..count];
         children.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for &(entry, child) in children.iter() {
-            if best.is_some_and(|b| entry > b.t) {
+        for &(a, b, child) in children.iter() {
+            if best.is_some_and(|h| a > h.t) {
                 break;
             }
-            if self.visit(ray, face, level - 1, child, t_lo, best, any) {
+            if self.visit(ray, face, level - 1, child, (a, b), t_lo, best, any) {
                 return true;
             }
         }
@@ -795,26 +836,28 @@ impl Planet {
             (_, Some((u0, u1))) if u0 < t_min && t_max < u1 => return None,
             _ => {}
         }
-        let mut faces: [(f64, usize); 6] = [(f64::INFINITY, 0); 6];
+        let mut faces: [((f64, f64), usize); 6] = [((f64::INFINITY, 0.0), 0); 6];
         let mut count = 0;
         let mut locals: [Option<LocalRay>; 6] = Default::default();
         for (face, local) in locals.iter_mut().enumerate() {
             let lr = LocalRay::new(face, o, d, t_max);
-            if let Some((entry, _)) = self.enter(&lr, face, top, (0, 0), t_min, t_max) {
-                faces[count] = (entry, face);
+            let window = self.face_window(&lr, t_min, t_max);
+            let slack = SLAB_REL * window.0.abs().max(window.1.abs()).max(1.0);
+            if window.0 <= window.1 + slack {
+                faces[count] = (window, face);
                 count += 1;
                 *local = Some(lr);
             }
         }
         let faces = &mut faces[..count];
-        faces.sort_by(|a, b| a.0.total_cmp(&b.0));
+        faces.sort_by(|a, b| a.0.0.total_cmp(&b.0.0));
         let mut best = None;
-        for &(entry, face) in faces.iter() {
-            if best.is_some_and(|b: MeshHit| entry > b.t) {
+        for &(window, face) in faces.iter() {
+            if best.is_some_and(|b: MeshHit| window.0 > b.t) {
                 break;
             }
             let lr = locals[face].as_ref().expect("set above");
-            if self.visit(lr, face, top, (0, 0), t_min, &mut best, any) {
+            if self.visit(lr, face, top, (0, 0), window, t_min, &mut best, any) {
                 break;
             }
         }
