@@ -6,12 +6,13 @@
 //! `planet-shadowed` (each ray marched through the scene's atmosphere exactly as the
 //! renderer does, one shadow ray per sample), and oblique mist rays under an overhead
 //! light with shadow stripes, whose exact answer is [`mist_under_overhead_light`]. The
-//! scene sets' reference is the adaptive rule at tolerance 10⁻⁷ with a quarter of the
-//! scene's `max_step`; its own sampling error is printed, against the same at a sixteenth
-//! (the chapter's rule, a different step choice, converges toward it as k grows). Each
+//! scene sets' reference is the adaptive rule at tolerance 10⁻⁷ with a sixteenth of the
+//! scene's `max_step`; the same at a quarter is printed against it (the chapter's rule, a different step choice, converges toward it as k grows). Each
 //! rule is swept over its parameter: the chapter's k with its step limits scaled by the
 //! same factor (k/s, s·min_step, s·max_step: the scene's step field refined uniformly,
-//! until a ray costs 40 000 samples), the adaptive tolerance from 1/4 to 1/65536 at the scene's `max_step` and at 4 and 1/4 times it. Errors are per
+//! until a ray costs 40 000 samples), the adaptive tolerance from 1/4 to 1/65536 at the
+//! scene's `max_step` and at 4 and 1/4 times it, and (scenes) with `clear_step` 16 and 64
+//! times larger outside the region the objects can shadow. Errors are per
 //! channel of the pixel exposure·C + T·S (S the shaded surface or background), linear
 //! colour; cost is samples per ray (= shadow-ray evaluations: one light) and wall time.
 //!
@@ -50,6 +51,11 @@ trait Case: Sync {
     fn chapter(&self) -> StepRule;
     fn max_step(&self) -> f64;
     fn run(&self, rule: StepRule) -> Run;
+    /// Whether the march is told where objects can shadow the air (the renderer's
+    /// shadow region), so that `clear_step` applies.
+    fn knows_shadows(&self) -> bool {
+        false
+    }
     /// The exact pixels, where known.
     fn exact(&self) -> Option<Vec<Rgb>> {
         None
@@ -99,6 +105,9 @@ impl Case for SceneCase {
     }
     fn chapter(&self) -> StepRule {
         self.atmosphere.single.unwrap().step
+    }
+    fn knows_shadows(&self) -> bool {
+        true
     }
     fn max_step(&self) -> f64 {
         match self.chapter() {
@@ -339,27 +348,25 @@ fn main() {
         let started = Instant::now();
         let max_step = case.max_step();
         let reference = case.exact().unwrap_or_else(|| {
-            let fine = StepRule::Adaptive {
+            let fine = |divisor: f64| StepRule::Adaptive {
                 tolerance: 1e-7,
                 min_step: 1e-12,
-                max_step: max_step / 4.0,
+                max_step: max_step / divisor,
+                clear_step: None,
             };
-            let reference = case.run(fine);
-            // The reference's own sampling error: against four times finer sample spacing.
-            let finer = case.run(StepRule::Adaptive {
-                tolerance: 1e-7,
-                min_step: 1e-12,
-                max_step: max_step / 16.0,
-            });
-            let (check_max, check_rms) = errors(&reference.pixels, &finer.pixels);
+            let reference = case.run(fine(16.0));
+            // The reference's own sampling error, estimated against four times coarser
+            // sample spacing (an upper estimate: most of it is the coarser one's).
+            let coarser = case.run(fine(4.0));
+            let (check_max, check_rms) = errors(&coarser.pixels, &reference.pixels);
             eprintln!(
-                "{}: reference {:.0} samples/ray, {:.1} s; against max_step/16: max {check_max:.2e}, RMS {check_rms:.2e}",
+                "{}: reference {:.0} samples/ray, {:.1} s; max_step/4 against it: max {check_max:.2e}, RMS {check_rms:.2e}",
                 case.name(),
                 reference.samples as f64 / reference.pixels.len() as f64,
                 reference.seconds
             );
             println!(
-                "\n{}: reference (adaptive, tolerance 1e-7, max_step/4) against max_step/16: max {check_max:.2e}, RMS {check_rms:.2e}\n",
+                "\n{}: reference = adaptive, tolerance 1e-7, max_step/16; the same at max_step/4 differs from it by max {check_max:.2e}, RMS {check_rms:.2e}\n",
                 case.name()
             );
             reference.pixels
@@ -394,7 +401,11 @@ fn main() {
             chapter.extend(sweep(case.as_ref(), &reference, std::slice::from_ref(rule)));
         }
         let mut series = vec![("chapter".to_string(), chapter)];
-        for factor in [4.0, 1.0, 0.25] {
+        let mut variants = vec![(4.0, None), (1.0, None), (0.25, None)];
+        if case.knows_shadows() {
+            variants.extend([(1.0, Some(16.0)), (0.25, Some(64.0))]);
+        }
+        for (factor, clear) in variants {
             let rules: Vec<(f64, StepRule)> = tolerances
                 .iter()
                 .map(|&tolerance| {
@@ -404,12 +415,14 @@ fn main() {
                             tolerance,
                             min_step: 1e-12,
                             max_step: factor * max_step,
+                            clear_step: clear.map(|c: f64| c * max_step),
                         },
                     )
                 })
                 .collect();
+            let clear = clear.map_or(String::new(), |c| format!(", clear_step ×{c}"));
             series.push((
-                format!("adaptive, max_step ×{factor}"),
+                format!("adaptive, max_step ×{factor}{clear}"),
                 sweep(case.as_ref(), &reference, &rules),
             ));
         }
@@ -520,7 +533,7 @@ fn plot(panels: &[(String, Vec<Series>)]) {
             .label_style(("sans-serif", 14))
             .draw()
             .unwrap();
-        let colors = [RED, GREEN, BLUE, MAGENTA];
+        let colors = [RED, GREEN, BLUE, MAGENTA, CYAN, BLACK];
         for ((label, points), &color) in series.iter().zip(&colors) {
             let label = if label == "chapter" {
                 "chapter, k swept (steps scaled)".to_string()

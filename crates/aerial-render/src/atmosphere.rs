@@ -4,7 +4,9 @@
 use crate::Rgb;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::{Haze, SingleScattering, Sky, TransmittanceTable, light_extinction};
+use aerial::scatter::{
+    Haze, SingleScattering, Sky, StepRule, TransmittanceTable, light_extinction,
+};
 use aerial::{DVec3, Ray};
 use std::sync::Arc;
 
@@ -43,6 +45,107 @@ pub struct Atmosphere {
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
+    /// Where the scene's objects can shadow this air, for the single-scattering march's
+    /// step limits (`clear_step`). The scene reader sets it from the scene's objects and
+    /// lights ([`ShadowRegion::of`]); a caller that changes them should set it again (a
+    /// stale region changes only where steps may be long, never which points are lit).
+    pub shadows: ShadowRegion,
+}
+
+/// Where objects can shadow the air: the points p whose ray toward some light,
+/// p + s·toward for s ≥ 0, meets the box around every object.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum ShadowRegion {
+    /// Anywhere: not known, or some object is unbounded.
+    #[default]
+    Anywhere,
+    /// Nowhere: no objects or no lights.
+    Nowhere,
+    /// Inside the box [`lo`, `hi`] swept away from each light.
+    Swept {
+        /// The box's min corner.
+        lo: DVec3,
+        /// The box's max corner.
+        hi: DVec3,
+        /// Unit directions toward the lights.
+        toward: Vec<DVec3>,
+    },
+}
+
+impl ShadowRegion {
+    /// The region of `objects` lit by distant lights from unit directions `toward`: the
+    /// union of the objects' boxes, padded by 10⁻⁹ of its size against rounding.
+    pub fn of(objects: &[Box<dyn crate::shapes::Shape>], toward: &[DVec3]) -> Self {
+        if objects.is_empty() || toward.is_empty() {
+            return Self::Nowhere;
+        }
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
+        for object in objects {
+            match object.bounding_box() {
+                Some((a, b)) if a.is_finite() && b.is_finite() => {
+                    lo = lo.min(a);
+                    hi = hi.max(b);
+                }
+                _ => return Self::Anywhere,
+            }
+        }
+        let pad = DVec3::splat(1e-9 * (hi - lo).max_element().max(hi.abs().max_element()));
+        Self::Swept {
+            lo: lo - pad,
+            hi: hi + pad,
+            toward: toward.to_vec(),
+        }
+    }
+
+    /// The span (t₀, t₁) of `ray` inside the region (the hull over the lights); (+∞, +∞)
+    /// when it misses, (−∞, +∞) for [`ShadowRegion::Anywhere`].
+    pub fn span(&self, ray: &Ray) -> (f64, f64) {
+        match self {
+            Self::Anywhere => (f64::NEG_INFINITY, f64::INFINITY),
+            Self::Nowhere => (f64::INFINITY, f64::INFINITY),
+            Self::Swept { lo, hi, toward } => toward
+                .iter()
+                .filter_map(|&l| swept_span(ray, *lo, *hi, l))
+                .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+                .unwrap_or((f64::INFINITY, f64::INFINITY)),
+        }
+    }
+}
+
+/// The t with o + t·d + s·l in the box [lo, hi] for some s ≥ 0, by eliminating s
+/// (Fourier–Motzkin) from the constraints a·t + b·s ≤ c: the box's six faces and
+/// −s ≤ 0. A constraint free of s bounds t directly; every pair with b > 0 (s ≤ (c − a·t)/b)
+/// and b < 0 (s ≥ (c − a·t)/b) requires (a⁺/b⁺ − a⁻/b⁻)·t ≤ c⁺/b⁺ − c⁻/b⁻. The set is
+/// convex, so the answer is an interval, or `None`.
+fn swept_span(ray: &Ray, lo: DVec3, hi: DVec3, l: DVec3) -> Option<(f64, f64)> {
+    let (o, d) = (ray.origin(), ray.direction());
+    let mut rows = [(0.0, -1.0, 0.0); 7];
+    for i in 0..3 {
+        rows[2 * i] = (d[i], l[i], hi[i] - o[i]);
+        rows[2 * i + 1] = (-d[i], -l[i], o[i] - lo[i]);
+    }
+    let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut bound = |a: f64, c: f64| {
+        if a > 0.0 {
+            t1 = t1.min(c / a);
+        } else if a < 0.0 {
+            t0 = t0.max(c / a);
+        } else if c < 0.0 {
+            t1 = f64::NEG_INFINITY;
+        }
+    };
+    for &(a, b, c) in &rows {
+        if b == 0.0 {
+            bound(a, c);
+        }
+    }
+    for &(ap, bp, cp) in rows.iter().filter(|r| r.1 > 0.0) {
+        for &(an, bn, cn) in rows.iter().filter(|r| r.1 < 0.0) {
+            bound(ap / bp - an / bn, cp / bp - cn / bn);
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
 }
 
 /// Optical depths below this are skipped by the radial-Gaussian cull (k·τ is then far
@@ -84,6 +187,7 @@ impl Atmosphere {
             physical: None,
             light_table: None,
             reach,
+            shadows: ShadowRegion::Anywhere,
         })
     }
 
@@ -100,6 +204,7 @@ impl Atmosphere {
             physical: Some(sky),
             light_table: None,
             reach: None,
+            shadows: ShadowRegion::Anywhere,
         }
     }
 
@@ -242,17 +347,25 @@ impl Atmosphere {
             return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
         };
         let mut failure = None;
+        let shadows = match shader.step {
+            StepRule::Adaptive {
+                clear_step: Some(_),
+                ..
+            } => self.shadows.span(ray),
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
         if let Some(table) = &self.light_table {
-            let inscatter = shader.march(&self.model, ray, t_end, |p| {
-                let mut light = Rgb::ZERO;
-                lights(p, &mut |toward, radiance| {
-                    light += radiance * table.transmittance(p, toward);
-                });
-                light
-            })?;
+            let inscatter =
+                shader.march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
+                    let mut light = Rgb::ZERO;
+                    lights(p, &mut |toward, radiance| {
+                        light += radiance * table.transmittance(p, toward);
+                    });
+                    light
+                })?;
             return Ok(inscatter.composite(color));
         }
-        let inscatter = shader.march(&self.model, ray, t_end, |p| {
+        let inscatter = shader.march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
             let mut light = Rgb::ZERO;
             lights(p, &mut |toward, radiance| match light_extinction(
                 &self.model,
@@ -433,6 +546,81 @@ impl<'a> Composition<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Whether the ray from `p` toward `l` meets the box [lo, hi], by the slab test: an
+    /// independent check of [`swept_span`].
+    fn reaches_box(p: DVec3, l: DVec3, lo: DVec3, hi: DVec3) -> bool {
+        let (mut s0, mut s1) = (0.0f64, f64::INFINITY);
+        for i in 0..3 {
+            if l[i] == 0.0 {
+                if p[i] < lo[i] || p[i] > hi[i] {
+                    return false;
+                }
+            } else {
+                let (a, b) = ((lo[i] - p[i]) / l[i], (hi[i] - p[i]) / l[i]);
+                s0 = s0.max(a.min(b));
+                s1 = s1.min(a.max(b));
+            }
+        }
+        s0 <= s1
+    }
+
+    /// Random boxes, light directions and rays: every sampled point of a ray whose ray
+    /// toward the light meets the box lies in the span (conservative), and the span's
+    /// ends are attained (tight, to 10⁻⁹ of the span).
+    #[test]
+    fn the_swept_span_holds_exactly_the_points_that_see_the_box() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let unit = |next: &mut dyn FnMut() -> f64| loop {
+            let v = DVec3::new(next(), next(), next());
+            if v.length() > 0.1 && v.length() < 1.0 {
+                break v.normalize();
+            }
+        };
+        let mut hits = 0;
+        for case in 0..2000 {
+            let c = DVec3::new(next(), next(), next()) * 5.0;
+            let half = DVec3::new(next().abs(), next().abs(), next().abs()) * 3.0 + 0.01;
+            let (lo, hi) = (c - half, c + half);
+            let l = if case % 4 == 0 {
+                DVec3::Z
+            } else {
+                unit(&mut next)
+            };
+            let ray = Ray::new(DVec3::new(next(), next(), next()) * 10.0, unit(&mut next)).unwrap();
+            let span = swept_span(&ray, lo, hi, l);
+            for k in 0..=400 {
+                let t = -40.0 + 0.2 * f64::from(k);
+                if reaches_box(ray.at(t), l, lo, hi) {
+                    hits += 1;
+                    let (t0, t1) = span.expect("a point sees the box, so the span is not empty");
+                    assert!(
+                        t >= t0 - 1e-9 && t <= t1 + 1e-9,
+                        "case {case}: t = {t} outside {t0}..{t1}"
+                    );
+                }
+            }
+            if let Some((t0, t1)) = span {
+                let margin = 1e-9 * (1.0 + (t1 - t0).abs());
+                for t in [t0, t1] {
+                    if t.is_finite() {
+                        let near = |p: DVec3| reaches_box(p, l, lo - margin, hi + margin);
+                        assert!(
+                            near(ray.at(t)),
+                            "case {case}: end {t} of {t0}..{t1} sees no box"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(hits > 5_000, "{hits}");
+    }
     use aerial::density::GaussianRadial;
 
     #[test]

@@ -79,7 +79,8 @@ fn the_step_rule_is_read_from_a_step_table_or_the_chapters_flat_keys() {
         StepRule::Adaptive {
             tolerance: 1e-3,
             min_step: StepRule::DEFAULT_ADAPTIVE_MIN_STEP,
-            max_step: 1.0
+            max_step: 1.0,
+            clear_step: None,
         }
     );
     let both = toml.replace(flat, r#"k = 35.0, step = { kind = "adaptive" }"#);
@@ -91,4 +92,75 @@ fn the_step_rule_is_read_from_a_step_table_or_the_chapters_flat_keys() {
     let unknown = toml.replace(flat, r#"step = { kind = "fixed" }"#);
     let e = read(&unknown).unwrap_err().to_string();
     assert!(e.contains("fixed"), "{e}");
+}
+
+/// The adaptive rule in the renderer, told the region the objects can shadow (long steps
+/// outside it), against a much finer march of the same scene that is not (tolerance
+/// 10⁻⁷, a quarter of the sample spacing, no long steps): within the tolerance on a grid
+/// of pixel rays of `planet-shadowed` and `godrays`, with fewer samples.
+#[test]
+fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march() {
+    use aerial::scatter::{SingleScattering, StepRule};
+    use aerial_render::Rgb;
+    use std::cell::Cell;
+    for (name, max_step, tolerance) in [
+        ("planet-shadowed", 0.0015, 1.0 / 512.0),
+        ("godrays", 0.125, 1.0 / 64.0),
+    ] {
+        let mut scene = builtin::find(name).unwrap().scene().unwrap();
+        let atmosphere = scene.atmospheres.remove(0);
+        assert!(matches!(
+            atmosphere.shadows,
+            aerial_render::atmosphere::ShadowRegion::Swept { .. }
+        ));
+        let camera = scene.camera_for(12, 7);
+        let run = |rule: StepRule| {
+            let mut a = atmosphere.clone();
+            a.single = Some(SingleScattering {
+                step: rule,
+                ..a.single.unwrap()
+            });
+            let samples = Cell::new(0u64);
+            let mut pixels = Vec::new();
+            for j in 0..7 {
+                for i in 0..12 {
+                    let ray = camera.ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    let t_end = scene.nearest_hit(&ray).map_or(f64::INFINITY, |h| h.t);
+                    let surface = scene.radiance(&ray).unwrap();
+                    let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| {
+                        for light in &scene.lights {
+                            samples.set(samples.get() + 1);
+                            if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
+                                visit(light.direction(), light.radiance());
+                            }
+                        }
+                    };
+                    pixels.push(a.composite(&ray, t_end, surface, &lights).unwrap());
+                }
+            }
+            (pixels, samples.get())
+        };
+        let (want, fine_samples) = run(StepRule::Adaptive {
+            tolerance: 1e-7,
+            min_step: 1e-12,
+            max_step: max_step / 4.0,
+            clear_step: None,
+        });
+        let (got, samples) = run(StepRule::Adaptive {
+            tolerance,
+            min_step: 1e-12,
+            max_step,
+            clear_step: Some(64.0 * max_step),
+        });
+        let worst = got
+            .iter()
+            .zip(&want)
+            .map(|(g, w)| (*g - *w).abs().max_element())
+            .fold(0.0, f64::max);
+        assert!(worst <= tolerance, "{name}: error {worst:e}");
+        assert!(
+            samples * 10 < fine_samples,
+            "{name}: {samples} vs {fine_samples}"
+        );
+    }
 }

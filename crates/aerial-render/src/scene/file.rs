@@ -712,7 +712,7 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         return Err(ctx.error(span, key, e.to_string()));
     }
 
-    let lights = doc
+    let lights: Vec<DistantLight> = doc
         .light
         .iter()
         .map(|l| {
@@ -734,6 +734,11 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         }
     }
 
+    let toward: Vec<_> = lights.iter().map(|l| l.direction()).collect();
+    let shadows = crate::atmosphere::ShadowRegion::of(&scene_objects, &toward);
+    for a in &mut scene_atmospheres {
+        a.shadows = shadows.clone();
+    }
     Ok(Scene {
         name: file.to_owned(),
         image,

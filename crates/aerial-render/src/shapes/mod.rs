@@ -39,4 +39,11 @@ pub trait Shape: Send + Sync {
     fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
         self.intersect(ray, t_min, t_max).is_some()
     }
+
+    /// An axis-aligned box (min corner, max corner) that contains every point a ray can
+    /// hit, or `None` when the shape is unbounded or does not say (then it may shadow
+    /// the air anywhere).
+    fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
+        None
+    }
 }

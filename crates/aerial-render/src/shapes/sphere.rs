@@ -104,6 +104,11 @@ impl Sphere {
 }
 
 impl Shape for Sphere {
+    fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
+        let r = DVec3::splat(self.radius);
+        Some((self.center - r, self.center + r))
+    }
+
     fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
         let (t0, t1) = self.roots(ray)?;
         let t = if t0 > t_min { t0 } else { t1 };

@@ -101,6 +101,15 @@ pub enum StepRule {
         /// (a thin shell, a thin shadow) can fall between samples unseen; default 1.
         #[cfg_attr(feature = "serde", serde(default = "default_max_step"))]
         max_step: f64,
+        /// Largest sample spacing, scene units, ≥ `max_step`, outside the span where the
+        /// caller of [`SingleScattering::march_shadowed_within`] says objects may shadow
+        /// the light (there I is smooth, and only density features bound the spacing);
+        /// default (`None`): `max_step` everywhere.
+        #[cfg_attr(
+            feature = "serde",
+            serde(default, skip_serializing_if = "Option::is_none")
+        )]
+        clear_step: Option<f64>,
     },
 }
 
@@ -143,11 +152,13 @@ impl StepRule {
             tolerance,
             min_step: Self::DEFAULT_ADAPTIVE_MIN_STEP,
             max_step: 1.0,
+            clear_step: None,
         }
     }
 
     /// Checks the parameters: k finite and ≥ 0, tolerance in [1e−8, 0.5], `min_step`
-    /// finite and > 0, `max_step` finite and ≥ `min_step`.
+    /// finite and > 0, `max_step` finite and ≥ `min_step`, `clear_step` finite and ≥
+    /// `max_step`.
     ///
     /// # Errors
     /// [`DepthError::BadParameter`] naming the parameter.
@@ -167,7 +178,17 @@ impl StepRule {
                 tolerance,
                 min_step,
                 max_step,
+                clear_step,
             } => {
+                if let Some(clear) = clear_step
+                    && !(clear >= max_step && clear.is_finite())
+                {
+                    return Err(DepthError::BadParameter {
+                        field: "clear_step",
+                        rule: "must be finite and ≥ max_step",
+                        value: clear,
+                    });
+                }
                 if !(1e-8..=0.5).contains(&tolerance) {
                     return Err(DepthError::BadParameter {
                         field: "tolerance",
@@ -317,6 +338,17 @@ fn step(extinction: Rgb, a: &Sample, b: &Sample) -> (Rgb, Rgb) {
     (d_opacity, mean_light * d_opacity)
 }
 
+/// The limits of [`StepRule::Adaptive`] on one ray.
+#[derive(Clone, Copy)]
+struct Spacing {
+    tolerance: f64,
+    min_step: f64,
+    max_step: f64,
+    clear_step: f64,
+    /// The span of t where objects may shadow the light.
+    shadows: (f64, f64),
+}
+
 /// The running front-to-back sums and the samples spent.
 struct Accumulator {
     color: Rgb,
@@ -387,6 +419,25 @@ impl SingleScattering {
         model: &DensityModel,
         ray: &Ray,
         t_end: f64,
+        light: impl FnMut(DVec3) -> Rgb,
+    ) -> Result<Inscatter, DepthError> {
+        self.march_shadowed_within(model, ray, t_end, (f64::NEG_INFINITY, f64::INFINITY), light)
+    }
+
+    /// As [`Self::march`], told that objects can shadow the light only for t in
+    /// `shadows` = (t₀, t₁): elsewhere `light` must be free of discontinuities (no
+    /// object between the point and any light), and [`StepRule::Adaptive`] spaces its
+    /// samples up to `clear_step` there instead of `max_step` (the chapter's rule ignores
+    /// it). A step about to cross into the span ends at t₀.
+    ///
+    /// # Errors
+    /// As [`Self::march`].
+    pub fn march_shadowed_within(
+        &self,
+        model: &DensityModel,
+        ray: &Ray,
+        t_end: f64,
+        shadows: (f64, f64),
         mut light: impl FnMut(DVec3) -> Rgb,
     ) -> Result<Inscatter, DepthError> {
         self.validate()?;
@@ -439,11 +490,18 @@ impl SingleScattering {
                 tolerance,
                 min_step,
                 max_step,
+                clear_step,
             } => self.adaptive(
                 &mut acc,
                 first,
                 t_out,
-                [tolerance, min_step, max_step],
+                Spacing {
+                    tolerance,
+                    min_step,
+                    max_step,
+                    clear_step: clear_step.unwrap_or(max_step),
+                    shadows,
+                },
                 &mut sample,
             )?,
         }
@@ -460,9 +518,16 @@ impl SingleScattering {
         acc: &mut Accumulator,
         mut a: Sample,
         t_out: f64,
-        [tolerance, min_step, max_step]: [f64; 3],
+        limits: Spacing,
         sample: &mut impl FnMut(f64) -> Sample,
     ) -> Result<(), DepthError> {
+        let Spacing {
+            tolerance,
+            min_step,
+            max_step,
+            clear_step,
+            shadows: (s_0, s_1),
+        } = limits;
         let share = 0.5 * tolerance;
         // Right halves of rejected steps, nearest last, tried next with their end sample.
         let mut pending: ArrayVec<Sample, 64> = ArrayVec::new();
@@ -472,11 +537,17 @@ impl SingleScattering {
             let mut b = match pending.pop() {
                 Some(b) => b,
                 None => {
-                    let t_b = if 2.0 * spacing >= t_out - a.t {
-                        t_out
-                    } else {
-                        a.t + 2.0 * spacing
-                    };
+                    // Up to clear_step outside the shadow span, max_step within it; a
+                    // step that would enter it stops at its start.
+                    let mut t_b = a.t + 2.0 * spacing.min(clear_step);
+                    if a.t < s_0 && t_b > s_0 {
+                        t_b = s_0;
+                    } else if a.t >= s_0 && a.t < s_1 {
+                        t_b = t_b.min(a.t + 2.0 * spacing.min(max_step));
+                    }
+                    if t_b >= t_out {
+                        t_b = t_out;
+                    }
                     if !(t_b > a.t) {
                         break;
                     }
@@ -536,7 +607,7 @@ impl SingleScattering {
                         } else {
                             2.0 * h
                         }
-                        .min(max_step);
+                        .min(clear_step);
                         a = b;
                         break;
                     }
@@ -745,6 +816,12 @@ mod tests {
     /// Worst of |ΔC_c| + |ΔT_c| over the channels and rays (the pixel error for surfaces
     /// ≤ 1 at exposure 1) of `rule` against [`mist_under_overhead_light`], and the samples spent.
     fn error_against_closed_form(rule: StepRule, stripe: f64) -> (f64, u64) {
+        error_with_stripes_before(rule, stripe, f64::INFINITY)
+    }
+
+    /// As [`error_against_closed_form`] with the stripes only where x < `x_end` (lit
+    /// beyond), the march told so by [`SingleScattering::march_shadowed_within`].
+    fn error_with_stripes_before(rule: StepRule, stripe: f64, x_end: f64) -> (f64, u64) {
         let (a, b) = (0.3, 0.8);
         let model: DensityModel = ExponentialMist::new(a, b).unwrap().into();
         let shader = SingleScattering {
@@ -756,18 +833,27 @@ mod tests {
         for (h0, (d_x, z_d), length) in oblique_rays() {
             let ray = Ray::new(DVec3::new(0.0, 0.0, h0), DVec3::new(d_x, 0.0, z_d)).unwrap();
             let light = |p: DVec3| {
-                if stripe.is_finite() && (p.x / stripe).floor() as i64 % 2 != 0 {
+                if stripe.is_finite() && p.x < x_end && (p.x / stripe).floor() as i64 % 2 != 0 {
                     Rgb::ZERO
                 } else {
                     (-k * a * (-b * p.z).exp() / b).exp()
                 }
             };
-            let got = shader.march(&model, &ray, length, light).unwrap();
+            let span = (f64::NEG_INFINITY, x_end / d_x);
+            let got = shader
+                .march_shadowed_within(&model, &ray, length, span, light)
+                .unwrap();
+            let mut edges = stripe_edges(d_x, length, stripe);
+            edges.retain(|&t| t * d_x < x_end);
+            if edges.len() % 2 == 1 {
+                // Dark from the last edge to x_end, lit again beyond it.
+                edges.push(x_end / d_x);
+            }
             let want = mist_under_overhead_light(
                 &ExponentialMist::new(a, b).unwrap(),
                 &ray,
                 length,
-                &stripe_edges(d_x, length, stripe),
+                &edges,
                 k,
             );
             let err =
@@ -806,6 +892,37 @@ mod tests {
         for tolerance in TOLERANCES {
             let (err, _) = error_against_closed_form(StepRule::adaptive(tolerance), 0.7);
             assert!(err <= tolerance, "tolerance {tolerance:e}: error {err:e}");
+        }
+    }
+
+    /// Told where shadows can be (stripes only for x < 8, at most 8 along each ray), the
+    /// adaptive rule spaces its samples up to `clear_step` beyond and still meets its
+    /// tolerance against the closed form, with fewer samples than at `max_step` throughout.
+    #[test]
+    fn adaptive_steps_told_where_shadows_end_meet_their_tolerance_with_fewer_samples() {
+        for tolerance in [1e-2, 1.0 / 512.0, 1e-4, 1e-6] {
+            let capped = StepRule::Adaptive {
+                tolerance,
+                min_step: 1e-12,
+                max_step: 0.1,
+                clear_step: None,
+            };
+            let free = StepRule::Adaptive {
+                tolerance,
+                min_step: 1e-12,
+                max_step: 0.1,
+                clear_step: Some(10.0),
+            };
+            let (err_capped, n_capped) = error_with_stripes_before(capped, 0.7, 8.0);
+            let (err_free, n_free) = error_with_stripes_before(free, 0.7, 8.0);
+            assert!(
+                err_capped <= tolerance && err_free <= tolerance,
+                "{err_capped:e} {err_free:e}"
+            );
+            assert!(
+                n_free < n_capped,
+                "tolerance {tolerance:e}: {n_free} vs {n_capped} samples"
+            );
         }
     }
 
@@ -848,11 +965,13 @@ mod tests {
                 tolerance: 1e-3,
                 min_step: 0.0,
                 max_step: 1.0,
+                clear_step: None,
             },
             StepRule::Adaptive {
                 tolerance: 1e-3,
                 min_step: 2.0,
                 max_step: 1.0,
+                clear_step: None,
             },
         ] {
             assert!(bad.validate().is_err(), "{bad:?}");

@@ -318,6 +318,10 @@ impl Terrain {
 }
 
 impl Shape for Terrain {
+    fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
+        Some(self.bounds())
+    }
+
     fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
         let hit = self.field.trace(ray, t_min, t_max, false)?;
         self.shade(ray, &hit)
