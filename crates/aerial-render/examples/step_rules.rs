@@ -67,10 +67,12 @@ struct SceneCase {
     scene: Scene,
     atmosphere: Atmosphere,
     rays: Vec<PixelRay>,
+    /// The chapter's rule the scene has (or had, before it moved to the adaptive one).
+    chapter: StepRule,
 }
 
 impl SceneCase {
-    fn new(name: &str, grid: u32) -> Self {
+    fn new(name: &str, grid: u32, chapter: StepRule) -> Self {
         let mut scene = builtin::find(name).unwrap().scene().unwrap();
         let atmosphere = scene.atmospheres.remove(0);
         assert!(scene.atmospheres.is_empty(), "one atmosphere");
@@ -95,6 +97,7 @@ impl SceneCase {
             scene,
             atmosphere,
             rays,
+            chapter,
         }
     }
 }
@@ -104,7 +107,7 @@ impl Case for SceneCase {
         &self.name
     }
     fn chapter(&self) -> StepRule {
-        self.atmosphere.single.unwrap().step
+        self.chapter
     }
     fn knows_shadows(&self) -> bool {
         true
@@ -299,18 +302,19 @@ fn sweep(case: &dyn Case, reference: &[Rgb], rules: &[(f64, StepRule)]) -> Vec<P
         .collect()
 }
 
-/// Samples per ray (and µs per ray) at which the sweep's max error first falls to
-/// `target`, interpolated log-log between the bracketing points; `None` if never.
-fn at_error(points: &[Point], target: f64) -> Option<(f64, f64)> {
+/// Samples per ray (and µs per ray) at which the sweep's `error` (max or RMS) first falls
+/// to `target`, interpolated log-log between the bracketing points; `None` if never.
+fn at_error(points: &[Point], target: f64, error: impl Fn(&Point) -> f64) -> Option<(f64, f64)> {
     let mut sorted = points.to_vec();
     sorted.sort_by(|a, b| a.samples.total_cmp(&b.samples));
-    if sorted[0].max <= target {
+    if error(&sorted[0]) <= target {
         return Some((sorted[0].samples, sorted[0].micros));
     }
     for w in sorted.windows(2) {
         let (p, q) = (w[0], w[1]);
-        if p.max > target && q.max <= target {
-            let f = (target.ln() - p.max.ln()) / (q.max.ln() - p.max.ln());
+        let (ep, eq) = (error(&p), error(&q));
+        if ep > target && eq <= target {
+            let f = (target.ln() - ep.ln()) / (eq.ln() - ep.ln());
             let lerp = |a: f64, b: f64| (a.ln() + f * (b.ln() - a.ln())).exp();
             return Some((lerp(p.samples, q.samples), lerp(p.micros, q.micros)));
         }
@@ -324,8 +328,25 @@ fn main() {
         .map_or(48, |s| s.parse().expect("grid width"));
     let cases: Vec<Box<dyn Case>> = vec![
         Box::new(MistCase::new(256)),
-        Box::new(SceneCase::new("planet-shadowed", grid)),
-        Box::new(SceneCase::new("godrays", grid)),
+        Box::new(SceneCase::new(
+            "planet-shadowed",
+            grid,
+            StepRule::Chapter {
+                k: 35.0,
+                min_step: 0.0002,
+                max_step: 0.0015,
+            },
+        )),
+        // godrays had the chapter's rule until the adaptive one replaced it.
+        Box::new(SceneCase::new(
+            "godrays",
+            grid,
+            StepRule::Chapter {
+                k: 35.0,
+                min_step: 0.05,
+                max_step: 0.5,
+            },
+        )),
     ];
     let scales: Vec<f64> = (-3..=8).map(|i| 0.5f64.powi(i)).collect();
     let tolerances = [
@@ -344,6 +365,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|");
     let mut summary = Vec::new();
+    let mut rms_summary = Vec::new();
     for case in &cases {
         let started = Instant::now();
         let max_step = case.max_step();
@@ -403,7 +425,7 @@ fn main() {
         let mut series = vec![("chapter".to_string(), chapter)];
         let mut variants = vec![(4.0, None), (1.0, None), (0.25, None)];
         if case.knows_shadows() {
-            variants.extend([(1.0, Some(16.0)), (0.25, Some(64.0))]);
+            variants.extend([(1.0, Some(16.0)), (0.25, Some(64.0)), (0.0625, Some(256.0))]);
         }
         for (factor, clear) in variants {
             let rules: Vec<(f64, StepRule)> = tolerances
@@ -449,17 +471,37 @@ fn main() {
                 summary.push((
                     format!("{}, {rule}", case.name()),
                     target,
-                    at_error(&series[0].1, target),
-                    at_error(points, target),
+                    at_error(&series[0].1, target, |p| p.max),
+                    at_error(points, target, |p| p.max),
+                ));
+            }
+        }
+        for target in [1.0 / 2048.0, 1.0 / 8192.0] {
+            for (rule, points) in &series[1..] {
+                rms_summary.push((
+                    format!("{}, {rule}", case.name()),
+                    target,
+                    at_error(&series[0].1, target, |p| p.rms),
+                    at_error(points, target, |p| p.rms),
                 ));
             }
         }
         eprintln!("{}: {:.0} s", case.name(), started.elapsed().as_secs_f64());
         panels.push((case.name().to_string(), series));
     }
+    print_summary("max error", &summary);
+    print_summary("RMS error", &rms_summary);
+    plot(&panels);
+}
+
+/// A rule's name and, at an error target, the chapter's and its cost (samples, µs).
+type Summary = (String, f64, Option<(f64, f64)>, Option<(f64, f64)>);
+
+/// The equal-error table for one error measure.
+fn print_summary(measure: &str, summary: &[Summary]) {
     println!();
     println!(
-        "| set | max error | chapter samples/ray | adaptive samples/ray | ratio | chapter µs/ray | adaptive µs/ray | ratio |"
+        "| set, adaptive rule | {measure} | chapter samples/ray | adaptive samples/ray | ratio | chapter µs/ray | adaptive µs/ray | ratio |"
     );
     println!("|---|---|---|---|---|---|---|---|");
     let show = |v: Option<(f64, f64)>, i: usize| {
@@ -467,7 +509,7 @@ fn main() {
             format!("{:.0}", if i == 0 { v.0 } else { v.1 })
         })
     };
-    for (name, target, c, a) in &summary {
+    for (name, target, c, a) in summary {
         let ratio = |i: usize| match (c, a) {
             (Some(c), Some(a)) => {
                 let (c, a) = if i == 0 { (c.0, a.0) } else { (c.1, a.1) };
@@ -486,7 +528,6 @@ fn main() {
             ratio(1)
         );
     }
-    plot(&panels);
 }
 
 /// A rule's name and its sweep.
@@ -533,7 +574,15 @@ fn plot(panels: &[(String, Vec<Series>)]) {
             .label_style(("sans-serif", 14))
             .draw()
             .unwrap();
-        let colors = [RED, GREEN, BLUE, MAGENTA, CYAN, BLACK];
+        let colors = [
+            RED,
+            GREEN,
+            BLUE,
+            MAGENTA,
+            CYAN,
+            BLACK,
+            RGBColor(230, 140, 0),
+        ];
         for ((label, points), &color) in series.iter().zip(&colors) {
             let label = if label == "chapter" {
                 "chapter, k swept (steps scaled)".to_string()

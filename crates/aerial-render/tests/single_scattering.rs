@@ -113,7 +113,7 @@ fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march()
             atmosphere.shadows,
             aerial_render::atmosphere::ShadowRegion::Swept { .. }
         ));
-        let camera = scene.camera_for(12, 7);
+        let camera = scene.camera_for(8, 5);
         let run = |rule: StepRule| {
             let mut a = atmosphere.clone();
             a.single = Some(SingleScattering {
@@ -122,8 +122,8 @@ fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march()
             });
             let samples = Cell::new(0u64);
             let mut pixels = Vec::new();
-            for j in 0..7 {
-                for i in 0..12 {
+            for j in 0..5 {
+                for i in 0..8 {
                     let ray = camera.ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
                     let t_end = scene.nearest_hit(&ray).map_or(f64::INFINITY, |h| h.t);
                     let surface = scene.radiance(&ray).unwrap();

@@ -65,7 +65,7 @@ pub const SCENES: &[Builtin] = &[
     },
     Builtin {
         name: "godrays",
-        about: "a low sun behind fractal mountains: shafts of light and shadow in the mist (shadowed single scattering; slow)",
+        about: "a low sun behind fractal mountains: shafts of light and shadow in the mist (shadowed single scattering with error-controlled steps)",
         toml: include_str!("../../scenes/godrays.toml"),
     },
 ];

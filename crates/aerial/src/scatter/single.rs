@@ -211,7 +211,7 @@ impl StepRule {
 /// The chapter's single-scattering march. With the `serde` feature every field is
 /// optional (defaults as in [`Default`]), unknown fields are rejected, and the chapter's
 /// rule may also be given by the flat keys `k`, `min_step`, `max_step` instead of `step`
-/// (not both).
+/// (not both; missing flat keys take the chapter's values).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",
@@ -228,13 +228,16 @@ pub struct SingleScattering {
 }
 
 impl Default for SingleScattering {
-    /// The chapter's values in its units (planet radius 1): k_c = (1, 2.25, 21), exposure 1,
-    /// the chapter's step rule (k = 35, steps in [0.001, 1]).
+    /// The chapter's values in its units (planet radius 1): k_c = (1, 2.25, 21), exposure 1;
+    /// steps by [`StepRule::Adaptive`] at tolerance 1/512 (spacing in [10⁻¹², 1]), which
+    /// reaches a given image error with fewer samples than the chapter's rule on every set
+    /// measured (BENCHMARKS.md, "Single-scattering step rules"); [`StepRule::CHAPTER`] is
+    /// the chapter's k = 35, steps in [0.001, 1].
     fn default() -> Self {
         Self {
             extinction: Rgb::new(1.0, 2.25, 21.0),
             exposure: 1.0,
-            step: StepRule::CHAPTER,
+            step: StepRule::adaptive(StepRule::DEFAULT_TOLERANCE),
         }
     }
 }
@@ -266,6 +269,7 @@ impl TryFrom<RawSingleScattering> for SingleScattering {
                 );
             }
             Some(step) => step,
+            None if !flat => d.step,
             None => {
                 let StepRule::Chapter {
                     k,
