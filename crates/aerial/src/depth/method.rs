@@ -58,16 +58,17 @@ pub enum Method {
 fn default_epsilon() -> f64 {
     Method::DEFAULT_EPSILON
 }
+// The chapter's march defaults, shared with the single-scattering step rule.
 #[cfg(feature = "serde")]
-fn default_k() -> f64 {
+pub(crate) fn default_k() -> f64 {
     35.0
 }
 #[cfg(feature = "serde")]
-fn default_min_step() -> f64 {
+pub(crate) fn default_min_step() -> f64 {
     0.001
 }
 #[cfg(feature = "serde")]
-fn default_max_step() -> f64 {
+pub(crate) fn default_max_step() -> f64 {
     1.0
 }
 #[cfg(feature = "serde")]

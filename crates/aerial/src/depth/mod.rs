@@ -17,7 +17,7 @@ mod closed_form;
 mod gauss_legendre;
 pub mod march;
 pub(crate) use march::{Support, support};
-mod method;
+pub(crate) mod method;
 pub mod reference;
 
 pub use closed_form::ClosedForm;

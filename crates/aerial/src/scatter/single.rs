@@ -114,17 +114,7 @@ pub enum StepRule {
 }
 
 #[cfg(feature = "serde")]
-fn default_k() -> f64 {
-    35.0
-}
-#[cfg(feature = "serde")]
-fn default_min_step() -> f64 {
-    0.001
-}
-#[cfg(feature = "serde")]
-fn default_max_step() -> f64 {
-    1.0
-}
+use crate::depth::method::{default_k, default_max_step, default_min_step};
 #[cfg(feature = "serde")]
 fn default_tolerance() -> f64 {
     StepRule::DEFAULT_TOLERANCE
