@@ -3,9 +3,9 @@
 //! each marched through the scene's mist with a terrain shadow ray per sample, one
 //! thread), under
 //! - `chapter_k35`: the chapter's rule as the built-in had it (k = 35, steps 0.05–0.5 km);
-//! - `chapter_k140`: the same refined 4× (k = 140, steps 0.0125–0.125 km), which on the
-//!   step_rules example's grid reaches about the image error of the adaptive rule below
-//!   (max 6.5e-3 vs 1.5e-2, RMS 1.1e-3 vs 1.4e-3);
+//! - `chapter_k70`, `chapter_k140`: the same refined 2× and 4× (k = 70, 140), which on the
+//!   step_rules example's grid bracket the image error of the adaptive rule below (max
+//!   1.7e-2 and 6.5e-3 vs 1.5e-2, RMS 2.4e-3 and 1.1e-3 vs 1.4e-3);
 //! - `adaptive`: the built-in's rule now (tolerance 1/64, max_step 0.5 km where the
 //!   terrain can shadow the air, clear_step 8 km elsewhere).
 //!
@@ -50,6 +50,7 @@ fn rules(c: &mut Criterion) {
     };
     let cases = [
         ("chapter_k35", with(chapter(1.0))),
+        ("chapter_k70", with(chapter(1.0 / 2.0))),
         ("chapter_k140", with(chapter(1.0 / 4.0))),
         (
             "adaptive",

@@ -550,20 +550,26 @@ fn plot(panels: &[(String, Vec<Series>)]) {
     root.fill(&WHITE).unwrap();
     let areas = root.split_evenly((1, panels.len()));
     for (area, (name, series)) in areas.iter().zip(panels) {
-        let all = series.iter().flat_map(|s| s.1.iter());
-        let x_max = all.clone().map(|p| p.samples).fold(1.0, f64::max) * 1.5;
-        let x_min = all.clone().map(|p| p.samples).fold(f64::MAX, f64::min) / 1.5;
-        let y_min = all.clone().map(|p| p.max).fold(1.0, f64::min).max(1e-12) / 2.0;
-        let y_max = all.map(|p| p.max).fold(0.0, f64::max) * 2.0;
+        // The chapter's sweep and three of the adaptive ones, on common axes.
+        let shown: Vec<&Series> = series
+            .iter()
+            .filter(|s| {
+                matches!(
+                    s.0.as_str(),
+                    "chapter"
+                        | "adaptive, max_step ×1"
+                        | "adaptive, max_step ×1, clear_step ×16"
+                        | "adaptive, max_step ×0.0625, clear_step ×256"
+                )
+            })
+            .collect();
+        let (x_min, x_max, y_min, y_max) = (2.0, 1e5, 1e-6, 1.0);
         let mut chart = ChartBuilder::on(area)
             .caption(name.as_str(), ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(70)
-            .build_cartesian_2d(
-                (x_min..x_max).log_scale(),
-                (y_min..y_max.max(1e-2)).log_scale(),
-            )
+            .build_cartesian_2d((x_min..x_max).log_scale(), (y_min..y_max).log_scale())
             .unwrap();
         chart
             .configure_mesh()
@@ -574,16 +580,8 @@ fn plot(panels: &[(String, Vec<Series>)]) {
             .label_style(("sans-serif", 14))
             .draw()
             .unwrap();
-        let colors = [
-            RED,
-            GREEN,
-            BLUE,
-            MAGENTA,
-            CYAN,
-            BLACK,
-            RGBColor(230, 140, 0),
-        ];
-        for ((label, points), &color) in series.iter().zip(&colors) {
+        let colors = [RED, BLUE, GREEN, MAGENTA];
+        for ((label, points), &color) in shown.iter().copied().zip(&colors) {
             let label = if label == "chapter" {
                 "chapter, k swept (steps scaled)".to_string()
             } else {
@@ -616,7 +614,7 @@ fn plot(panels: &[(String, Vec<Series>)]) {
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::LowerLeft)
             .draw()
             .unwrap();
     }

@@ -81,7 +81,7 @@ pub enum StepRule {
     /// pixel exposure·C + T·S is within `tolerance` in every channel for surface colours
     /// S ≤ 1, to the extent that each step's estimate bounds its error (asymptotically
     /// with the factor 3 to spare, exactly for one edge per step) and no feature narrower
-    /// than `max_step` hides between samples; steps whose spacing has shrunk to
+    /// than `max_step` (`clear_step` outside the caller's shadow span) hides between samples; steps whose spacing has shrunk to
     /// `min_step` are accepted as they are. The early stop at opacity 1 − 10⁻⁹ adds at
     /// most 10⁻⁹·R. Tested against closed forms and fine marches.
     ///
