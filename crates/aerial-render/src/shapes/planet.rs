@@ -969,6 +969,13 @@ impl Planet {
 }
 
 impl Shape for Planet {
+    /// The cube around the sphere of radius R + (the highest shell of the quadtree's
+    /// roots), outside which the tracer finds no hit.
+    fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
+        let r = DVec3::splat(self.radius + self.top[1].max(0.0));
+        Some((self.center - r, self.center + r))
+    }
+
     fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
         let hit = self.trace(ray, t_min, t_max, false)?;
         self.shade(ray, hit.t)
