@@ -889,6 +889,72 @@ mod tests {
         }
     }
 
+    /// Random mists, rays and stripe widths (each at least the sample spacing, so the
+    /// contract covers them): the adaptive rule's pixel error against the closed form stays
+    /// within the tolerance at every one of 300 rays and 5 tolerances.
+    #[test]
+    fn adaptive_steps_meet_their_tolerance_on_random_rays_against_the_closed_form() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move |lo: f64, hi: f64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut worst = 0.0f64;
+        for case in 0..300 {
+            let (a, b) = (uniform(0.01, 1.0), uniform(0.1, 2.0));
+            let mist = ExponentialMist::new(a, b).unwrap();
+            let model: DensityModel = mist.into();
+            let z_d = uniform(-0.3, 0.8);
+            let d_x = (1.0 - z_d * z_d).sqrt();
+            let h0 = uniform(0.0, 3.0);
+            let length = uniform(1.0, 50.0);
+            let max_step = uniform(0.05, 1.0);
+            let stripe = uniform(1.0, 4.0) * max_step;
+            let extinction = Rgb::new(uniform(0.5, 2.0), uniform(1.0, 5.0), uniform(2.0, 30.0));
+            let tolerance = [0.1, 1e-2, 1e-3, 1e-4, 1e-6][case % 5];
+            let shader = SingleScattering {
+                extinction,
+                exposure: 1.0,
+                step: StepRule::Adaptive {
+                    tolerance,
+                    min_step: 1e-12,
+                    max_step,
+                    clear_step: None,
+                },
+            };
+            let ray = Ray::new(DVec3::new(0.0, 0.0, h0), DVec3::new(d_x, 0.0, z_d)).unwrap();
+            let light = |p: DVec3| {
+                if (p.x / stripe).floor() as i64 % 2 != 0 {
+                    Rgb::ZERO
+                } else {
+                    (-extinction * a * (-b * p.z).exp() / b).exp()
+                }
+            };
+            let got = shader.march(&model, &ray, length, light).unwrap();
+            let want = mist_under_overhead_light(
+                &mist,
+                &ray,
+                length,
+                &stripe_edges(d_x, length, stripe),
+                extinction,
+            );
+            let err = ((got.color - want.color).abs()
+                + (got.transmittance - want.transmittance).abs())
+            .max_element();
+            assert!(
+                err <= tolerance,
+                "case {case}: tolerance {tolerance:e}, error {err:e}"
+            );
+            worst = worst.max(err / tolerance);
+        }
+        assert!(
+            worst > 1e-3,
+            "the cases test something: worst error/tolerance {worst}"
+        );
+    }
+
     /// Told where shadows can be (stripes only for x < 8, at most 8 along each ray), the
     /// adaptive rule spaces its samples up to `clear_step` beyond and still meets its
     /// tolerance against the closed form, with fewer samples than at `max_step` throughout.
