@@ -81,13 +81,16 @@ pub enum StepRule {
     /// pixel exposure·C + T·S is within `tolerance` in every channel for surface colours
     /// S ≤ 1, to the extent that each step's estimate bounds its error (asymptotically
     /// with the factor 3 to spare, exactly for one edge per step) and no feature narrower
-    /// than `max_step` (`clear_step` outside the caller's shadow span) hides between samples; steps whose spacing has shrunk to
-    /// `min_step` are accepted as they are. The early stop at opacity 1 − 10⁻⁹ adds at
-    /// most 10⁻⁹·R. Tested against closed forms and fine marches.
+    /// than `max_step` (`clear_step` outside the caller's shadow span) hides between
+    /// samples; steps whose spacing has shrunk to `min_step` are accepted as they are. The
+    /// early stop at opacity 1 − 10⁻⁹ adds at most 10⁻⁹·R. Tested against closed forms
+    /// (smooth, striped, random) and fine marches; BENCHMARKS.md shows where features
+    /// narrower than `max_step` break it (thin shafts of light in `godrays`).
     ///
     /// After a smooth step the next spacing is h·min(2, 0.9/√r), r = max_c e_c/budget_c
     /// (e ∝ h³ against a budget ∝ h), after a discontinuity the spacing tried before it,
-    /// never above `max_step`.
+    /// never above `clear_step` outside the shadow span nor `max_step` within it (a step
+    /// about to enter the span ends at its start).
     Adaptive {
         /// Tolerance on each channel of the pixel, linear colour, in [1e−8, 0.5];
         /// default 1/512.
