@@ -50,7 +50,8 @@ Checks (the script asserts them and prints a summary):
   * conditioning: kappa = sum_i |d ln tau / d ln x_i| over the input doubles x_i (the
     error a backward-stable f64 evaluation cannot avoid is ~kappa * 2^-53).  Cases with
     kappa*2^-53 > KAPPA_EPS_MAX (ill-posed at 1e-12 in f64, e.g. near-horizontal rays
-    against a tilted `up`) are not written; the summary counts them.
+    against a tilted `up`) are not written, nor unbounded rays whose sign of up.d (inf
+    or finite) is below f64 resolution (`level_sign_unresolved`); the summary counts them.
 """
 import argparse
 import copy
@@ -835,6 +836,28 @@ def fmt_tau(x):
     return jsonl.fmt(x)
 
 
+def level_sign_unresolved(m, d, t):
+    """An unbounded ray whose sign of up.d, which alone decides tau = inf (level or down)
+    against a finite tau (up), is below what f64 resolves: normalising up and d and taking
+    their dot product in f64 errs by up to ~8 ulp = 2^-50, so a cosine smaller than that
+    may come out with either sign (kappa misses it: at the sign change tau jumps to inf).
+    Axis-aligned `up` is exempt: then f64 computes the cosine's sign exactly."""
+    if t is not None:
+        return False
+    dm = [mpf(x) for x in d]
+    for layer in m["layers"] if m["kind"] == "sum" else [m]:
+        if layer["kind"] != "exponential_mist":
+            continue
+        up = [mpf(x) for x in layer.get("up", [0.0, 0.0, 1.0])]
+        if sum(1 for x in up if x != 0) == 1:
+            continue
+        dot = lambda a, b: sum(x * y for x, y in zip(a, b))
+        cos = dot(up, dm) / mpmath.sqrt(dot(up, up) * dot(dm, dm))
+        if abs(cos) < mpf(2) ** -50:
+            return True
+    return False
+
+
 def evaluate(job):
     fam, idx, cat, model, o, d, t, do_quad = job
     q = to_q({"model": model, "origin": o, "direction": d, "t_end": t})
@@ -910,7 +933,7 @@ def main():
                 if res["quad_digits"] < QUAD_DIGITS:
                     bad.append(("quad", job, res))
             ccat = cat.split("_1e-")[0]
-            if res["kappa"] * EPS > KAPPA_EPS_MAX:
+            if res["kappa"] * EPS > KAPPA_EPS_MAX or level_sign_unresolved(m, d, t):
                 st["dropped"] += 1
                 st["dropped_cats"][ccat] = st["dropped_cats"].get(ccat, 0) + 1
                 continue
