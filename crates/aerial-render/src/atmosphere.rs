@@ -4,9 +4,7 @@
 use crate::Rgb;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
-use aerial::scatter::{
-    Haze, SingleScattering, Sky, StepRule, TransmittanceTable, light_extinction,
-};
+use aerial::scatter::{Haze, LightPath, SingleScattering, Sky, StepRule, TransmittanceTable};
 use aerial::{DVec3, Ray};
 use std::sync::Arc;
 
@@ -42,6 +40,9 @@ pub struct Atmosphere {
     pub physical: Option<Sky>,
     /// For single scattering with the table: the light's per-channel τ by (r, μ).
     light_table: Option<Arc<TransmittanceTable>>,
+    /// For single scattering without it: the light's extinction by the method, every
+    /// channel within a bounded ε.
+    light_path: Option<Arc<LightPath>>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
@@ -186,6 +187,7 @@ impl Atmosphere {
             single: None,
             physical: None,
             light_table: None,
+            light_path: None,
             reach,
             shadows: ShadowRegion::Anywhere,
         })
@@ -203,6 +205,7 @@ impl Atmosphere {
             single: None,
             physical: Some(sky),
             light_table: None,
+            light_path: None,
             reach: None,
             shadows: ShadowRegion::Anywhere,
         }
@@ -215,6 +218,11 @@ impl Atmosphere {
     /// The shader's parameters are out of range.
     pub fn with_single_scattering(mut self, shader: SingleScattering) -> Result<Self, DepthError> {
         shader.validate()?;
+        self.light_path = Some(Arc::new(LightPath::new(
+            &self.model,
+            shader.extinction,
+            &self.method,
+        )?));
         self.single = Some(shader);
         Ok(self)
     }
@@ -365,18 +373,24 @@ impl Atmosphere {
                 })?;
             return Ok(inscatter.composite(color));
         }
+        // Prepared by `with_single_scattering`; made here if `single` was set directly.
+        let owned;
+        let path = match self.light_path.as_deref() {
+            Some(path) => path,
+            None => {
+                owned = LightPath::new(&self.model, shader.extinction, &self.method)?;
+                &owned
+            }
+        };
         let inscatter = shader.march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
             let mut light = Rgb::ZERO;
-            lights(p, &mut |toward, radiance| match light_extinction(
-                &self.model,
+            lights(
                 p,
-                toward,
-                shader.extinction,
-                &self.method,
-            ) {
-                Ok(t) => light += radiance * t,
-                Err(e) => failure = Some(e),
-            });
+                &mut |toward, radiance| match path.transmittance(p, toward) {
+                    Ok(t) => light += radiance * t,
+                    Err(e) => failure = Some(e),
+                },
+            );
             light
         })?;
         match failure {

@@ -8,13 +8,16 @@
 //!   asymptotic series (independent of every integrator; x ≥ 200 here, where the series
 //!   is exact to rounding).
 //!
+//! - the exact path's `LightPath` (bounded on the model scaled by the smallest ratio)
+//!   against `reference` in every channel, ratios from 0.1 to 21.
+//!
 //! Run with `--nocapture` to see each table's resolution and measured errors.
 
 mod common;
 
 use aerial::density::{DensityModel, ExponentialRadial};
 use aerial::depth::Method;
-use aerial::scatter::{PhysicalSky, Rgb, TransmittanceTable};
+use aerial::scatter::{LightPath, PhysicalSky, Rgb, TransmittanceTable};
 use aerial::{DVec3, Ray};
 use common::planetary::SplitMix;
 
@@ -173,5 +176,41 @@ fn horizontal_depths_from_the_table_match_the_chapman_identity() {
                 assert!(dt <= epsilon, "R = {radius}, ε = {epsilon}: ΔT = {dt}");
             }
         }
+    }
+}
+
+#[test]
+fn the_exact_light_path_is_within_epsilon_in_every_channel() {
+    let model: DensityModel = ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO)
+        .unwrap()
+        .into();
+    // A red ratio below 1 and a blue one of 21: e^(−τ) alone certifies neither.
+    let k = Rgb::new(0.1, 2.25, 21.0);
+    for epsilon in [1.0 / 64.0, 1.0 / 512.0, 1e-5] {
+        let path = LightPath::new(&model, k, &Method::Bounded { epsilon }).unwrap();
+        let mut rng = SplitMix(0x11947 + epsilon.to_bits());
+        let (mut worst, mut worst_plain): (f64, f64) = (0.0, 0.0);
+        for n in 0..2000 {
+            let (p, w) = random_ray(&mut rng, 1.0, 1.05, n);
+            let ray = Ray::new(p, w).unwrap();
+            let tau = model
+                .optical_depth(&ray, f64::INFINITY, &REFERENCE)
+                .unwrap()
+                .tau;
+            let got = path.transmittance(p, w).unwrap();
+            let dt = (got - (-k * tau).exp()).abs().max_element();
+            worst = worst.max(dt);
+            // For the record: bounded at ε on the unscaled model, as before the fix.
+            let plain = model
+                .optical_depth(&ray, f64::INFINITY, &Method::Bounded { epsilon })
+                .unwrap()
+                .tau;
+            let plain_dt = ((-k * plain).exp() - (-k * tau).exp()).abs().max_element();
+            worst_plain = worst_plain.max(plain_dt);
+            assert!(dt <= epsilon, "ε = {epsilon}: ΔT = {dt}");
+        }
+        println!(
+            "light path ε = {epsilon:e}: worst |ΔT| {worst:.2e} (bounded at ε on e^(−τ) alone: {worst_plain:.2e})"
+        );
     }
 }

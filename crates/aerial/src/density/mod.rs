@@ -72,6 +72,48 @@ impl DensityModel {
     }
 }
 
+impl DensityModel {
+    /// The same model with σ multiplied by `k` > 0 (every layer's density, every profile
+    /// sample): k·σ(x) at every point.
+    ///
+    /// # Errors
+    /// A scaled density that is not finite (or `k` not finite and > 0), named by field.
+    pub fn scaled(&self, k: f64) -> Result<Self, ModelError> {
+        check::positive("scaled", "k", k)?;
+        Ok(match self {
+            Self::Homogeneous(m) => Homogeneous::new(m.density_value() * k)?.into(),
+            Self::ExponentialMist(m) => {
+                ExponentialMist::with_plane(m.density_value() * k, m.falloff(), m.up(), m.base())?
+                    .into()
+            }
+            Self::GaussianRadial(m) => {
+                GaussianRadial::new(m.density_value() * k, m.falloff(), m.center())?.into()
+            }
+            Self::ExponentialRadial(m) => ExponentialRadial::new(
+                m.density_value() * k,
+                m.falloff(),
+                m.radius(),
+                m.max_radius(),
+                m.center(),
+            )?
+            .into(),
+            Self::RadialProfile(m) => RadialProfile::new(
+                m.center(),
+                m.radii().to_vec(),
+                m.densities().iter().map(|d| d * k).collect(),
+            )?
+            .into(),
+            Self::Sum(m) => Sum::new(
+                m.layers()
+                    .iter()
+                    .map(|l| l.scaled(k))
+                    .collect::<Result<_, _>>()?,
+            )?
+            .into(),
+        })
+    }
+}
+
 impl Density for DensityModel {
     #[inline]
     fn density(&self, point: DVec3) -> f64 {

@@ -18,7 +18,8 @@ pub use physical::{
     cornette_shanks_phase, rayleigh_phase,
 };
 pub use single::{
-    Inscatter, MAX_STEPS, SingleScattering, StepRule, light_extinction, mist_under_overhead_light,
+    Inscatter, LightPath, MAX_STEPS, SingleScattering, StepRule, light_extinction,
+    mist_under_overhead_light,
 };
 pub use table::TransmittanceTable;
 

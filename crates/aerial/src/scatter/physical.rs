@@ -32,10 +32,7 @@
 
 use super::{Inscatter, Rgb, TransmittanceTable};
 use crate::Ray;
-use crate::density::{
-    Density, DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, Homogeneous,
-    ModelError, RadialProfile, Sum,
-};
+use crate::density::{Density, DensityModel, ExponentialRadial};
 use crate::depth::{DepthError, Method};
 use glam::DVec3;
 use std::f64::consts::PI;
@@ -299,41 +296,6 @@ impl Species {
     }
 }
 
-/// `model` with its density multiplied by `k` > 0.
-pub(crate) fn scaled(model: &DensityModel, k: f64) -> Result<DensityModel, ModelError> {
-    Ok(match model {
-        DensityModel::Homogeneous(m) => Homogeneous::new(m.density_value() * k)?.into(),
-        DensityModel::ExponentialMist(m) => {
-            ExponentialMist::with_plane(m.density_value() * k, m.falloff(), m.up(), m.base())?
-                .into()
-        }
-        DensityModel::GaussianRadial(m) => {
-            GaussianRadial::new(m.density_value() * k, m.falloff(), m.center())?.into()
-        }
-        DensityModel::ExponentialRadial(m) => ExponentialRadial::new(
-            m.density_value() * k,
-            m.falloff(),
-            m.radius(),
-            m.max_radius(),
-            m.center(),
-        )?
-        .into(),
-        DensityModel::RadialProfile(m) => RadialProfile::new(
-            m.center(),
-            m.radii().to_vec(),
-            m.densities().iter().map(|d| d * k).collect(),
-        )?
-        .into(),
-        DensityModel::Sum(m) => Sum::new(
-            m.layers()
-                .iter()
-                .map(|l| scaled(l, k))
-                .collect::<Result<_, _>>()?,
-        )?
-        .into(),
-    })
-}
-
 fn species(
     profile: DensityModel,
     scattering: Rgb,
@@ -351,7 +313,8 @@ fn species(
     } else {
         (1.0, 1.0)
     };
-    let density = scaled(&profile, scale)
+    let density = profile
+        .scaled(scale)
         .map_err(|_| bad(field, "gives a density out of range once scaled", scale))?;
     Ok(Species {
         density,

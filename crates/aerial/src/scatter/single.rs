@@ -625,12 +625,112 @@ impl SingleScattering {
     }
 }
 
+/// The light's extinction toward many samples through one model, prepared once:
+/// e^(−k_c·τ_light) per channel with τ_light from the sample toward the light to infinity.
+///
+/// With a `bounded` (or `bounded_chapter`) method at ε, a certificate on e^(−τ) alone
+/// says little about e^(−k_c·τ) for the other channels (where blue with k = 21 is opaque,
+/// red's τ may be far off). So the model is scaled by the smallest non-zero ratio k_min
+/// and integrated at ε′ = ε/(2·k_max/k_min) (at least 10⁻⁹): the integrator's interval
+/// [τ_lo, τ_hi] on the scaled τ_s holds e^(−τ_s) within 2ε′, and since x·e^(−xτ) ≤
+/// x·e^(−τ) for x = k_c/k_min ≥ 1, every channel's transmittance is within
+/// 2·(k_max/k_min)·ε′ = ε. Other methods are used as given (closed forms are exact; the
+/// others promise no transmittance bound).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightPath {
+    model: DensityModel,
+    ratios: Rgb,
+    method: Method,
+}
+
+impl LightPath {
+    /// Prepares the light's extinction through `model` with per-channel ratios
+    /// `extinction` (finite, ≥ 0) by `method`.
+    ///
+    /// # Errors
+    /// Ratios out of range or overflowing the model once scaled; the method's parameters.
+    pub fn new(model: &DensityModel, extinction: Rgb, method: &Method) -> Result<Self, DepthError> {
+        method.validate()?;
+        if !(extinction.is_finite() && extinction.min_element() >= 0.0) {
+            return Err(DepthError::BadParameter {
+                field: "extinction",
+                rule: "must be finite and ≥ 0 in every channel",
+                value: extinction.min_element(),
+            });
+        }
+        let k_max = extinction.max_element();
+        let k_min = extinction
+            .to_array()
+            .into_iter()
+            .filter(|&k| k > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        if k_max == 0.0 {
+            return Ok(Self {
+                model: model.clone(),
+                ratios: Rgb::ZERO,
+                method: *method,
+            });
+        }
+        let spread = k_max / k_min;
+        let method = match *method {
+            Method::Bounded { epsilon } => Method::Bounded {
+                epsilon: (epsilon / (2.0 * spread)).max(1e-9),
+            },
+            Method::BoundedChapter { epsilon } => Method::BoundedChapter {
+                epsilon: (epsilon / (2.0 * spread)).max(1e-9),
+            },
+            other => other,
+        };
+        let model = model.scaled(k_min).map_err(|_| DepthError::BadParameter {
+            field: "extinction",
+            rule: "must not overflow the model's density once multiplied in",
+            value: k_min,
+        })?;
+        Ok(Self {
+            model,
+            ratios: extinction / k_min,
+            method,
+        })
+    }
+
+    /// e^(−k_c·τ_light) per channel for the light reaching `point` from the unit
+    /// direction `to_light`.
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`]; a zero or non-finite `to_light`.
+    pub fn transmittance(&self, point: DVec3, to_light: DVec3) -> Result<Rgb, DepthError> {
+        Ok((-self.optical_depth(point, to_light)?).exp())
+    }
+
+    /// k_c·τ_light per channel (see [`LightPath::transmittance`]).
+    ///
+    /// # Errors
+    /// As [`LightPath::transmittance`].
+    pub fn optical_depth(&self, point: DVec3, to_light: DVec3) -> Result<Rgb, DepthError> {
+        let ray = Ray::new(point, to_light).map_err(|_| DepthError::BadParameter {
+            field: "to_light",
+            rule: "must be a finite non-zero vector",
+            value: to_light.length(),
+        })?;
+        if self.ratios == Rgb::ZERO {
+            return Ok(Rgb::ZERO);
+        }
+        let tau = self
+            .model
+            .optical_depth(&ray, f64::INFINITY, &self.method)?
+            .tau;
+        Ok(self.ratios * tau)
+    }
+}
+
 /// e^(−k_c·τ_light) per channel for the light reaching `point` from direction
 /// `to_light` (a unit vector toward the light) through `model`, τ_light integrated to
-/// infinity by `method` (closed form where the model has one, bounded otherwise).
+/// infinity by `method` (closed form where the model has one, bounded otherwise), every
+/// channel within a `bounded` ε ([`LightPath`], prepared on each call: prepare one for many
+/// samples).
 ///
 /// # Errors
-/// As [`DensityModel::optical_depth`]; a zero or non-finite `to_light`.
+/// As [`LightPath::new`] and [`LightPath::transmittance`].
 pub fn light_extinction(
     model: &DensityModel,
     point: DVec3,
@@ -638,13 +738,7 @@ pub fn light_extinction(
     extinction: Rgb,
     method: &Method,
 ) -> Result<Rgb, DepthError> {
-    let ray = Ray::new(point, to_light).map_err(|_| DepthError::BadParameter {
-        field: "to_light",
-        rule: "must be a finite non-zero vector",
-        value: to_light.length(),
-    })?;
-    let tau = model.optical_depth(&ray, f64::INFINITY, method)?.tau;
-    Ok((-extinction * tau).exp())
+    LightPath::new(model, extinction, method)?.transmittance(point, to_light)
 }
 
 /// φ(x) = (1 − e^(−x))/x, φ(0) = 1, without cancellation for small |x|.

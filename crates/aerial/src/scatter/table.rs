@@ -34,10 +34,10 @@
 //! is capped at [`MAX_NODES`] nodes; an ε that needs more fails with
 //! [`DepthError::EpsilonNotMet`].
 
-use super::Rgb;
+use super::{LightPath, Rgb};
+use crate::DVec3;
 use crate::density::DensityModel;
 use crate::depth::{DepthError, Method};
-use crate::{DVec3, Ray};
 
 /// The most nodes a table may hold (n_r·n_μ); 2²⁰ RGB nodes take 24 MiB.
 pub const MAX_NODES: usize = 1 << 20;
@@ -204,11 +204,9 @@ impl TransmittanceTable {
         }
     }
 
-    /// The table of `model`'s light extinction: τ_c = k_c·τ with k = `extinction`. τ by
-    /// [`Method::Bounded`] on the model scaled by the smallest non-zero k_min, at
-    /// ε/(32·k_max/k_min), so that every channel's node transmittance is within ε/16
-    /// (channel c's error is at most 2·(k_c/k_min) times the certified one, see
-    /// [`super::PhysicalSky`]'s species). The shell: centre and ground radius of the model
+    /// The table of `model`'s light extinction: τ_c = k_c·τ with k = `extinction`, the
+    /// nodes by a [`LightPath`] with [`Method::Bounded`] at ε/16 (every channel's node
+    /// transmittance within ε/16). The shell: centre and ground radius of the model
     /// (the `radius` of an `exponential_radial`, the first radius of a `radial_profile`,
     /// the smallest of a sum's layers), top where its density ends (the largest
     /// `max_radius` or last profile radius).
@@ -225,30 +223,16 @@ impl TransmittanceTable {
         let (center, ground, top) = radial_shell(model).ok_or(DepthError::NoTable {
             model: model.kind(),
         })?;
-        if !(extinction.is_finite() && extinction.min_element() >= 0.0) {
-            return Err(bad(
-                "extinction",
-                "must be finite and ≥ 0 in every channel",
-                extinction.min_element(),
-            ));
-        }
-        let k_max = extinction.max_element();
-        if k_max == 0.0 {
-            return Self::build(center, ground, top, epsilon, |_, _| Ok(Rgb::ZERO));
-        }
-        let k_min = extinction
-            .to_array()
-            .into_iter()
-            .filter(|&k| k > 0.0)
-            .fold(f64::INFINITY, f64::min);
-        let scaled = super::physical::scaled(model, k_min)
-            .map_err(|_| bad("extinction", "overflows the model's density", k_min))?;
-        let method = Method::Bounded {
-            epsilon: (epsilon / (32.0 * k_max / k_min)).max(1e-9),
-        };
+        Method::Bounded { epsilon }.validate()?;
+        let light = LightPath::new(
+            model,
+            extinction,
+            &Method::Bounded {
+                epsilon: (epsilon / 16.0).max(1e-9),
+            },
+        )?;
         Self::build(center, ground, top, epsilon, |p, w| {
-            let ray = Ray::new(p, w).expect("unit node direction");
-            Ok(extinction / k_min * scaled.optical_depth(&ray, f64::INFINITY, &method)?.tau)
+            light.optical_depth(p, w)
         })
     }
 
