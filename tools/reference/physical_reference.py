@@ -83,6 +83,16 @@ def step(species):
     return mpf(SPECIES.get(species, 5000)) / 2
 
 
+def cut_radii(h):
+    """The tent's three radii and R + k*h (k = 1, 2, ...) below the top."""
+    radii = [mpf(x) for x in TENT]
+    k = 1
+    while R + k * h < TOP:
+        radii.append(mpf(R) + k * h)
+        k += 1
+    return radii
+
+
 def exact(v):
     return [mpf(Fr(x).numerator) / Fr(x).denominator for x in v]
 
@@ -106,13 +116,7 @@ def column_s(species, o, d):
     cuts = {b, s_top}
     if b < 0:
         cuts.add(mpf(0))
-    h = step(species)
-    radii = list(TENT)
-    k = 1
-    while R + k * h < TOP:
-        radii.append(mpf(R) + k * h)
-        k += 1
-    for rho in radii:
+    for rho in cut_radii(step(species)):
         if rho * rho > rc2:
             s = mpmath.sqrt(rho * rho - rc2)
             for c in (s, -s):
@@ -139,13 +143,7 @@ def column_t(species, o, d):
     tc = -dot(o, d)
     if 0 < tc < t_top:
         cuts.add(tc)
-    h = step(species) * 2 / 3
-    radii = list(TENT)
-    k = 1
-    while R + k * h < TOP:
-        radii.append(mpf(R) + k * h)
-        k += 1
-    for rho in radii:
+    for rho in cut_radii(step(species) * 2 / 3):
         for t in hits(mpf(rho)):
             if t < t_top:
                 cuts.add(t)

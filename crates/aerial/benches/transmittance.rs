@@ -19,30 +19,16 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 
-/// SplitMix64 uniforms in [0, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn unit(&mut self) -> DVec3 {
-        let z = 2.0 * self.next() - 1.0;
-        let phi = std::f64::consts::TAU * self.next();
-        let s = (1.0 - z * z).sqrt();
-        DVec3::new(s * phi.cos(), s * phi.sin(), z)
-    }
-}
+#[path = "../tests/common/planetary.rs"]
+mod planetary;
+use planetary::SplitMix;
 
 /// 1024 (point, direction toward the light) in the shell [ground, top] about the origin.
 fn samples(ground: f64, top: f64) -> Vec<(DVec3, DVec3)> {
-    let mut rng = Rng(5);
+    let mut rng = SplitMix(5);
     (0..1024)
         .map(|_| {
-            let r = ground + (top - ground) * rng.next();
+            let r = ground + (top - ground) * rng.next_f64();
             (r * rng.unit(), rng.unit())
         })
         .collect()

@@ -29,5 +29,13 @@ pub fn transmittance(tau: f64) -> f64 {
     (-tau).exp()
 }
 
+/// The smallest channel of `v` above 0 (+∞ if none is).
+pub(crate) fn least_positive(v: Rgb) -> f64 {
+    v.to_array()
+        .into_iter()
+        .filter(|&k| k > 0.0)
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// A linear-RGB colour (Rec. 709 primaries), components in the scene's radiometric units.
 pub type Rgb = glam::DVec3;

@@ -237,6 +237,17 @@ fn bad(field: &'static str, rule: &'static str, value: f64) -> DepthError {
     DepthError::BadParameter { field, rule, value }
 }
 
+/// The ray from `point` along `direction`, or an error naming `direction`.
+fn ray_toward(point: DVec3, direction: DVec3) -> Result<Ray, DepthError> {
+    Ray::new(point, direction).map_err(|_| {
+        bad(
+            "direction",
+            "must be a finite non-zero vector",
+            direction.length(),
+        )
+    })
+}
+
 fn check_rgb(field: &'static str, v: Rgb) -> Result<(), DepthError> {
     if v.is_finite() && v.min_element() >= 0.0 {
         Ok(())
@@ -303,11 +314,7 @@ fn species(
     field: &'static str,
 ) -> Result<Species, DepthError> {
     let top = extinction.max_element();
-    let least = extinction
-        .to_array()
-        .into_iter()
-        .filter(|&k| k > 0.0)
-        .fold(f64::INFINITY, f64::min);
+    let least = super::least_positive(extinction);
     let (scale, spread) = if top > 0.0 {
         (least, top / least)
     } else {
@@ -578,13 +585,7 @@ impl Sky {
         direction: DVec3,
         method: &Method,
     ) -> Result<Option<Rgb>, DepthError> {
-        let ray = Ray::new(point, direction).map_err(|_| {
-            bad(
-                "direction",
-                "must be a finite non-zero vector",
-                direction.length(),
-            )
-        })?;
+        let ray = ray_toward(point, direction)?;
         if let Some((_, exit)) = sphere_hits(&ray, self.center, self.ground)
             && exit > 0.0
         {
@@ -659,13 +660,7 @@ impl Sky {
             let Some(tau) = table.optical_depth(point, direction) else {
                 return Ok(Rgb::ZERO);
             };
-            let ray = Ray::new(point, direction).map_err(|_| {
-                bad(
-                    "direction",
-                    "must be a finite non-zero vector",
-                    direction.length(),
-                )
-            })?;
+            let ray = ray_toward(point, direction)?;
             return Ok((-(tau + self.ozone * self.ozone_depth(&ray, f64::INFINITY))).exp());
         }
         Ok(match self.optical_depth_to_space(point, direction)? {

@@ -659,11 +659,7 @@ impl LightPath {
             });
         }
         let k_max = extinction.max_element();
-        let k_min = extinction
-            .to_array()
-            .into_iter()
-            .filter(|&k| k > 0.0)
-            .fold(f64::INFINITY, f64::min);
+        let k_min = super::least_positive(extinction);
         if k_max == 0.0 {
             return Ok(Self {
                 model: model.clone(),
