@@ -344,8 +344,8 @@ impl std::fmt::Debug for Planet {
 
 impl Planet {
     /// Validates `spec`, samples the fractal at the 6·(N+1)² vertices (on all available
-    /// cores) and builds the shells. Deterministic. N = 256 takes about 0.1 s on two cores,
-    /// N = 512 about 0.4 s (eight octaves).
+    /// cores) and builds the shells. Deterministic. N = 512 takes about 0.8 s on two cores
+    /// with eight or nine octaves (`examples/planet_accuracy.rs`), N = 256 a quarter of that.
     ///
     /// # Errors
     /// [`PlanetError::BadParameter`] naming the first bad field: a non-finite value
