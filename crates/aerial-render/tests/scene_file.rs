@@ -134,7 +134,7 @@ fn invalid_values_are_errors_with_the_library_messages() {
         "[[light]]\nkind = \"distant\"\ndirection = [0, 0, 0]\n",
         6,
         13,
-        "light.direction",
+        "light[0].direction",
         "non-zero",
     );
     check(
@@ -297,4 +297,32 @@ fn planet_errors_point_at_the_planet_key() {
         "{CAMERA}{planet}resolution = 4\nsea_level = 0.01\nfractal = {{ kind = \"hybrid\", seed = 3 }}\n"
     );
     Scene::from_toml(&ok, "ok.toml").unwrap();
+}
+
+/// Errors inside the second of several lights (and inside a second object and
+/// atmosphere) name the entry's index: the whole message, file:line:col included.
+#[test]
+fn errors_in_array_entries_name_their_index() {
+    let shown = |body: &str| error(body).to_string();
+    let light = "[[light]]\nkind = \"distant\"\ndirection = [0, 0, 1]\n";
+    assert_eq!(
+        shown(&format!(
+            "{light}[[light]]\nkind = \"distant\"\ndirection = [0, 0, 1]\nintensity = -2\n"
+        )),
+        "bad.toml:10:13: `light[1].intensity`: must be a finite number ≥ 0, got -2"
+    );
+    let object = "[[object]]\nkind = \"sphere\"\nradius = 1\n";
+    assert_eq!(
+        shown(&format!(
+            "{object}[[object]]\nkind = \"sphere\"\nradius = -1\n"
+        )),
+        "bad.toml:9:10: `object[1].radius`: must be a finite number > 0, got -1"
+    );
+    let atmosphere = "[[atmosphere]]\nmodel = { kind = \"homogeneous\", density = 1 }\n";
+    assert_eq!(
+        shown(&format!(
+            "{atmosphere}[[atmosphere]]\nmodel = {{ kind = \"homogeneous\", density = -1 }}\n"
+        )),
+        "bad.toml:7:43: `atmosphere[1].model.density`: `density` must be ≥ 0, got -1 (in homogeneous)"
+    );
 }

@@ -85,6 +85,19 @@ pub(crate) fn unit_vector(v: DVec3) -> Result<DVec3, UnitVectorError> {
     unit_vector_scaled(v)
 }
 
+/// |`v`| without overflow: from |v|² where that is finite, else after scaling by the
+/// largest component (finite for any finite `v`).
+#[inline]
+pub(crate) fn length(v: DVec3) -> f64 {
+    let length_squared = v.length_squared();
+    if length_squared.is_finite() {
+        length_squared.sqrt()
+    } else {
+        let m = v.abs().max_element();
+        m * (v / m).length()
+    }
+}
+
 #[cold]
 fn unit_vector_scaled(v: DVec3) -> Result<DVec3, UnitVectorError> {
     if !v.is_finite() {

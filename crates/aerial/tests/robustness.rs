@@ -597,3 +597,250 @@ fn budgeted_bounded_and_reference_stop_at_their_budget() {
         precise.tau
     );
 }
+
+/// A radial exponential layer 10⁸⁴ thick (B = 3.5·10⁻⁸³) in a support 3.5·10¹⁸⁶ across,
+/// seen from 2.9·10⁴⁷ off its centre: no rule on the whole piece saw it (`reference`
+/// answered 0; `bounded` streamed 2·10⁸ evaluations, 6 s per light ray in the physical
+/// sky found by the `scattering` fuzz target). Cut where it has fallen by e^(−tail) with
+/// the rest bounded, both agree with ∫₀^∞ A·e^(−B·ρ) ds ≈ A/B (the ray starts at its
+/// closest approach, where r_c·B ≈ 10⁻³⁵, so ρ − r_c ≈ s wherever σ is not negligible):
+/// τ = A/B to 1e−9 (reference), within ε in T (bounded).
+#[test]
+fn radial_exponential_far_thinner_than_its_support_against_a_over_b() {
+    let (a, b) = (1.9e-85, 4.2168820700737156e-80 / 1200.0);
+    let m = DensityModel::from(
+        ExponentialRadial::new(
+            a,
+            b,
+            1.728947099826944e-224,
+            3.4721958138107804e186,
+            DVec3::ZERO,
+        )
+        .unwrap(),
+    );
+    let ray = Ray::new(DVec3::new(0.0, -2.9444959457890165e47, 0.0), -DVec3::X).unwrap();
+    let exact = a / b;
+    for (method, tau, evaluations) in all_depths(&m, &ray, 1e-9) {
+        assert!(evaluations < 10_000, "{method:?}: {evaluations}");
+        let ok = match method {
+            Method::Reference { .. } => (tau / exact - 1.0).abs() < 1e-9,
+            Method::Bounded { epsilon } => ((-tau).exp() - (-exact).exp()).abs() <= epsilon,
+            _ => ((-tau).exp() - (-exact).exp()).abs() <= 1e-3,
+        };
+        assert!(ok, "{method:?}: τ = {tau} vs {exact}");
+    }
+}
+
+mod scattering {
+    //! Single scattering, `light_extinction` and the physical sky on extreme inputs: finite
+    //! colours ≥ 0 and transmittances in [0, 1], or a typed error.
+    use super::*;
+    use aerial::scatter::{PhysicalSky, Rgb, SingleScattering, light_extinction};
+
+    fn assert_colour(c: Rgb, what: &str) {
+        assert!(c.is_finite() && c.min_element() >= 0.0, "{what} = {c}");
+    }
+
+    /// Extinction ratios per channel, 0 and extremes included.
+    fn extinction() -> impl Strategy<Value = Rgb> {
+        let k = || prop::sample::select(vec![0.0, 5e-324, 1.0, 2.25, 21.0, 1e300]);
+        (k(), k(), k()).prop_map(|(x, y, z)| Rgb::new(x, y, z))
+    }
+
+    fn radiance() -> impl Strategy<Value = Rgb> {
+        vec3(0.0..1e3f64)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 400,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(19),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn single_scattering_gives_finite_non_negative_colours(
+            m in model(),
+            origin in vec3(coordinate()),
+            d in direction(),
+            t_end in 0.0..1e3f64,
+            k in extinction(),
+            toward in vec3(finite_f64()),
+            light in radiance(),
+        ) {
+            let (Some(m), Ok(ray)) = (m, Ray::new(origin, d)) else {
+                return Ok(());
+            };
+            let shader = SingleScattering {
+                extinction: k,
+                step: aerial::scatter::StepRule::Chapter {
+                    k: 35.0,
+                    min_step: (t_end / 200.0).max(1e-3),
+                    max_step: 1.0,
+                },
+                ..SingleScattering::default()
+            };
+            let method = if m.has_closed_form() {
+                Method::ClosedForm
+            } else {
+                Method::Bounded { epsilon: Method::DEFAULT_EPSILON }
+            };
+            let result = shader.march(&m, &ray, t_end, |p| {
+                match light_extinction(&m, p, toward, k, &method) {
+                    Ok(t) => {
+                        assert_colour(t, "light extinction");
+                        assert!(t.max_element() <= 1.0);
+                        light * t
+                    }
+                    Err(_) => Rgb::ZERO,
+                }
+            });
+            if let Ok(i) = result {
+                assert_colour(i.color, "colour");
+                assert_colour(i.transmittance, "transmittance");
+                prop_assert!(i.transmittance.max_element() <= 1.0);
+            }
+        }
+
+        #[test]
+        fn the_physical_sky_gives_finite_non_negative_colours(
+            mpu in prop::sample::select(vec![1.0, 1e3, 4.8e-299, 3.2e-319, 1e300]),
+            rayleigh in model(),
+            mie in model(),
+            origin in vec3(coordinate()),
+            near in prop::bool::ANY,
+            d in direction(),
+            t_end in t_end(),
+            toward in vec3(finite_f64()),
+            light in radiance(),
+        ) {
+            let sky = PhysicalSky {
+                meters_per_unit: mpu,
+                steps: 8,
+                ..PhysicalSky::default()
+            };
+            let mut sky = sky;
+            sky.rayleigh.model = rayleigh;
+            sky.mie.model = mie;
+            let Ok(built) = sky.build() else {
+                return Ok(());
+            };
+            // Half the rays start within two top radii of the planet.
+            let origin = if near {
+                (origin / 1e300).clamp(DVec3::splat(-1.0), DVec3::splat(1.0))
+                    * (2.0 * sky.top_radius / mpu)
+            } else {
+                origin
+            };
+            let (Ok(ray), Ok(light_ray)) = (Ray::new(origin, d), Ray::new(DVec3::ZERO, toward))
+            else {
+                return Ok(());
+            };
+            let toward = light_ray.direction();
+            assert_colour(built.sun_disc(ray.direction(), toward, light), "sun disc");
+            if let Ok(i) = built.march(&ray, t_end, |_, visit| visit(toward, light)) {
+                assert_colour(i.color, "colour");
+                assert_colour(i.transmittance, "transmittance");
+                prop_assert!(i.transmittance.max_element() <= 1.0);
+            }
+        }
+    }
+
+    /// τ = ∞ through an endless fog: e^(−k·∞) is 0 where k > 0 and 1 (not e^(−0·∞) = NaN)
+    /// where k = 0.
+    #[test]
+    fn light_extinction_in_a_channel_without_extinction_at_infinite_depth_is_one() {
+        let fog = DensityModel::from(Homogeneous::new(0.5).unwrap());
+        let t = light_extinction(
+            &fog,
+            DVec3::ZERO,
+            DVec3::X,
+            Rgb::new(0.0, 1.0, 21.0),
+            &Method::ClosedForm,
+        )
+        .unwrap();
+        assert_eq!(t, Rgb::new(1.0, 0.0, 0.0));
+    }
+
+    /// σ = ∞ at the eye (a mist 10³⁰⁰ below its base, found by the `scattering` fuzz
+    /// target: the σ-weighted light was ∞/∞ = NaN): the first step is opaque, so the pixel
+    /// is the light there and nothing of the surface, and a channel with k = 0 stays clear
+    /// (an endless fog otherwise never finished: that channel never turns opaque).
+    #[test]
+    fn single_scattering_through_an_overflowing_density_is_the_light_there() {
+        let mist = DensityModel::from(
+            ExponentialMist::with_plane(1.52e-47, 1.52e-47, DVec3::ONE, 1.52e-47).unwrap(),
+        );
+        let ray = Ray::new(DVec3::new(0.0, 0.0, -1e300), DVec3::Z).unwrap();
+        let shader = SingleScattering::default();
+        let light = Rgb::new(0.25, 0.5, 1.0);
+        let got = shader.march(&mist, &ray, 1.0, |_| light).unwrap();
+        assert_eq!((got.color, got.transmittance), (light, Rgb::ZERO));
+        let fog = DensityModel::from(Homogeneous::new(1.0).unwrap());
+        let clear_red = SingleScattering {
+            extinction: Rgb::new(0.0, 1.0, 1.0),
+            ..shader
+        };
+        let got = clear_red
+            .march(&fog, &ray, f64::INFINITY, |_| light)
+            .unwrap();
+        assert_eq!(got.transmittance.x, 1.0);
+        assert!(got.transmittance.y < 1e-8 && (got.color.y - light.y).abs() < 1e-8);
+    }
+
+    /// The two `scattering` fuzz crashes (NaN colours): the Earth sky seen from 10³⁰⁰ away
+    /// (b² − c was ∞ − ∞ in the sphere test) and at 4.8·10⁻²⁹⁹ m per unit (the top
+    /// sphere's half chord √(R² − r_c²) overflowed): both rays miss the air or leave it at
+    /// once, so nothing is added and everything passes.
+    #[test]
+    fn the_physical_sky_far_away_and_at_tiny_units_adds_nothing() {
+        for (mpu, origin, d) in [
+            (
+                1.0,
+                DVec3::new(0.0, -1e300, 0.0),
+                DVec3::new(1.0, 1.1e-13, 0.0),
+            ),
+            (4.7783097267017134e-299, DVec3::splat(-1.565e-209), DVec3::X),
+        ] {
+            let sky = PhysicalSky {
+                meters_per_unit: mpu,
+                steps: 32,
+                ..PhysicalSky::default()
+            };
+            let ray = Ray::new(origin, d).unwrap();
+            let got = sky
+                .build()
+                .unwrap()
+                .march(&ray, f64::INFINITY, |_, visit| visit(DVec3::Z, Rgb::ONE))
+                .unwrap();
+            assert_eq!((got.color, got.transmittance), (Rgb::ZERO, Rgb::ONE));
+        }
+    }
+
+    /// A sun 10⁻⁹ rad across: Ω = 2π(1 − cos α) was 0 in f64 (disc radiance ∞); now
+    /// against the small-angle value π·α² to 1e−9 relative.
+    #[test]
+    fn a_tiny_sun_disc_has_the_small_angle_solid_angle() {
+        let alpha = 1e-9;
+        let sky = PhysicalSky {
+            sun_angular_radius: alpha,
+            exposure: 1.0,
+            ..PhysicalSky::default()
+        };
+        let built = sky.build().unwrap();
+        let disc = built.sun_disc(DVec3::Z, DVec3::Z, Rgb::ONE);
+        let want = sky.sun_irradiance / (std::f64::consts::PI * alpha * alpha);
+        assert!(
+            ((disc - want) / want).abs().max_element() < 1e-9,
+            "{disc} vs {want}"
+        );
+        assert!(
+            PhysicalSky {
+                sun_angular_radius: 1e-10,
+                ..PhysicalSky::default()
+            }
+            .build()
+            .is_err()
+        );
+    }
+}

@@ -166,9 +166,11 @@ struct Document {
     background: ColorSection<BlackDefault>,
     #[serde(default)]
     ambient: ColorSection<AmbientDefault>,
+    // Read by hand (below), entry by entry so that errors name `light[1].direction`;
+    // named here so that error messages list them.
     #[serde(default)]
-    light: Vec<LightSpec>,
-    // Read by hand (below); named here so that error messages list them.
+    #[allow(dead_code)]
+    light: Option<IgnoredAny>,
     #[serde(default)]
     #[allow(dead_code)]
     object: Option<IgnoredAny>,
@@ -656,6 +658,7 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
     let root = DeTable::parse(src).map_err(|e| ctx.serde(e, "", None))?;
     let root_span = root.span();
     let mut table = root.into_inner();
+    let lights = table.remove("light");
     let objects = table.remove("object");
     let atmospheres = table.remove("atmosphere");
     let doc = Document::deserialize(toml::de::Deserializer::from(Spanned::new(
@@ -712,14 +715,16 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         return Err(ctx.error(span, key, e.to_string()));
     }
 
-    let lights: Vec<DistantLight> = doc
-        .light
-        .iter()
-        .map(|l| {
-            DistantLight::new(l.direction.0, l.color.0, l.intensity.0)
-                .expect("direction checked non-zero")
-        })
-        .collect();
+    let mut lights_read: Vec<DistantLight> = Vec::new();
+    if let Some(value) = lights {
+        for (key, v) in one_or_many(&ctx, value, "light")? {
+            let l: LightSpec = ctx.read(v, &key)?;
+            lights_read.push(
+                DistantLight::new(l.direction.0, l.color.0, l.intensity.0)
+                    .expect("direction checked non-zero"),
+            );
+        }
+    }
 
     let mut scene_objects = Vec::new();
     if let Some(value) = objects {
@@ -734,7 +739,7 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         }
     }
 
-    let toward: Vec<_> = lights.iter().map(|l| l.direction()).collect();
+    let toward: Vec<_> = lights_read.iter().map(|l| l.direction()).collect();
     let shadows = crate::atmosphere::ShadowRegion::of(&scene_objects, &toward);
     for a in &mut scene_atmospheres {
         a.shadows = shadows.clone();
@@ -745,7 +750,7 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         view,
         background: Rgb::from(doc.background.color.0),
         ambient: Rgb::from(doc.ambient.color.0),
-        lights,
+        lights: lights_read,
         objects: scene_objects,
         atmospheres: scene_atmospheres,
     })

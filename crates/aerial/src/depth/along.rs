@@ -204,13 +204,7 @@ fn radial_coord(ray: &Ray, center: crate::DVec3) -> Coord {
     let d = ray.direction();
     let beta = d.dot(v);
     let w = v - beta * d;
-    let rc2 = w.length_squared();
-    let rc = if rc2.is_finite() {
-        rc2.sqrt()
-    } else {
-        let m = w.abs().max_element();
-        m * (w / m).length()
-    };
+    let (rc2, rc) = (w.length_squared(), crate::ray::length(w));
     Coord::Radial {
         center,
         beta,
@@ -512,7 +506,7 @@ impl Group<'_> {
                     .iter()
                     .map(|l| l.support_end(&approach))
                     .fold(0.0, f64::max);
-                let (a, mut b) = (beta.max(-support), (beta + t_end).min(support));
+                let (mut a, mut b) = (beta.max(-support), (beta + t_end).min(support));
                 let mut tail_hi = 0.0;
                 if b == f64::INFINITY {
                     // Unbounded Gaussian layers: cut where each has fallen by e^(−tail),
@@ -542,6 +536,40 @@ impl Group<'_> {
                             tail_hi += leaf.radial(b, &approach) / (2.0 * g.falloff() * b);
                         }
                     }
+                }
+                // Radial exponential layers whose support reaches far beyond their scale:
+                // cut where each has fallen by e^(−tail) from its value at |s| = s₀, bound
+                // the rest: ρ is convex, ρ(s) ≥ ρ(S) + (s − S)·S/ρ(S), so
+                // ∫_S^∞ σ ds ≤ σ(S)·ρ(S)/(B·S). (Else a layer 10⁸⁴ thick inside a support
+                // of 10¹⁸⁶ is invisible to every rule on the whole piece.)
+                // (s₀: the point of [a, b] nearest the closest approach.)
+                let s0 = if b < 0.0 { -b } else { a.max(0.0) };
+                let reach = self
+                    .leaves
+                    .iter()
+                    .map(|l| match *l {
+                        Leaf::Exponential(e) => {
+                            let end = l.support_end(&approach);
+                            let cut =
+                                approach.s_at(approach.radius(s0) + gaussian_tail / e.falloff());
+                            if cut > s0 { cut.min(end) } else { end }
+                        }
+                        Leaf::Profile(_) => l.support_end(&approach),
+                        _ => f64::INFINITY,
+                    })
+                    .fold(0.0, f64::max);
+                let sides = f64::from(u8::from(reach < b)) + f64::from(u8::from(reach < -a));
+                if sides > 0.0 {
+                    let r = approach.radius(reach);
+                    for leaf in &self.leaves {
+                        if let Leaf::Exponential(e) = *leaf
+                            && leaf.support_end(&approach) > reach
+                        {
+                            let bound = leaf.radial(reach, &approach) * (r / reach) / e.falloff();
+                            tail_hi += sides * bound;
+                        }
+                    }
+                    (a, b) = (a.max(-reach), b.min(reach));
                 }
                 if !(a < b) {
                     return Coverage::Finite {

@@ -303,9 +303,12 @@ pub fn optical_depth_within(
             if regions.is_full() {
                 break;
             }
-            let widest = (0..regions.len())
-                .max_by(|&a, &b| regions[a].width.total_cmp(&regions[b].width))
-                .expect("an uncertain total has a region");
+            // (No region: the uncertainty is all in the tails.)
+            let Some(widest) =
+                (0..regions.len()).max_by(|&a, &b| regions[a].width.total_cmp(&regions[b].width))
+            else {
+                break;
+            };
             let r = regions[widest];
             let (l, rr) = (r.piece.lo, r.piece.hi);
             let m = 0.5 * l + 0.5 * rr;

@@ -99,9 +99,15 @@ pub fn optical_depth(
             }
             return Ok(Estimate { tau, evaluations });
         }
-        let widest = (0..regions.len())
-            .max_by(|&a, &b| regions[a].delta().total_cmp(&regions[b].delta()))
-            .expect("a non-zero error has a region");
+        // (No region: the error is all in the tails.)
+        let Some(widest) =
+            (0..regions.len()).max_by(|&a, &b| regions[a].delta().total_cmp(&regions[b].delta()))
+        else {
+            return Err(DepthError::EpsilonNotMet {
+                epsilon,
+                achieved: error,
+            });
+        };
         let r = regions[widest];
         let m = 0.5 * r.l + 0.5 * r.r;
         if full || regions.is_full() || !(r.l < m && m < r.r) {

@@ -17,6 +17,7 @@ pub use physical::{
     Mie, Ozone, PhysicalSky, Preset, Rayleigh, Sky, cornette_shanks_mean_cosine,
     cornette_shanks_phase, rayleigh_phase,
 };
+use single::extinguish;
 pub use single::{
     Inscatter, LightPath, MAX_STEPS, SingleScattering, StepRule, light_extinction,
     mist_under_overhead_light,

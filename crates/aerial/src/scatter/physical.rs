@@ -30,7 +30,7 @@
 //! **Units.** Physical fields are in metres, m⁻¹, radians and W·m⁻²·nm⁻¹; positions
 //! (`center`, rays) are in scene units, `meters_per_unit` metres each.
 
-use super::{Inscatter, Rgb, TransmittanceTable};
+use super::{Inscatter, Rgb, TransmittanceTable, extinguish};
 use crate::Ray;
 use crate::density::{Density, DensityModel, ExponentialRadial};
 use crate::depth::{DepthError, Method};
@@ -320,6 +320,14 @@ fn species(
     } else {
         (1.0, 1.0)
     };
+    if !spread.is_finite() {
+        // κ_max/κ_min overflowed: the per-channel ratios would be ∞ (and ∞·0 = NaN).
+        return Err(bad(
+            field,
+            "has extinction channels too far apart (largest over smallest non-zero beyond f64)",
+            top,
+        ));
+    }
     let density = profile
         .scaled(scale)
         .map_err(|_| bad(field, "gives a density out of range once scaled", scale))?;
@@ -388,6 +396,13 @@ impl PhysicalSky {
             return Err(bad("mie.g", "must be in (−1, 1)", self.mie.g));
         }
         check_rgb("ozone.absorption", self.ozone.absorption)?;
+        if !(self.ozone.absorption * mpu).is_finite() {
+            return Err(bad(
+                "ozone.absorption",
+                "must stay finite in scene units (times meters_per_unit)",
+                self.ozone.absorption.max_element(),
+            ));
+        }
         let o = self.ozone;
         if !(o.bottom >= 0.0 && o.bottom < o.peak && o.peak < o.top && o.top.is_finite()) {
             return Err(bad(
@@ -397,8 +412,8 @@ impl PhysicalSky {
             ));
         }
         let a = self.sun_angular_radius;
-        if !(a > 0.0 && a < PI / 2.0) {
-            return Err(bad("sun_angular_radius", "must be in (0, π/2) rad", a));
+        if !(1e-9..PI / 2.0).contains(&a) {
+            return Err(bad("sun_angular_radius", "must be in [1e-9, π/2) rad", a));
         }
         check_rgb("sun_irradiance", self.sun_irradiance)?;
         if !(self.sun_disc_scale >= 0.0 && self.sun_disc_scale.is_finite()) {
@@ -424,6 +439,13 @@ impl PhysicalSky {
         method.validate()?;
         let ground = self.ground_radius / mpu;
         let top = self.top_radius / mpu;
+        if !(top.is_finite() && top > ground) {
+            return Err(bad(
+                "meters_per_unit",
+                "must leave top_radius finite and above ground_radius in scene units",
+                mpu,
+            ));
+        }
         let layer = |h: f64, model: &Option<DensityModel>, field| -> Result<_, DepthError> {
             Ok(match model {
                 Some(m) => m.clone(),
@@ -432,6 +454,18 @@ impl PhysicalSky {
                     .into(),
             })
         };
+        let tent = [
+            ground + o.bottom / mpu,
+            ground + o.peak / mpu,
+            ground + o.top / mpu,
+        ];
+        if !(tent[0] < tent[1] && tent[1] < tent[2] && tent[2].is_finite()) {
+            return Err(bad(
+                "ozone.peak",
+                "must leave bottom < peak < top distinct and finite in scene units",
+                o.peak,
+            ));
+        }
         let r = &self.rayleigh;
         let m = &self.mie;
         Ok(Sky {
@@ -449,16 +483,13 @@ impl PhysicalSky {
             )?,
             g: m.g,
             ozone: o.absorption * mpu,
-            tent: [
-                ground + o.bottom / mpu,
-                ground + o.peak / mpu,
-                ground + o.top / mpu,
-            ],
+            tent,
             center: self.center,
             ground,
             top,
             cos_sun: a.cos(),
-            solid_angle: 2.0 * PI * (1.0 - a.cos()),
+            // 2π(1 − cos α) without the cancellation that makes it 0 for α ≲ 1e−8.
+            solid_angle: 4.0 * PI * (0.5 * a).sin().powi(2),
             disc_scale: self.sun_disc_scale,
             irradiance: self.sun_irradiance,
             exposure: self.exposure,
@@ -470,6 +501,9 @@ impl PhysicalSky {
     }
 }
 
+/// Densities (scaled per scene unit) above this are opaque over any step.
+const DENSITY_CAP: f64 = f64::MAX / 16.0;
+
 /// The 5-point Gauss–Legendre rule on [−1, 1]: (node, weight), symmetric.
 #[allow(clippy::excessive_precision)]
 const GL5: [(f64, f64); 3] = [
@@ -480,16 +514,26 @@ const GL5: [(f64, f64); 3] = [
 
 /// The ray's parameters where it crosses the sphere of radius `radius` about `center`,
 /// (entry, exit), or None if it misses.
+/// Where the squares overflow (b² − c = ∞ − ∞ far away, R² = ∞ at tiny units), from the
+/// closest approach r_c instead: the half chord √(R − r_c)·√(R + r_c) about t = −b.
 fn sphere_hits(ray: &Ray, center: DVec3, radius: f64) -> Option<(f64, f64)> {
     let oc = ray.origin() - center;
     let b = ray.direction().dot(oc);
     let c = oc.length_squared() - radius * radius;
     let disc = b * b - c;
-    if disc < 0.0 {
-        return None;
-    }
-    let root = disc.sqrt();
-    Some((-b - root, -b + root))
+    let half = if disc.is_finite() {
+        if disc < 0.0 {
+            return None;
+        }
+        disc.sqrt()
+    } else {
+        let rc = crate::ray::length(oc - b * ray.direction());
+        if !(rc <= radius) {
+            return None;
+        }
+        (radius - rc).sqrt() * (radius + rc).sqrt()
+    };
+    Some((-b - half, -b + half))
 }
 
 impl Sky {
@@ -597,7 +641,8 @@ impl Sky {
     /// Per-channel τ along `ray` to space through the species, ignoring the ground.
     fn optical_depth_through(&self, ray: &Ray, method: &Method) -> Result<Rgb, DepthError> {
         let tau_o = self.ozone_depth(ray, f64::INFINITY);
-        Ok(self.scattering_depth(ray, method)? + self.ozone * tau_o)
+        // (−extinguish: 0, not 0·∞, in a channel without extinction where τ = ∞.)
+        Ok(self.scattering_depth(ray, method)? - extinguish(self.ozone, tau_o))
     }
 
     /// Per-channel τ of the Rayleigh and Mie species along `ray` to space, ignoring the
@@ -613,7 +658,7 @@ impl Sky {
             .density
             .optical_depth(ray, f64::INFINITY, &self.mie.method(method))?
             .tau;
-        Ok(self.rayleigh.extinction * tau_r + self.mie.extinction * tau_m)
+        Ok(-(extinguish(self.rayleigh.extinction, tau_r) + extinguish(self.mie.extinction, tau_m)))
     }
 
     /// The same sky with the Rayleigh and Mie part of its light extinction interpolated
@@ -715,17 +760,31 @@ impl Sky {
         let mut failure = None;
         for i in 0..self.steps {
             let p = ray.at(start + (f64::from(i) + 0.5) * h);
+            // Densities beyond f64::MAX/16 (over the channel ratio) are opaque over any
+            // step; capped there, κ and β·ρ stay finite (∞·0 would be NaN below).
+            let cap = |x: Rgb| DENSITY_CAP / x.max_element().max(1.0);
             let (rho_r, rho_m) = (
-                self.rayleigh.density.density(p),
-                self.mie.density.density(p),
+                self.rayleigh
+                    .density
+                    .density(p)
+                    .min(cap(self.rayleigh.extinction)),
+                self.mie.density.density(p).min(cap(self.mie.extinction)),
             );
             let rho_o = self.ozone_density(p);
             result.evaluations += 2;
             let kappa =
                 self.rayleigh.extinction * rho_r + self.mie.extinction * rho_m + self.ozone * rho_o;
+            let step_t = (-kappa * h).exp();
+            // ∫₀ʰ e^(−κs) ds per channel, h where κ·h is negligible. β·that ≤ κ·that ≤ 1
+            // is taken first, so that a large β cannot overflow the product.
+            let weight = Rgb::new(
+                span(kappa.x, h, step_t.x),
+                span(kappa.y, h, step_t.y),
+                span(kappa.z, h, step_t.z),
+            );
             let (beta_r, beta_m) = (
-                self.rayleigh.scattering * rho_r,
-                self.mie.scattering * rho_m,
+                self.rayleigh.scattering * rho_r * weight,
+                self.mie.scattering * rho_m * weight,
             );
             let mut source = Rgb::ZERO;
             if beta_r.max_element() > 0.0 || beta_m.max_element() > 0.0 {
@@ -742,14 +801,7 @@ impl Sky {
                     },
                 );
             }
-            let step_t = (-kappa * h).exp();
-            // ∫₀ʰ e^(−κs) ds per channel, S·h where κ·h is negligible.
-            let weight = Rgb::new(
-                span(kappa.x, h, step_t.x),
-                span(kappa.y, h, step_t.y),
-                span(kappa.z, h, step_t.z),
-            );
-            result.color += result.transmittance * source * weight;
+            result.color += result.transmittance * source;
             result.transmittance *= step_t;
         }
         if let Some(e) = failure {

@@ -13,7 +13,8 @@
 //! exposure·C + (1 − O)·surface. No phase function. As h → 0 this converges to
 //! C_c = ∫ I_c·k_c·σ·e^(−k_c·τ(0,t)) dt and 1 − O_c = e^(−k_c·τ(0,L)); a step's error is
 //! O(h³) where σ and I are smooth and O(h·|ΔI|·dO) across a shadow edge where I jumps.
-//! The march stops early once every channel's opacity exceeds 1 − 10⁻⁹.
+//! The march stops early once every channel with k_c > 0 is opaque to 1 − 10⁻⁹ (the others
+//! stay clear).
 //!
 //! Steps follow a [`StepRule`]: the chapter's h = clamp(1/(k·σ + 0.001), min_step,
 //! max_step), or [`StepRule::Adaptive`], which chooses each step from a local error
@@ -321,18 +322,26 @@ struct Sample {
 /// dO_c = 1 − e^(−k_c·τ) (by expm1, exact to rounding for small τ), dC = Ī·dO.
 #[inline]
 fn step(extinction: Rgb, a: &Sample, b: &Sample) -> (Rgb, Rgb) {
-    let sum = a.sigma + b.sigma;
-    if !(sum > 0.0) {
+    // (Halves summed: σ near f64::MAX must not overflow into ∞/∞ = NaN.)
+    let mean_sigma = 0.5 * a.sigma + 0.5 * b.sigma;
+    if !(mean_sigma > 0.0) {
         return (Rgb::ZERO, Rgb::ZERO);
     }
-    let tau = 0.5 * (b.t - a.t) * sum;
-    let mean_light = (b.light * b.sigma + a.light * a.sigma) / sum;
+    let tau = (b.t - a.t) * mean_sigma;
+    let w = 0.5 * b.sigma / mean_sigma;
+    let mean_light = a.light * (1.0 - w) + b.light * w;
+    let minus = extinguish(extinction, tau);
     let d_opacity = Rgb::new(
-        -libm::expm1(-extinction.x * tau),
-        -libm::expm1(-extinction.y * tau),
-        -libm::expm1(-extinction.z * tau),
+        -libm::expm1(minus.x),
+        -libm::expm1(minus.y),
+        -libm::expm1(minus.z),
     );
     (d_opacity, mean_light * d_opacity)
+}
+
+/// −k_c·τ per channel, 0 (not −0·∞ = NaN) in a channel with k_c = 0 where τ = +∞.
+pub(crate) fn extinguish(k: Rgb, tau: f64) -> Rgb {
+    Rgb::select(k.cmpeq(Rgb::ZERO), Rgb::ZERO, -k * tau)
 }
 
 /// The limits of [`StepRule::Adaptive`] on one ray.
@@ -351,6 +360,9 @@ struct Accumulator {
     color: Rgb,
     opacity: Rgb,
     evaluations: u64,
+    /// The channels with k_c > 0: one with k_c = 0 never gains opacity (nor colour), so
+    /// only these decide when the march is opaque.
+    live: glam::BVec3,
 }
 
 impl Accumulator {
@@ -363,7 +375,7 @@ impl Accumulator {
     }
 
     fn opaque(&self) -> bool {
-        self.opacity.min_element() >= OPAQUE
+        Rgb::select(self.live, self.opacity, Rgb::ONE).min_element() >= OPAQUE
     }
 
     /// Counts one more sample; fails past [`MAX_STEPS`].
@@ -454,7 +466,9 @@ impl SingleScattering {
             let p = ray.at(t);
             Sample {
                 t,
-                sigma: model.density(p),
+                // σ above f64::MAX/16 is opaque over any step; capped there, the
+                // σ-weighted mean of the light stays finite.
+                sigma: model.density(p).min(f64::MAX / 16.0),
                 light: light(p),
             }
         };
@@ -462,6 +476,7 @@ impl SingleScattering {
             color: Rgb::ZERO,
             opacity: Rgb::ZERO,
             evaluations: 1,
+            live: self.extinction.cmpgt(Rgb::ZERO),
         };
         let first = sample(t_in);
         match self.step {
@@ -668,6 +683,14 @@ impl LightPath {
             });
         }
         let spread = k_max / k_min;
+        if !spread.is_finite() {
+            // The per-channel ratios would be ∞ (and ∞·0 = NaN where τ = 0).
+            return Err(DepthError::BadParameter {
+                field: "extinction",
+                rule: "must not have channels so far apart that their ratio overflows",
+                value: k_max,
+            });
+        }
         let method = match *method {
             Method::Bounded { epsilon } => Method::Bounded {
                 epsilon: (epsilon / (2.0 * spread)).max(1e-9),
@@ -715,7 +738,8 @@ impl LightPath {
             .model
             .optical_depth(&ray, f64::INFINITY, &self.method)?
             .tau;
-        Ok(self.ratios * tau)
+        // (0, not 0·∞, in a channel without extinction where τ = ∞.)
+        Ok(-extinguish(self.ratios, tau))
     }
 }
 
