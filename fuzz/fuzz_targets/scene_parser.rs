@@ -1,19 +1,24 @@
 //! The scene-file reader on arbitrary text: an error or a scene, never a panic.
+//!
+//! Terrains and planets build their meshes when read (up to 8192² samples or 6·1024²
+//! cells: seconds), so where the text is TOML their `resolution` is capped here (terrain
+//! 33, planet 4, fractal octaves 8) and the capped document is read instead; every other
+//! field, and all text that is not TOML, reaches the reader as given (seeds with
+//! terrains: `seeds/scene_parser/landscape.toml`, `godrays.toml`).
 #![no_main]
 
 use aerial_render::scene::Scene;
 use libfuzzer_sys::fuzz_target;
+mod scene_input;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    // A terrain builds its heightfield when read (up to 8192² samples, seconds): the
-    // fields it is read from are fuzzed, the build is left to the terrain tests.
-    if text.contains("terrain") {
+    let Some(text) = scene_input::capped(text) else {
         return;
-    }
-    if let Ok(scene) = Scene::from_toml(text, "fuzz.toml") {
+    };
+    if let Ok(scene) = Scene::from_toml(&text, "fuzz.toml") {
         // Whatever was accepted can make its camera.
         let _ = scene.camera_for(4, 3);
     }
