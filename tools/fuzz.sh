@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Fuzz the entry points with cargo-fuzz (libFuzzer): the scene-file reader, the
-# `aerial depth` line reader and the integrators on arbitrary models and rays.
+# `aerial depth` line reader, the integrators on arbitrary models and rays, and the
+# scattering shaders (single scattering, physical sky) with arbitrary lights.
 #
-#   tools/fuzz.sh [RUNS] [TARGET...]     RUNS default 1000000; targets default all three
+#   tools/fuzz.sh [RUNS] [TARGET...]     RUNS default 1000000; targets default all four
 #
 # Needs `cargo install cargo-fuzz`; on the stable toolchain it runs with RUSTC_BOOTSTRAP=1.
 # The working corpus grows in fuzz/corpus/TARGET (not committed), starting from the
@@ -12,7 +13,7 @@ cd "$(dirname "$0")/../fuzz"
 runs=${1:-1000000}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(scene_parser depth_line integrators)
+[ ${#targets[@]} -gt 0 ] || targets=(scene_parser depth_line integrators scattering)
 export RUSTC_BOOTSTRAP=1
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$PWD/target}
 for t in "${targets[@]}"; do
