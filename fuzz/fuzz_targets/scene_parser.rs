@@ -2,7 +2,9 @@
 //!
 //! Terrains and planets build their meshes when read (up to 8192² samples or 6·1024²
 //! cells: seconds), so where the text is TOML their `resolution` is capped here (terrain
-//! 33, planet 4, fractal octaves 8) and the capped document is read instead; every other
+//! 33, planet 4, fractal octaves 8), scattering atmospheres integrate their light rays
+//! instead of building a transmittance table (`transmittance = "exact"`), and the capped
+//! document is read instead; every other
 //! field, and all text that is not TOML, reaches the reader as given (seeds with
 //! terrains: `seeds/scene_parser/landscape.toml`, `godrays.toml`).
 #![no_main]
