@@ -261,8 +261,13 @@ impl Atmosphere {
         if choice == Transmittance::Exact {
             return Ok(self);
         }
-        if let Some(sky) = self.physical.take() {
-            self.physical = Some(sky.with_transmittance_table()?);
+        if let Some(sky) = &self.physical {
+            match sky.clone().with_transmittance_table() {
+                Ok(table) => self.physical = Some(table),
+                // A species model the table cannot serve: `auto` keeps the exact path.
+                Err(DepthError::NoTable { .. }) if choice == Transmittance::Auto => {}
+                Err(e) => return Err(e),
+            }
             return Ok(self);
         }
         let serves = self.single.is_some()

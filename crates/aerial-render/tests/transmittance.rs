@@ -110,4 +110,25 @@ fn the_transmittance_key_is_checked_with_its_location() {
     assert_ne!(src, planes);
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
     assert!(e.contains("single_scattering"), "{e}");
+
+    // A physical sky whose Rayleigh layer is a planar mist: `auto` keeps the exact path,
+    // `table` is an error.
+    let sunset = builtin::find("sunset").unwrap().toml;
+    let mist = sunset.replace(
+        "preset = \"earth\",",
+        "preset = \"earth\", rayleigh = { model = { kind = \"exponential_mist\", density = 1.0, falloff = 0.125 } },",
+    );
+    assert_ne!(mist, sunset);
+    let scene = Scene::from_toml(&mist, "m.toml").unwrap();
+    let sky = scene.atmospheres[0].physical.as_ref().unwrap();
+    assert!(sky.transmittance_table().is_none());
+    let src = mist.replace(
+        "[[atmosphere]]",
+        "[[atmosphere]]\ntransmittance = \"table\"",
+    );
+    let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("transmittance") && e.contains("exponential_mist"),
+        "{e}"
+    );
 }

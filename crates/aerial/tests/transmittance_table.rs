@@ -131,9 +131,10 @@ fn single_scattering_table_of_the_chapter_planet_is_within_epsilon_of_reference(
             assert!(dt <= epsilon, "ε = {epsilon}: ΔT = {dt}");
         }
         println!(
-            "chapter planet ε = {epsilon:e}: {:?} nodes, build-measured {:.2e}, vs reference {worst:.2e}",
+            "chapter planet ε = {epsilon:e}: {:?} nodes, build-measured {:.2e}, vs reference {worst:.2e}, {} node evaluations",
             table.resolution(),
-            table.measured_error()
+            table.measured_error(),
+            table.evaluations()
         );
     }
 }

@@ -671,9 +671,22 @@ impl Sky {
     /// only at O(h^1.5), ~8 times the nodes of the smooth species at ε = 1/512.
     ///
     /// # Errors
-    /// As [`TransmittanceTable::build`] (an ε below ~10⁻⁵ needs more than
-    /// [`super::table::MAX_NODES`] nodes).
+    /// [`DepthError::NoTable`] where a species' `model` is not radial about the sky's
+    /// centre with its density ending by the top radius (`exponential_radial`,
+    /// `radial_profile` or sums of them); as [`TransmittanceTable::build`] (an ε below
+    /// ~10⁻⁵ needs more than [`super::table::MAX_NODES`] nodes).
     pub fn with_transmittance_table(mut self) -> Result<Self, DepthError> {
+        // The table assumes species radial about the sky's centre that end by its top.
+        for species in [&self.rayleigh, &self.mie] {
+            match TransmittanceTable::shell_of(&species.density) {
+                Some((c, _, t)) if c == self.center && t <= self.top => {}
+                _ => {
+                    return Err(DepthError::NoTable {
+                        model: species.density.kind(),
+                    });
+                }
+            }
+        }
         let method = Method::Bounded {
             epsilon: self.epsilon / 16.0,
         };

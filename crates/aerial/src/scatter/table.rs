@@ -242,6 +242,12 @@ impl TransmittanceTable {
         radial_shell(model).is_some()
     }
 
+    /// (centre, ground, top) of the shell [`TransmittanceTable::for_model`] would use for
+    /// `model`, or `None` where it cannot tabulate it.
+    pub fn shell_of(model: &DensityModel) -> Option<(DVec3, f64, f64)> {
+        radial_shell(model)
+    }
+
     /// (r, μ) of the table coordinates (x_r, x_μ) ∈ [0, 1]².
     fn unmap(&self, x_r: f64, x_mu: f64) -> (f64, f64) {
         let rho = self.horizon * x_r;
