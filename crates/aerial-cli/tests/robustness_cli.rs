@@ -191,6 +191,34 @@ fn requests_over_the_limits_are_refused_before_any_work_naming_the_limit() {
 }
 
 #[test]
+fn a_terrain_beyond_its_resolution_limit_is_refused_with_the_way_around_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("fine.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\nposition = [0.0, -60.0, 20.0]\nlook_at = [0.0, 0.0, 0.0]\n\n\
+         [[object]]\nkind = \"terrain\"\nresolution = 9000\n",
+    )
+    .unwrap();
+    let start = Instant::now();
+    let out = aerial(dir.path(), &["render", scene.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("fine.toml:7:14")
+            && err.contains("resolution")
+            && err.contains("8192")
+            && err.contains("side by side"),
+        "{err}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(5),
+        "refused before any work"
+    );
+    assert_eq!(listing(dir.path()), vec!["fine.toml".to_owned()]);
+}
+
+#[test]
 fn unwritable_outputs_exit_1_before_rendering_and_leave_nothing() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir(dir.path().join("folder.png")).unwrap();

@@ -192,7 +192,10 @@ impl Terrain {
         check(
             (MIN_RESOLUTION..=MAX_RESOLUTION).contains(&n),
             "resolution",
-            "must be in [2, 8192]",
+            "must be in [2, 8192]: 8192² heights (256 MiB) are the most one terrain's \
+             quadtree is built for; for finer ground, split the extent into several terrain \
+             objects side by side (the fractal is evaluated in world coordinates, so tiles of \
+             equal spacing share their edge heights)",
             n as f64,
         )?;
         let cells = (n - 1) as f64;
