@@ -788,6 +788,54 @@ mod scattering {
         assert!(got.transmittance.y < 1e-8 && (got.color.y - light.y).abs() < 1e-8);
     }
 
+    /// The `scattering` target's slow unit (15 s): a species whose extinction channels are
+    /// so far apart (here 2·10¹³⁰ against 10⁻¹⁷⁰) that even at `bounded`'s least ε′ = 10⁻⁹
+    /// the per-channel certificate 4·spread·ε′ is void; its light rays ran on toward the
+    /// 2·10⁸-evaluation budget. Refused at build, naming the species, beyond spread
+    /// 1.25·10⁸ (the sky) and 2.5·10⁸ (a single-scattering light path under a bounded
+    /// method: 2·spread·ε′ > 1/2); just inside the limits they build; a closed form has no
+    /// limit.
+    #[test]
+    fn extinction_channels_too_far_apart_to_certify_are_refused_at_build() {
+        use aerial::scatter::LightPath;
+        let far = PhysicalSky {
+            rayleigh: aerial::scatter::Rayleigh {
+                absorption: Rgb::new(2e130, 0.0, 0.0),
+                scattering: Rgb::new(1e-170, 1e-170, 1e-170),
+                ..PhysicalSky::default().rayleigh
+            },
+            ..PhysicalSky::default()
+        };
+        let err = far.build().unwrap_err().to_string();
+        assert!(
+            err.contains("rayleigh") && err.contains("too far apart"),
+            "{err}"
+        );
+        let inside = PhysicalSky {
+            rayleigh: aerial::scatter::Rayleigh {
+                absorption: Rgb::ZERO,
+                scattering: Rgb::new(1e-6, 1e-6, 0.999 * 1.25e8 * 1e-6),
+                ..PhysicalSky::default().rayleigh
+            },
+            ..PhysicalSky::default()
+        };
+        assert!(inside.build().is_ok());
+        let fog = DensityModel::from(Homogeneous::new(1.0).unwrap());
+        let bounded = Method::Bounded {
+            epsilon: 1.0 / 512.0,
+        };
+        let spread = Rgb::new(1.0, 1.0, 1.001 * 2.5e8);
+        let err = LightPath::new(&fog, spread, &bounded)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("extinction") && err.contains("far apart"),
+            "{err}"
+        );
+        assert!(LightPath::new(&fog, Rgb::new(1.0, 1.0, 0.999 * 2.5e8), &bounded).is_ok());
+        assert!(LightPath::new(&fog, spread, &Method::ClosedForm).is_ok());
+    }
+
     /// The two `scattering` fuzz crashes (NaN colours): the Earth sky seen from 10³⁰⁰ away
     /// (b² − c was ∞ − ∞ in the sphere test) and at 4.8·10⁻²⁹⁹ m per unit (the top
     /// sphere's half chord √(R² − r_c²) overflowed): both rays miss the air or leave it at

@@ -300,12 +300,16 @@ impl Species {
     fn method(&self, method: &Method) -> Method {
         match *method {
             Method::Bounded { epsilon } => Method::Bounded {
-                epsilon: (epsilon / (4.0 * self.spread)).max(1e-9),
+                epsilon: (epsilon / (4.0 * self.spread)).max(LEAST_EPSILON),
             },
             other => other,
         }
     }
 }
+
+/// The smallest ε′ the species' `bounded` integration can be asked for (`bounded`'s own
+/// lower limit).
+const LEAST_EPSILON: f64 = 1e-9;
 
 fn species(
     profile: DensityModel,
@@ -326,6 +330,16 @@ fn species(
             field,
             "has extinction channels too far apart (largest over smallest non-zero beyond f64)",
             top,
+        ));
+    }
+    if 4.0 * spread * LEAST_EPSILON > 0.5 {
+        // Even at `bounded`'s least ε′ the per-channel certificate 4·spread·ε′ would be
+        // void (and the light rays would run on toward the integrator's budget).
+        return Err(bad(
+            field.split('.').next().unwrap_or(field),
+            "has extinction channels too far apart to certify: largest over smallest \
+             non-zero extinction must be ≤ 1.25·10⁸",
+            spread,
         ));
     }
     let density = profile
@@ -619,7 +633,8 @@ impl Sky {
 
     /// As [`Sky::optical_depth_to_space`], Rayleigh and Mie integrated by `method` (a
     /// `bounded` ε is split between the species and channels so that each channel's
-    /// transmittance is within it; ε/(4·κ_max/κ_min) per species, at least 10⁻⁹).
+    /// transmittance is within it; ε/(4·κ_max/κ_min) per species, at least 10⁻⁹, so each
+    /// channel is within max(ε, 4·(κ_max/κ_min)·10⁻⁹)).
     ///
     /// # Errors
     /// As [`DensityModel::optical_depth`].

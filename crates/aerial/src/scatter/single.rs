@@ -646,7 +646,9 @@ impl SingleScattering {
 /// With a `bounded` (or `bounded_chapter`) method at ε, a certificate on e^(−τ) alone
 /// says little about e^(−k_c·τ) for the other channels (where blue with k = 21 is opaque,
 /// red's τ may be far off). So the model is scaled by the smallest non-zero ratio k_min
-/// and integrated at ε′ = ε/(2·k_max/k_min) (at least 10⁻⁹): the integrator's interval
+/// and integrated at ε′ = ε/(2·k_max/k_min), at least 10⁻⁹ (so each channel is within
+/// max(ε, 2·(k_max/k_min)·10⁻⁹); ratios beyond 2.5·10⁸, where that exceeds 1/2, are an
+/// error): the integrator's interval
 /// [τ_lo, τ_hi] on the scaled τ_s holds e^(−τ_s) within 2ε′, and since x·e^(−xτ) ≤
 /// x·e^(−τ) for x = k_c/k_min ≥ 1, every channel's transmittance is within
 /// 2·(k_max/k_min)·ε′ = ε. Other methods are used as given (closed forms are exact; the
@@ -689,6 +691,19 @@ impl LightPath {
                 field: "extinction",
                 rule: "must not have channels so far apart that their ratio overflows",
                 value: k_max,
+            });
+        }
+        let bounded = matches!(
+            method,
+            Method::Bounded { .. } | Method::BoundedChapter { .. }
+        );
+        if bounded && 2.0 * spread * 1e-9 > 0.5 {
+            // Even at `bounded`'s least ε′ = 10⁻⁹ the per-channel certificate would be void.
+            return Err(DepthError::BadParameter {
+                field: "extinction",
+                rule: "must not have channels too far apart to certify: largest over \
+                       smallest non-zero ratio ≤ 2.5·10⁸",
+                value: spread,
             });
         }
         let method = match *method {
