@@ -153,6 +153,14 @@ fn swept_span(ray: &Ray, lo: DVec3, hi: DVec3, l: DVec3) -> Option<(f64, f64)> {
 /// below f32 resolution of any colour for every sensible extinction ratio k).
 pub const NEGLIGIBLE_TAU: f64 = 1e-12;
 
+/// The squared distance from `center` to the ray's line, |v − (d·v)·d|² with v = o − c
+/// (no cancellation, unlike |v|² − (d·v)²).
+#[inline]
+fn closest_approach_squared(ray: &Ray, center: DVec3) -> f64 {
+    let v = ray.origin() - center;
+    (v - ray.direction().dot(v) * ray.direction()).length_squared()
+}
+
 /// τ of a whole line through σ = A·e^(−B·r²) passing at distance r_c from the centre is
 /// A·√(π/B)·e^(−B·r_c²); the squared r_c beyond which that is below [`NEGLIGIBLE_TAU`].
 fn gaussian_reach(model: &DensityModel) -> Option<(DVec3, f64)> {
@@ -316,11 +324,8 @@ impl Atmosphere {
     /// its line).
     #[inline]
     fn culls(&self, ray: &Ray) -> bool {
-        self.reach.is_some_and(|(center, r2)| {
-            let v = ray.origin() - center;
-            let closest = v - ray.direction().dot(v) * ray.direction();
-            closest.length_squared() > r2
-        })
+        self.reach
+            .is_some_and(|(center, r2)| closest_approach_squared(ray, center) > r2)
     }
 
     /// Only the haze: neither single scattering nor the physical sky.
@@ -513,8 +518,8 @@ impl<'a> Composition<'a> {
             }
         } else {
             for (i, &[cx, cy, cz, r2]) in self.cull[first..last].iter().enumerate() {
-                let v = o - DVec3::new(cx, cy, cz);
-                bits |= u64::from((v - d.dot(v) * d).length_squared() <= r2) << i;
+                let closest2 = closest_approach_squared(ray, DVec3::new(cx, cy, cz));
+                bits |= u64::from(closest2 <= r2) << i;
             }
         }
         bits

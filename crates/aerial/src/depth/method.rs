@@ -95,6 +95,10 @@ impl Method {
     /// step of 8-bit output.
     pub const DEFAULT_EPSILON: f64 = 1.0 / 512.0;
 
+    /// The least tolerance the bounded methods accept (and so the finest certificate a
+    /// caller that tightens ε, per channel or per node, can ask for).
+    pub const MIN_EPSILON: f64 = 1e-9;
+
     /// The chapter's march with its defaults k = 35, min_step = 0.001, max_step = 1.
     pub const CHAPTER_MARCH: Method = Method::March {
         k: 35.0,
@@ -121,9 +125,13 @@ impl Method {
     pub fn validate(&self) -> Result<(), DepthError> {
         match *self {
             Self::ClosedForm => Ok(()),
-            Self::Bounded { epsilon } | Self::BoundedChapter { epsilon } => {
-                in_range("epsilon", epsilon, 1e-9, 0.5, "must be in [1e-9, 0.5]")
-            }
+            Self::Bounded { epsilon } | Self::BoundedChapter { epsilon } => in_range(
+                "epsilon",
+                epsilon,
+                Self::MIN_EPSILON,
+                0.5,
+                "must be in [1e-9, 0.5]",
+            ),
             Self::March {
                 k,
                 min_step,

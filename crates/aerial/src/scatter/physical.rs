@@ -300,16 +300,12 @@ impl Species {
     fn method(&self, method: &Method) -> Method {
         match *method {
             Method::Bounded { epsilon } => Method::Bounded {
-                epsilon: (epsilon / (4.0 * self.spread)).max(LEAST_EPSILON),
+                epsilon: (epsilon / (4.0 * self.spread)).max(Method::MIN_EPSILON),
             },
             other => other,
         }
     }
 }
-
-/// The smallest ε′ the species' `bounded` integration can be asked for (`bounded`'s own
-/// lower limit).
-const LEAST_EPSILON: f64 = 1e-9;
 
 fn species(
     profile: DensityModel,
@@ -332,7 +328,7 @@ fn species(
             top,
         ));
     }
-    if 4.0 * spread * LEAST_EPSILON > 0.5 {
+    if 4.0 * spread * Method::MIN_EPSILON > 0.5 {
         // Even at `bounded`'s least ε′ the per-channel certificate 4·spread·ε′ would be
         // void (and the light rays would run on toward the integrator's budget).
         return Err(bad(

@@ -697,7 +697,7 @@ impl LightPath {
             method,
             Method::Bounded { .. } | Method::BoundedChapter { .. }
         );
-        if bounded && 2.0 * spread * 1e-9 > 0.5 {
+        if bounded && 2.0 * spread * Method::MIN_EPSILON > 0.5 {
             // Even at `bounded`'s least ε′ = 10⁻⁹ the per-channel certificate would be void.
             return Err(DepthError::BadParameter {
                 field: "extinction",
@@ -708,10 +708,10 @@ impl LightPath {
         }
         let method = match *method {
             Method::Bounded { epsilon } => Method::Bounded {
-                epsilon: (epsilon / (2.0 * spread)).max(1e-9),
+                epsilon: (epsilon / (2.0 * spread)).max(Method::MIN_EPSILON),
             },
             Method::BoundedChapter { epsilon } => Method::BoundedChapter {
-                epsilon: (epsilon / (2.0 * spread)).max(1e-9),
+                epsilon: (epsilon / (2.0 * spread)).max(Method::MIN_EPSILON),
             },
             other => other,
         };

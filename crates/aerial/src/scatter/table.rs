@@ -228,7 +228,7 @@ impl TransmittanceTable {
             model,
             extinction,
             &Method::Bounded {
-                epsilon: (epsilon / 16.0).max(1e-9),
+                epsilon: (epsilon / 16.0).max(Method::MIN_EPSILON),
             },
         )?;
         Self::build(center, ground, top, epsilon, |p, w| {
