@@ -66,6 +66,7 @@ import mpmath
 from mpmath import mp, mpf
 
 import jsonl
+from exact import M, qdot, to_q
 
 SEED = 20250613
 P_LO, P_HI = 60, 100  # the two working precisions (decimal digits)
@@ -199,25 +200,6 @@ def rand_falloff():
 
 # ----------------------------------------------------------------------------------------
 # Exact evaluation.  Cases are converted to nested structures of Fractions.
-
-
-def to_q(x):
-    if isinstance(x, float):
-        return Fr(x)
-    if isinstance(x, list):
-        return [to_q(y) for y in x]
-    if isinstance(x, dict):
-        return {k: to_q(v) for k, v in x.items()}
-    return x
-
-
-def M(q):
-    """A Fraction as an mpf at the current precision (exact zero stays zero)."""
-    return mpf(q.numerator) / q.denominator
-
-
-def qdot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 Z_UP = [Fr(0), Fr(0), Fr(1)]

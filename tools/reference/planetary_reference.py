@@ -71,6 +71,7 @@ import mpmath
 from mpmath import mp, mpf
 
 import jsonl
+from exact import M, qdot, to_q
 
 SEED = 20250614
 DPS = 50  # working precision of both integrations (decimal digits)
@@ -199,24 +200,6 @@ def planet(m):
 
 # ----------------------------------------------------------------------------------------
 # Exact geometry.  Cases are converted to Fractions; dhat = d/|d| only appears in mpmath.
-
-
-def to_q(x):
-    if isinstance(x, float):
-        return Fr(x)
-    if isinstance(x, list):
-        return [to_q(y) for y in x]
-    if isinstance(x, dict):
-        return {k: to_q(v) for k, v in x.items()}
-    return x
-
-
-def M(q):
-    return mpf(q.numerator) / q.denominator
-
-
-def qdot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def exact_geometry(o, d, c):
