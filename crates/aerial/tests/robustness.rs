@@ -7,7 +7,7 @@ use aerial::density::{
     DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, Homogeneous, RadialProfile,
     Sum,
 };
-use aerial::depth::Method;
+use aerial::depth::{DepthError, Method};
 use aerial::{DVec3, Ray};
 use proptest::prelude::*;
 
@@ -890,5 +890,152 @@ mod scattering {
             .build()
             .is_err()
         );
+    }
+}
+
+/// Eight spikes far narrower than the ray (Gaussians with 1/√falloff = 1e−40, τ = 1e−3
+/// across each: closed form), each inside a wide Gaussian of the same centre (so that no
+/// piece ends near it), need ~140 bisections each to be found; with the stack of 256
+/// regions full, the equal regions of the streaming pass narrow the τ bracket only as
+/// m⁻¹ and no pass within the 2·10⁸ budget can certify ε. `bounded` used to stream pass
+/// after pass toward that budget (the `scattering` fuzz target's timeout: 8.9·10⁶
+/// evaluations per light ray); it now says so after the first pass, from the least number
+/// of regions that could certify ε even at a rate of m⁻³. The same pairs with spikes
+/// 10³⁹ times wider still need streaming passes at ε = 1e−9 and are certified (within ε
+/// of the closed form): the rule does not refuse what the budget can do.
+#[test]
+fn bounded_refuses_at_once_what_no_pass_within_its_budget_can_certify() {
+    let ray = Ray::new(DVec3::new(-60.0, 0.0, 0.0), DVec3::X).unwrap();
+    for t_end in [100.0, f64::INFINITY] {
+        let narrow = spikes(8, 1e80, true);
+        let exact = narrow
+            .optical_depth(&ray, t_end, &Method::ClosedForm)
+            .unwrap()
+            .tau;
+        assert!(exact > 8e-3, "{exact}");
+        let epsilon = 1.0 / 512.0;
+        assert!(matches!(
+            narrow.optical_depth(&ray, t_end, &Method::Bounded { epsilon }),
+            Err(DepthError::EpsilonNotMet { .. })
+        ));
+        let wide = spikes(8, 1e2, true);
+        let exact = wide
+            .optical_depth(&ray, t_end, &Method::ClosedForm)
+            .unwrap()
+            .tau;
+        let epsilon = 1e-9;
+        let e = wide
+            .optical_depth(&ray, t_end, &Method::Bounded { epsilon })
+            .unwrap();
+        assert!(e.evaluations > 10_000, "{}", e.evaluations);
+        assert!(
+            ((-e.tau).exp() - (-exact).exp()).abs() <= epsilon,
+            "{} {exact}",
+            e.tau
+        );
+    }
+}
+
+/// `n` Gaussian spikes on the x axis in [−50, 46], τ = 1e−3 across each, each with a wide
+/// Gaussian (1/√falloff = 10, peak 1e−4) of the same centre if `paired`.
+fn spikes(n: u32, falloff: f64, paired: bool) -> DensityModel {
+    let mut layers: Vec<DensityModel> = Vec::new();
+    for i in 0..n {
+        let center = DVec3::new(-50.0 + 96.0 / f64::from(n) * f64::from(i) + 0.37, 0.0, 0.0);
+        let density = 1e-3 * (falloff / std::f64::consts::PI).sqrt();
+        layers.push(
+            GaussianRadial::new(density, falloff, center)
+                .unwrap()
+                .into(),
+        );
+        if paired {
+            layers.push(GaussianRadial::new(1e-4, 1e-2, center).unwrap().into());
+        }
+    }
+    DensityModel::from(Sum::new(layers).unwrap())
+}
+
+/// A light ray that `bounded` certifies only with more than 2²⁰ evaluations (the paired
+/// spikes above at ε = 1e−9, to infinity) is more than a light ray may spend:
+/// `LightPath` reports ε not met instead of spending it at every step of every pixel.
+/// A light ray within the budget (the spikes alone) is answered, within ε of the
+/// closed form.
+#[test]
+fn light_rays_stop_at_their_evaluation_budget() {
+    use aerial::scatter::{LIGHT_RAY_EVALUATIONS, LightPath};
+    let (point, to_light) = (DVec3::new(-60.0, 0.0, 0.0), DVec3::X);
+    let ray = Ray::new(point, to_light).unwrap();
+    let method = Method::Bounded { epsilon: 1e-9 };
+    let model = spikes(8, 1e2, true);
+    let full = model.optical_depth(&ray, f64::INFINITY, &method).unwrap();
+    assert!(
+        full.evaluations > LIGHT_RAY_EVALUATIONS,
+        "{}",
+        full.evaluations
+    );
+    let light = LightPath::new(&model, DVec3::ONE, &method).unwrap();
+    assert!(matches!(
+        light.transmittance(point, to_light),
+        Err(DepthError::EpsilonNotMet { .. })
+    ));
+    let easy = spikes(8, 1e2, false);
+    let light = LightPath::new(&easy, DVec3::ONE, &method).unwrap();
+    let t = light.transmittance(point, to_light).unwrap();
+    let exact = easy
+        .optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+        .unwrap()
+        .tau;
+    assert!(
+        (t - DVec3::splat((-exact).exp())).abs().max_element() <= 1e-9,
+        "{t} {exact}"
+    );
+}
+
+/// A Gaussian and a radial exponential layer of the same centre, on rays to infinity:
+/// the Gaussian's tail cut used to end the whole group's piece, cutting off the
+/// exponential layer's support beyond it (`bounded` 0.0073 and `reference` 0.026 for
+/// τ = 0.1093). Checked against a 10⁶-step trapezoid (no pieces) and against the sum of
+/// each layer alone (linearity: the exponential by `reference` in a group of its own, the
+/// Gaussian by its closed form), for rays starting before, at and after the closest
+/// approach.
+#[test]
+fn a_gaussian_does_not_cut_off_a_wider_layer_of_the_same_centre() {
+    use aerial::density::ExponentialRadial;
+    let g = GaussianRadial::new(1.0, 100.0, DVec3::ZERO).unwrap();
+    let e = ExponentialRadial::new(0.01, 0.1, 1.0, 50.0, DVec3::ZERO).unwrap();
+    let sum = DensityModel::from(Sum::new(vec![g.into(), e.into()]).unwrap());
+    let (g, e) = (DensityModel::from(g), DensityModel::from(e));
+    let reference = Method::Reference { rel_tol: 1e-13 };
+    for start in [-30.0, -0.01, 0.0, 0.05, 20.0] {
+        for t_end in [f64::INFINITY, 40.0] {
+            let ray = Ray::new(DVec3::new(start, 0.1, 0.0), DVec3::X).unwrap();
+            let alone = e.optical_depth(&ray, t_end, &reference).unwrap().tau
+                + g.optical_depth(&ray, t_end, &Method::ClosedForm)
+                    .unwrap()
+                    .tau;
+            let trapezoid = sum
+                .optical_depth(&ray, t_end, &Method::Fixed { steps: 1_000_000 })
+                .unwrap()
+                .tau;
+            assert!(
+                (trapezoid / alone - 1.0).abs() < 1e-6,
+                "{trapezoid} {alone}"
+            );
+            let precise = sum.optical_depth(&ray, t_end, &reference).unwrap().tau;
+            assert!(
+                (precise / alone - 1.0).abs() < 1e-12,
+                "{start} {t_end}: {precise} {alone}"
+            );
+            for epsilon in [1.0 / 512.0, 1e-6, 1e-9] {
+                let tau = sum
+                    .optical_depth(&ray, t_end, &Method::Bounded { epsilon })
+                    .unwrap()
+                    .tau;
+                assert!(
+                    ((-tau).exp() - (-alone).exp()).abs() <= epsilon,
+                    "{start} {t_end} {epsilon}: {tau} {alone}"
+                );
+            }
+        }
     }
 }

@@ -508,10 +508,21 @@ impl Group<'_> {
                     .fold(0.0, f64::max);
                 let (mut a, mut b) = (beta.max(-support), (beta + t_end).min(support));
                 let mut tail_hi = 0.0;
-                if b == f64::INFINITY {
-                    // Unbounded Gaussian layers: cut where each has fallen by e^(−tail),
-                    // bound the rest by the Mills ratio ∫_S^∞ e^(−B·s²) ds ≤ e^(−B·S²)/(2BS).
-                    let s0 = a.max(0.0);
+                if support == f64::INFINITY {
+                    // Gaussian layers: cut where each has fallen by e^(−tail) from its value
+                    // at |s| = s₀ (the point of [a, b] nearest the closest approach), but
+                    // not before the supports of the group's other layers end; bound what
+                    // lies beyond by the Mills ratio ∫_S^∞ e^(−B·s²) ds ≤ e^(−B·S²)/(2BS),
+                    // on each side of the closest approach that reaches past the cut.
+                    // (Else a spike far narrower than the ray is left for bisection to
+                    // find: ~log₂(length·peak/ε) bisections each.)
+                    let s0 = if b < 0.0 { -b } else { a.max(0.0) };
+                    let others = self
+                        .leaves
+                        .iter()
+                        .filter(|l| !matches!(l, Leaf::Gaussian(_)))
+                        .map(|l| l.support_end(&approach))
+                        .fold(0.0, f64::max);
                     let s_cut = self
                         .leaves
                         .iter()
@@ -526,15 +537,20 @@ impl Group<'_> {
                             }
                             _ => None,
                         })
-                        .fold(0.0, f64::max);
+                        .fold(others, f64::max);
                     // A falloff below ~1e−307 overflows the cut: stop at a quarter of
                     // the largest float rather than make an infinite piece (NaN
                     // quadrature), so that sums of piece ends cannot overflow either.
-                    b = s_cut.min(f64::MAX / 4.0);
-                    for leaf in &self.leaves {
-                        if let Leaf::Gaussian(g) = *leaf {
-                            tail_hi += leaf.radial(b, &approach) / (2.0 * g.falloff() * b);
+                    let cut = s_cut.min(f64::MAX / 4.0);
+                    let sides = f64::from(u8::from(cut < b)) + f64::from(u8::from(cut < -a));
+                    if sides > 0.0 {
+                        for leaf in &self.leaves {
+                            if let Leaf::Gaussian(g) = *leaf {
+                                tail_hi +=
+                                    sides * leaf.radial(cut, &approach) / (2.0 * g.falloff() * cut);
+                            }
                         }
+                        (a, b) = (a.max(-cut), b.min(cut));
                     }
                 }
                 // Radial exponential layers whose support reaches far beyond their scale:

@@ -185,6 +185,25 @@ impl DensityModel {
         t_end: f64,
         method: &Method,
     ) -> Result<Estimate, DepthError> {
+        self.optical_depth_within(ray, t_end, method, u64::MAX)
+    }
+
+    /// As [`DensityModel::optical_depth`], with at most `max_evaluations` spent by
+    /// `bounded` (which then fails with [`DepthError::EpsilonNotMet`]; its first
+    /// [`REGIONS`](super::bounded::REGIONS) bisections are always spent) and `reference`
+    /// (which then accepts its intervals as they stand), each also capped at its own
+    /// `MAX_EVALUATIONS`. The other methods are bounded by their own parameters and ignore
+    /// it.
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`].
+    pub fn optical_depth_within(
+        &self,
+        ray: &Ray,
+        t_end: f64,
+        method: &Method,
+        max_evaluations: u64,
+    ) -> Result<Estimate, DepthError> {
         method.validate()?;
         if !(t_end >= 0.0) {
             return Err(DepthError::BadParameter {
@@ -198,7 +217,13 @@ impl DensityModel {
                 tau: self.closed_form_optical_depth(ray, t_end)?,
                 evaluations: 0,
             }),
-            Method::Bounded { epsilon } => super::bounded::optical_depth(self, ray, t_end, epsilon),
+            Method::Bounded { epsilon } => super::bounded::optical_depth_within(
+                self,
+                ray,
+                t_end,
+                epsilon,
+                max_evaluations.min(super::bounded::MAX_EVALUATIONS),
+            ),
             Method::BoundedChapter { epsilon } => {
                 super::chapter::optical_depth(self, ray, t_end, epsilon)
             }
@@ -208,9 +233,13 @@ impl DensityModel {
                 max_step,
             } => super::march::march(self, ray, t_end, k, min_step, max_step),
             Method::Fixed { steps } => Ok(super::march::fixed(self, ray, t_end, steps)),
-            Method::Reference { rel_tol } => {
-                super::reference::optical_depth(self, ray, t_end, rel_tol)
-            }
+            Method::Reference { rel_tol } => super::reference::optical_depth_within(
+                self,
+                ray,
+                t_end,
+                rel_tol,
+                max_evaluations.min(super::reference::MAX_EVALUATIONS),
+            ),
         }
     }
 }

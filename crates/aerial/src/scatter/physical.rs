@@ -618,7 +618,8 @@ impl Sky {
     /// within the sky's ε (see [`Species`]), ozone by Gauss–Legendre.
     ///
     /// # Errors
-    /// As [`DensityModel::optical_depth`].
+    /// As [`DensityModel::optical_depth`], within
+    /// [`LIGHT_RAY_EVALUATIONS`](super::LIGHT_RAY_EVALUATIONS) per species.
     pub fn optical_depth_to_space(
         &self,
         point: DVec3,
@@ -662,12 +663,22 @@ impl Sky {
         let tau_r = self
             .rayleigh
             .density
-            .optical_depth(ray, f64::INFINITY, &self.rayleigh.method(method))?
+            .optical_depth_within(
+                ray,
+                f64::INFINITY,
+                &self.rayleigh.method(method),
+                super::LIGHT_RAY_EVALUATIONS,
+            )?
             .tau;
         let tau_m = self
             .mie
             .density
-            .optical_depth(ray, f64::INFINITY, &self.mie.method(method))?
+            .optical_depth_within(
+                ray,
+                f64::INFINITY,
+                &self.mie.method(method),
+                super::LIGHT_RAY_EVALUATIONS,
+            )?
             .tau;
         Ok(-(extinguish(self.rayleigh.extinction, tau_r) + extinguish(self.mie.extinction, tau_m)))
     }

@@ -731,7 +731,9 @@ impl LightPath {
     /// direction `to_light`.
     ///
     /// # Errors
-    /// As [`DensityModel::optical_depth`]; a zero or non-finite `to_light`.
+    /// As [`DensityModel::optical_depth`], within
+    /// [`LIGHT_RAY_EVALUATIONS`](super::LIGHT_RAY_EVALUATIONS) per call; a zero or
+    /// non-finite `to_light`.
     pub fn transmittance(&self, point: DVec3, to_light: DVec3) -> Result<Rgb, DepthError> {
         Ok((-self.optical_depth(point, to_light)?).exp())
     }
@@ -751,7 +753,12 @@ impl LightPath {
         }
         let tau = self
             .model
-            .optical_depth(&ray, f64::INFINITY, &self.method)?
+            .optical_depth_within(
+                &ray,
+                f64::INFINITY,
+                &self.method,
+                super::LIGHT_RAY_EVALUATIONS,
+            )?
             .tau;
         // (0, not 0·∞, in a channel without extinction where τ = ∞.)
         Ok(-extinguish(self.ratios, tau))
