@@ -1039,3 +1039,51 @@ fn a_gaussian_does_not_cut_off_a_wider_layer_of_the_same_centre() {
         }
     }
 }
+
+/// Found by the `scattering` fuzz target: with 2.5e−304 m per scene unit the ozone tent's
+/// spheres lay near f64::MAX in scene units; the Gauss–Legendre midpoint (from + to)/2 and
+/// the half chord √(R − r_c)·√(R + r_c) overflowed, and the rule sampled the ray at t = ∞
+/// (NaN transmittance). Such skies (radii beyond f64::MAX/16 in scene units) are now
+/// refused at build. Below that, the tent's radius |p − c| no longer overflows at
+/// |p| > 1.3e154 (the ozone was 0 everywhere there): by unit invariance the depths in
+/// metres equal those in scene units times the metres per unit (ozone to 1e−12, Rayleigh
+/// and Mie to 1e−12 as well), at 1e−10, 1e−200 and 1e−300 m per unit.
+#[test]
+fn sky_depths_are_the_same_in_metres_and_in_extreme_scene_units() {
+    use aerial::scatter::PhysicalSky;
+    let params = |mpu: f64| PhysicalSky {
+        meters_per_unit: mpu,
+        ground_radius: 1.0,
+        top_radius: 4.1e4,
+        ..PhysicalSky::default()
+    };
+    let (p, toward) = (
+        DVec3::new(0.0, 0.0, 2e4),
+        DVec3::new(1.0, 0.0, 0.1).normalize(),
+    );
+    let meters = params(1.0).build().unwrap();
+    let ray = |mpu: f64| Ray::new(p / mpu, toward).unwrap();
+    let ozone = meters.ozone_depth(&ray(1.0), f64::INFINITY);
+    let tau = meters.optical_depth_to_space(p, toward).unwrap().unwrap();
+    assert!(ozone > 1e4, "{ozone}");
+    for mpu in [1e-10, 1e-200, 1e-300] {
+        let sky = params(mpu).build().unwrap();
+        let got = sky.ozone_depth(&ray(mpu), f64::INFINITY) * mpu;
+        assert!((got / ozone - 1.0).abs() < 1e-12, "{mpu:e}: {got} {ozone}");
+        let got = sky
+            .optical_depth_to_space(p / mpu, toward)
+            .unwrap()
+            .unwrap();
+        assert!(
+            (got / tau - DVec3::ONE).abs().max_element() < 1e-12,
+            "{mpu:e}: {got} {tau}"
+        );
+    }
+    assert!(matches!(
+        params(2.5e-304).build(),
+        Err(DepthError::BadParameter {
+            field: "meters_per_unit",
+            ..
+        })
+    ));
+}

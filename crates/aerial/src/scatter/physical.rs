@@ -449,10 +449,14 @@ impl PhysicalSky {
         method.validate()?;
         let ground = self.ground_radius / mpu;
         let top = self.top_radius / mpu;
-        if !(top.is_finite() && top > ground) {
+        // Chords of the sky's spheres, and sums of their ends, must stay finite: radii
+        // beyond f64::MAX/16 in scene units are refused (measured: τ is the same in metres
+        // and in scene units to 1e−12 down to 1e−300 m per unit).
+        const LARGEST_RADIUS: f64 = f64::MAX / 16.0;
+        if !(top <= LARGEST_RADIUS && top > ground) {
             return Err(bad(
                 "meters_per_unit",
-                "must leave top_radius finite and above ground_radius in scene units",
+                "must leave top_radius above ground_radius and below f64::MAX/16 in scene units",
                 mpu,
             ));
         }
@@ -469,11 +473,18 @@ impl PhysicalSky {
             ground + o.peak / mpu,
             ground + o.top / mpu,
         ];
-        if !(tent[0] < tent[1] && tent[1] < tent[2] && tent[2].is_finite()) {
+        if !(tent[0] < tent[1] && tent[1] < tent[2]) {
             return Err(bad(
                 "ozone.peak",
-                "must leave bottom < peak < top distinct and finite in scene units",
+                "must leave bottom < peak < top distinct in scene units",
                 o.peak,
+            ));
+        }
+        if !(tent[2] <= LARGEST_RADIUS) {
+            return Err(bad(
+                "meters_per_unit",
+                "must leave the ozone's top below f64::MAX/16 in scene units",
+                mpu,
             ));
         }
         let r = &self.rayleigh;
@@ -541,7 +552,8 @@ fn sphere_hits(ray: &Ray, center: DVec3, radius: f64) -> Option<(f64, f64)> {
         if !(rc <= radius) {
             return None;
         }
-        (radius - rc).sqrt() * (radius + rc).sqrt()
+        // (R + rc may overflow where R·R did: halved under the root.)
+        (radius - rc).sqrt() * (0.5 * radius + 0.5 * rc).sqrt() * std::f64::consts::SQRT_2
     };
     Some((-b - half, -b + half))
 }
@@ -554,7 +566,8 @@ impl Sky {
 
     /// The dimensionless ozone density (the tent) at `point`.
     pub fn ozone_density(&self, point: DVec3) -> f64 {
-        let r = (point - self.center).length();
+        // (Scaled where |point − center|² overflows: the tent may lie near f64::MAX.)
+        let r = crate::ray::length(point - self.center);
         let [lo, peak, hi] = self.tent;
         if r <= lo || r >= hi {
             0.0
@@ -571,7 +584,8 @@ impl Sky {
         let Some((_, exit)) = sphere_hits(ray, self.center, self.tent[2]) else {
             return 0.0;
         };
-        let end = exit.min(t_end);
+        // (An exit beyond f64::MAX is past any representable point of the tent.)
+        let end = exit.min(t_end).min(f64::MAX);
         if !(end > 0.0) {
             return 0.0;
         }
@@ -596,7 +610,11 @@ impl Sky {
         let mut total = 0.0;
         let mut from = 0.0;
         for &to in cuts.iter().chain(std::iter::once(&end)) {
-            let (mid, half) = ((from + to) / 2.0, (to - from) / 2.0);
+            // (Not (from + to)/2: near f64::MAX in scene units the sum overflows, and the
+            // rule then samples the ray at t = ∞, where 0·∞ in a direction's zero
+            // component is NaN.)
+            let half = (to - from) / 2.0;
+            let mid = from + half;
             let mut sum = 0.0;
             for (node, weight) in GL5 {
                 let f = |t: f64| self.ozone_density(ray.at(t));
