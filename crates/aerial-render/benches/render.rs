@@ -1,8 +1,8 @@
 //! Frame times of the built-in scenes (issue 4, item 10): each at 640×360 with 1 sample per
 //! pixel, on 1 and on 2 threads, and on 1 thread without its atmospheres, to show what the
-//! closed-form atmosphere costs, and as two independent one-thread frames rendered at once,
-//! the two-thread speedup the machine itself allows. Throughput is in rays (camera +
-//! shadow) per second.
+//! closed-form atmosphere costs. Throughput is in rays (camera + shadow) per second. The
+//! ratios (two-thread speedup, the machine's own ceiling, the atmosphere's share) are
+//! measured pair by pair in `benches/paired.rs`.
 //!
 //! `cargo bench -p aerial-render --bench render`
 
@@ -48,22 +48,6 @@ fn frames(c: &mut Criterion) {
                 |bench, &t| bench.iter(|| black_box(full.render(&options(t)).unwrap())),
             );
         }
-        // The machine's own ceiling for two threads: two independent one-thread renders at
-        // once, sharing nothing but the cores (time per iteration = time for two frames).
-        group.throughput(Throughput::Elements(2 * rays));
-        group.bench_function(
-            BenchmarkId::new(name, "2_independent_1_thread_frames"),
-            |bench| {
-                bench.iter(|| {
-                    std::thread::scope(|s| {
-                        let other = s.spawn(|| black_box(full.render(&options(1)).unwrap()));
-                        black_box(full.render(&options(1)).unwrap());
-                        other.join().unwrap();
-                    })
-                })
-            },
-        );
-        group.throughput(Throughput::Elements(rays));
         let mut bare = scene(name);
         bare.atmospheres.clear();
         group.bench_function(BenchmarkId::new(name, "1_thread_no_atmosphere"), |bench| {

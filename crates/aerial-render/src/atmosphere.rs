@@ -2,8 +2,8 @@
 //! an optical depth, and the scattering model that turns the depth into colour.
 
 use crate::Rgb;
-use aerial::density::DensityModel;
-use aerial::depth::{DepthError, Method};
+use aerial::density::{DensityModel, GaussianRadial, Homogeneous};
+use aerial::depth::{ClosedForm, DepthError, Method, MistFromOrigin};
 use aerial::scatter::{Haze, LightPath, SingleScattering, Sky, StepRule, TransmittanceTable};
 use aerial::{DVec3, Ray};
 use std::sync::Arc;
@@ -454,6 +454,42 @@ pub struct Composition<'a> {
     /// Per atmosphere: the index of the first atmosphere with an equal plain haze, or
     /// [`NOT_PLAIN`] when it also scatters light.
     haze_class: Vec<usize>,
+    /// Per atmosphere: its τ by a closed form that cannot fail, where it has one (an
+    /// exponential mist prepared for rays from `origin`: one `expm1` per ray instead of an
+    /// `exp` and an `expm1`).
+    depth: Vec<Option<ClosedDepth>>,
+}
+
+/// A closed-form τ that cannot fail.
+#[derive(Clone, Copy, Debug)]
+enum ClosedDepth {
+    Mist(MistFromOrigin),
+    Gaussian(GaussianRadial),
+    Homogeneous(Homogeneous),
+}
+
+impl ClosedDepth {
+    fn of(a: &Atmosphere, origin: DVec3) -> Option<Self> {
+        if a.method != Method::ClosedForm {
+            return None;
+        }
+        match &a.model {
+            DensityModel::ExponentialMist(m) => Some(Self::Mist(m.from_origin(origin))),
+            DensityModel::GaussianRadial(g) => Some(Self::Gaussian(*g)),
+            DensityModel::Homogeneous(h) => Some(Self::Homogeneous(*h)),
+            _ => None,
+        }
+    }
+
+    /// τ over [0, `t_end`], `t_end` ≥ 0.
+    #[inline]
+    fn optical_depth(&self, ray: &Ray, t_end: f64) -> f64 {
+        match self {
+            Self::Mist(m) => m.optical_depth(ray, t_end),
+            Self::Gaussian(g) => g.optical_depth(ray, t_end),
+            Self::Homogeneous(h) => h.optical_depth(ray, t_end),
+        }
+    }
 }
 
 const NOT_PLAIN: usize = usize::MAX;
@@ -496,12 +532,17 @@ impl<'a> Composition<'a> {
                 }
             })
             .collect();
+        let depth = atmospheres
+            .iter()
+            .map(|a| ClosedDepth::of(a, origin))
+            .collect();
         Self {
             atmospheres,
             cull,
             origin,
             from_origin,
             haze_class,
+            depth,
         }
     }
 
@@ -553,7 +594,11 @@ impl<'a> Composition<'a> {
                     color = a.composite(ray, t_end, color, lights)?;
                     continue;
                 }
-                let tau = a.optical_depth(ray, t_end)?;
+                let tau = match &self.depth[i] {
+                    // (A negative or NaN t_end is left to the model's error.)
+                    Some(depth) if t_end >= 0.0 => depth.optical_depth(ray, t_end),
+                    _ => a.optical_depth(ray, t_end)?,
+                };
                 match &mut run {
                     Some((current, sum)) if *current == class => *sum += tau,
                     _ => {

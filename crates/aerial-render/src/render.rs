@@ -104,6 +104,16 @@ struct Counts {
     shadow: u64,
 }
 
+impl std::ops::Add for Counts {
+    type Output = Counts;
+    fn add(self, other: Counts) -> Counts {
+        Counts {
+            camera: self.camera + other.camera,
+            shadow: self.shadow + other.shadow,
+        }
+    }
+}
+
 impl Scene {
     /// The nearest hit along `ray` over all objects.
     pub fn nearest_hit(&self, ray: &Ray) -> Option<Hit> {
@@ -246,6 +256,10 @@ impl Scene {
         ))
     }
 
+    /// Renders the frame in parallel tiles written straight into it: the frame is cut
+    /// into bands of [`TILE`] rows, each band's rows at tile edges, and every tile gets
+    /// its own row pieces (no tile buffers, no serial copy into the frame; the frame's
+    /// pages are first touched by the workers).
     fn render_tiles(
         &self,
         width: u32,
@@ -254,50 +268,56 @@ impl Scene {
     ) -> Result<(Vec<[f32; 3]>, Counts), RenderError> {
         let camera = self.camera_for(width, height);
         let air = Composition::new(&self.atmospheres, self.view.position);
-        let (tx, ty) = (width.div_ceil(TILE), height.div_ceil(TILE));
-        let tiles: Vec<(Vec<[f32; 3]>, Counts)> = (0..tx * ty)
-            .into_par_iter()
-            .map(|i| {
-                let (x0, y0) = ((i % tx) * TILE, (i / tx) * TILE);
-                let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
-                let tile = self.render_tile(&camera, &air, x0..x1, y0..y1, options.cancel)?;
-                if let Some(progress) = options.progress {
-                    progress(u64::from((x1 - x0) * (y1 - y0)));
-                }
-                Ok(tile)
-            })
-            .collect::<Result<_, RenderError>>()?;
+        let tiles_across = width.div_ceil(TILE) as usize;
         let mut pixels = vec![[0.0f32; 3]; (width * height) as usize];
-        let mut counts = Counts::default();
-        for (i, (tile, c)) in tiles.into_iter().enumerate() {
-            let i = i as u32;
-            let (x0, y0) = ((i % tx) * TILE, (i / tx) * TILE);
-            let w = (x0 + TILE).min(width) - x0;
-            for (row, chunk) in tile.chunks_exact(w as usize).enumerate() {
-                let start = ((y0 + row as u32) * width + x0) as usize;
-                pixels[start..start + w as usize].copy_from_slice(chunk);
-            }
-            counts.camera += c.camera;
-            counts.shadow += c.shadow;
-        }
+        let counts = pixels
+            .par_chunks_mut((TILE * width) as usize)
+            .enumerate()
+            .map(|(band, rows)| {
+                let y0 = band as u32 * TILE;
+                let mut tiles: Vec<Vec<&mut [[f32; 3]]>> = (0..tiles_across)
+                    .map(|_| Vec::with_capacity(TILE as usize))
+                    .collect();
+                for row in rows.chunks_mut(width as usize) {
+                    for (tile, piece) in row.chunks_mut(TILE as usize).enumerate() {
+                        tiles[tile].push(piece);
+                    }
+                }
+                tiles
+                    .into_par_iter()
+                    .enumerate()
+                    .map(|(tile, mut rows)| {
+                        let x0 = tile as u32 * TILE;
+                        let counts =
+                            self.render_tile(&camera, &air, x0, y0, &mut rows, options.cancel)?;
+                        if let Some(progress) = options.progress {
+                            progress(rows.iter().map(|r| r.len() as u64).sum());
+                        }
+                        Ok::<_, RenderError>(counts)
+                    })
+                    .try_reduce(Counts::default, |a, b| Ok(a + b))
+            })
+            .try_reduce(Counts::default, |a, b| Ok(a + b))?;
         Ok((pixels, counts))
     }
 
+    /// Renders the tile whose top-left pixel is (`x0`, `y0`) into `rows`, its row pieces
+    /// from top to bottom.
     fn render_tile(
         &self,
         camera: &Camera,
         air: &Composition<'_>,
-        xs: std::ops::Range<u32>,
-        ys: std::ops::Range<u32>,
+        x0: u32,
+        y0: u32,
+        rows: &mut [&mut [[f32; 3]]],
         cancel: Option<&AtomicBool>,
-    ) -> Result<(Vec<[f32; 3]>, Counts), RenderError> {
+    ) -> Result<Counts, RenderError> {
         let samples = self.image.samples.max(1);
         let grid = strata(samples);
         let scale = self.image.exposure / f64::from(samples);
         let mut counts = Counts::default();
-        let mut out = Vec::with_capacity(xs.len() * ys.len());
-        for y in ys {
-            for x in xs.clone() {
+        for (y, row) in (y0..).zip(rows.iter_mut()) {
+            for (x, pixel) in (x0..).zip(row.iter_mut()) {
                 if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                     return Err(RenderError::Cancelled);
                 }
@@ -309,9 +329,9 @@ impl Scene {
                     sum += self.radiance_counted(&ray, air, &mut counts)?;
                 }
                 let c = (sum * scale).as_vec3();
-                out.push([c.x, c.y, c.z]);
+                *pixel = [c.x, c.y, c.z];
             }
         }
-        Ok((out, counts))
+        Ok(counts)
     }
 }

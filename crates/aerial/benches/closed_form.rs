@@ -100,6 +100,30 @@ fn bench(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
+    // A camera's rays: one origin, the mist by its closed form and prepared for that
+    // origin (`MistFromOrigin`).
+    let camera = DVec3::new(0.3, -2.0, 1.5);
+    let camera_rays: Vec<_> = ground_rays
+        .iter()
+        .map(|(r, t)| (Ray::new(camera, r.direction()).unwrap(), *t))
+        .collect();
+    let prepared = mist.from_origin(camera);
+    group.bench_function("exponential_mist_one_origin", |b| {
+        b.iter(|| {
+            camera_rays
+                .iter()
+                .map(|(r, t)| mist.optical_depth(black_box(r), *t))
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("exponential_mist_from_origin", |b| {
+        b.iter(|| {
+            camera_rays
+                .iter()
+                .map(|(r, t)| prepared.optical_depth(black_box(r), *t))
+                .sum::<f64>()
+        })
+    });
     group.bench_function("gaussian_radial", |b| {
         b.iter(|| {
             planet_rays

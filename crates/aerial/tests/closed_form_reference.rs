@@ -8,6 +8,7 @@
 
 mod common;
 
+use aerial::density::DensityModel;
 use common::reference_data;
 use std::collections::BTreeMap;
 
@@ -18,15 +19,43 @@ const UNDERFLOW: f64 = 1e-300;
 
 #[test]
 fn closed_forms_match_mpmath_to_1e_minus_12() {
+    let checked = within_contract(|case| {
+        let (ray, t_end) = case.ray();
+        Some(
+            case.model
+                .closed_form_optical_depth(&ray, t_end)
+                .expect("reference models have closed forms"),
+        )
+    });
+    assert!(checked > 10_000, "{checked}");
+}
+
+/// The mist prepared for the ray's origin ([`MistFromOrigin`]: one `expm1` per ray, the
+/// downward form ψ(u) = expm1(u)/u its own) against the same mpmath values and contract.
+#[test]
+fn mist_from_its_origin_matches_mpmath_to_1e_minus_12() {
+    let checked = within_contract(|case| match &case.model {
+        DensityModel::ExponentialMist(mist) => {
+            let (ray, t_end) = case.ray();
+            Some(mist.from_origin(ray.origin()).optical_depth(&ray, t_end))
+        }
+        _ => None,
+    });
+    assert!(checked > 2_000, "{checked}");
+}
+
+/// Checks `tau` (None: not applicable) on every reference case against the contract,
+/// prints the worst relative error per family and returns the cases checked.
+fn within_contract(tau: impl Fn(&reference_data::Case) -> Option<f64>) -> usize {
     let mut worst: BTreeMap<String, (f64, String, usize)> = BTreeMap::new();
     let mut failures = Vec::new();
+    let mut checked = 0;
     for case in reference_data::cases(DATA) {
         let family = case.name.split('/').next().unwrap().to_owned();
-        let (ray, t_end) = case.ray();
-        let got = case
-            .model
-            .closed_form_optical_depth(&ray, t_end)
-            .expect("reference models have closed forms");
+        let Some(got) = tau(&case) else {
+            continue;
+        };
+        checked += 1;
         let entry = worst.entry(family).or_insert((0.0, String::new(), 0));
         entry.2 += 1;
         let ok = match case.tau.as_str() {
@@ -60,9 +89,8 @@ fn closed_forms_match_mpmath_to_1e_minus_12() {
     }
     assert!(
         failures.is_empty(),
-        "{} of {} cases outside the contract:\n{}",
+        "{} of {checked} cases outside the contract:\n{}",
         failures.len(),
-        DATA.lines().count(),
         failures
             .iter()
             .take(40)
@@ -70,4 +98,5 @@ fn closed_forms_match_mpmath_to_1e_minus_12() {
             .collect::<Vec<_>>()
             .join("\n")
     );
+    checked
 }

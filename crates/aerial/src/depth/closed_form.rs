@@ -7,9 +7,9 @@
 //! +∞ only where τ is infinite (or beyond `f64::MAX`); 0 only where τ underflows.
 
 use super::gauss_legendre;
-use crate::Ray;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
 use crate::special::{erf, erfcx};
+use crate::{DVec3, Ray};
 
 /// Models whose optical depth has a closed form.
 pub trait ClosedForm {
@@ -84,6 +84,89 @@ impl ClosedForm for ExponentialMist {
             -(-u).exp_m1() / slope
         };
         a * (-b * h_low).exp() * length_phi
+    }
+}
+
+/// An exponential mist prepared for many rays from one origin (a camera's): its density
+/// there, σ_o = A·e^(−B·h_o), is taken once, so that each ray from the origin costs one
+/// `expm1` where [`ClosedForm::optical_depth`] costs an `exp` and an `expm1`.
+///
+/// With z_d = up·d, slope B·|z_d| and u = B·|z_d|·L over [0, L]:
+/// - upward or level (z_d ≥ 0, the origin the denser end): τ = σ_o·L·φ(u),
+///   φ(u) = −expm1(−u)/u, the mist's closed form itself, to the bit;
+/// - downward: e^(−B·h_end) = σ_o·e^u/A, so τ = σ_o·L·ψ(u) with ψ(u) = expm1(u)/u, a few
+///   ulp from the closed form (u ≤ 700 and σ_o normal; beyond, or from another origin, the
+///   closed form itself).
+///
+/// Both forms have the closed form's condition number (~u, from the rounding of u) and
+/// its contract: relative error ≤ 1e−12 for finite rays (tested against the same mpmath
+/// values), never NaN, +∞ only where τ is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MistFromOrigin {
+    mist: ExponentialMist,
+    origin: DVec3,
+    sigma_origin: f64,
+}
+
+impl ExponentialMist {
+    /// The mist prepared for rays from `origin` (see [`MistFromOrigin`]).
+    pub fn from_origin(&self, origin: DVec3) -> MistFromOrigin {
+        MistFromOrigin {
+            mist: *self,
+            origin,
+            sigma_origin: self.density_value() * (-self.falloff() * self.altitude(origin)).exp(),
+        }
+    }
+}
+
+impl MistFromOrigin {
+    /// The origin the mist was prepared for.
+    pub fn origin(&self) -> DVec3 {
+        self.origin
+    }
+
+    /// τ over [0, `t_end`] along `ray` (`f64::INFINITY`: unbounded), as
+    /// [`ClosedForm::optical_depth`]; the quick forms apply when the ray starts at
+    /// [`MistFromOrigin::origin`].
+    #[inline]
+    pub fn optical_depth(&self, ray: &Ray, t_end: f64) -> f64 {
+        let sigma_o = self.sigma_origin;
+        if ray.origin() != self.origin || !(t_end > 0.0) || sigma_o == 0.0 {
+            return self.mist.optical_depth(ray, t_end);
+        }
+        let b = self.mist.falloff();
+        let z_d = self.mist.up().dot(ray.direction());
+        if t_end == f64::INFINITY {
+            return if z_d > 0.0 {
+                // Not 0/0 = NaN when σ underflowed and so did B·z_d (as the closed form).
+                sigma_o / (b * z_d)
+            } else {
+                f64::INFINITY
+            };
+        }
+        let length = t_end;
+        let slope = b * z_d.abs();
+        let u = slope * length;
+        // L·φ(u) or L·ψ(u), written as in the closed form so that neither a subnormal
+        // slope (u ≤ 1) nor an overflowing u·L (u > 1) spoils it.
+        let length_factor = if u == 0.0 {
+            length
+        } else if z_d > 0.0 {
+            if u <= 1.0 {
+                length * (-(-u).exp_m1() / u)
+            } else {
+                -(-u).exp_m1() / slope
+            }
+        } else if u <= 700.0 && sigma_o >= f64::MIN_POSITIVE {
+            if u <= 1.0 {
+                length * (u.exp_m1() / u)
+            } else {
+                u.exp_m1() / slope
+            }
+        } else {
+            return self.mist.optical_depth(ray, t_end);
+        };
+        sigma_o * length_factor
     }
 }
 

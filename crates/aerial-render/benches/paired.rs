@@ -1,0 +1,124 @@
+//! The ratios of issue 4, item 10, for the four chapter scenes at 640×360, 1 sample per
+//! pixel: the two-thread speedup (target ≥ 1.8×) beside the machine's own two-thread
+//! ceiling, and what the closed-form atmosphere adds to a one-thread frame (target ≤ 10 %).
+//!
+//! Not a criterion bench: criterion times one function at a time, and the ratio of two of
+//! its medians taken minutes apart carries the drift of a shared host between them (we
+//! measured ±30 % a minute apart). Here each ratio is taken pair by pair: 60 pairs of
+//! frames rendered back to back in alternating order, reported as the median (with p10
+//! and p90) of the per-pair ratios.
+//! - speedup: (one-thread frame) / (two-thread frame);
+//! - ceiling: 2 × (one-thread frame) / (two independent one-thread frames rendered at once,
+//!   sharing nothing but the cores);
+//! - atmosphere: (one-thread frame) / (the same without its atmospheres) − 1.
+//!
+//! `cargo bench -p aerial-render --bench paired` (~3 min; scene names filter, e.g.
+//! `-- planes`)
+
+use aerial_render::render::RenderOptions;
+use aerial_render::scene::{Scene, builtin};
+use std::time::Instant;
+
+const PAIRS: usize = 60;
+
+fn main() {
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    for name in ["landscape", "planes", "planet", "mandala"] {
+        if !filters.is_empty() && !filters.iter().any(|f| name.contains(f.as_str())) {
+            continue;
+        }
+        let at_640x360 = || {
+            let mut scene = builtin::find(name).unwrap().scene().unwrap();
+            scene.image.width = 640;
+            scene.image.height = 360;
+            scene.image.samples = 1;
+            scene
+        };
+        let scene = at_640x360();
+        let mut bare = at_640x360();
+        bare.atmospheres.clear();
+        let frame = |s: &Scene, threads| {
+            let options = RenderOptions {
+                threads: Some(threads),
+                progress: None,
+                cancel: None,
+            };
+            let start = Instant::now();
+            std::hint::black_box(s.render(&options).unwrap());
+            start.elapsed().as_secs_f64()
+        };
+        let one = || frame(&scene, 1);
+        let two = || frame(&scene, 2);
+        let independent = || {
+            let start = Instant::now();
+            std::thread::scope(|s| {
+                let other = s.spawn(one);
+                one();
+                other.join().unwrap();
+            });
+            start.elapsed().as_secs_f64()
+        };
+        let without = || frame(&bare, 1);
+        // Warm-up: caches, the allocator, the frequency governor.
+        for _ in 0..3 {
+            one();
+            two();
+            without();
+        }
+        let speedup = paired(one, two, |a, b| a / b);
+        let ceiling = paired(one, independent, |a, b| 2.0 * a / b);
+        let atmosphere = paired(one, without, |a, b| a / b - 1.0);
+        println!(
+            "{name:>10}: speedup {}  ceiling {}  atmosphere {}",
+            summary(&speedup, "×", 1.0, 2),
+            summary(&ceiling, "×", 1.0, 2),
+            summary(&atmosphere, " %", 100.0, 0),
+        );
+    }
+}
+
+/// Timings of `a` and `b` over [`PAIRS`] pairs run back to back, `a` first in even pairs
+/// and second in odd ones: the sorted per-pair `ratio(a, b)`s, and `ratio` of the two
+/// least times (noise on a shared host only adds time, so the least of many interleaved
+/// runs is the steadiest estimate of each).
+struct Paired {
+    sorted: Vec<f64>,
+    of_least: f64,
+}
+
+fn paired(a: impl Fn() -> f64, b: impl Fn() -> f64, ratio: impl Fn(f64, f64) -> f64) -> Paired {
+    let (mut least_a, mut least_b) = (f64::INFINITY, f64::INFINITY);
+    let mut sorted: Vec<f64> = (0..PAIRS)
+        .map(|i| {
+            let (ta, tb) = if i % 2 == 0 {
+                let ta = a();
+                (ta, b())
+            } else {
+                let tb = b();
+                (a(), tb)
+            };
+            (least_a, least_b) = (least_a.min(ta), least_b.min(tb));
+            ratio(ta, tb)
+        })
+        .collect();
+    sorted.sort_by(f64::total_cmp);
+    Paired {
+        sorted,
+        of_least: ratio(least_a, least_b),
+    }
+}
+
+/// "least-time ratio, median (p10–p90) of the pairs", scaled by `scale`, to `digits`.
+fn summary(p: &Paired, unit: &str, scale: f64, digits: usize) -> String {
+    let at = |q: usize| p.sorted[(p.sorted.len() - 1) * q / 100] * scale;
+    format!(
+        "{:.digits$}{unit} [pairs {:.digits$} ({:.digits$}–{:.digits$})]",
+        p.of_least * scale,
+        at(50),
+        at(10),
+        at(90)
+    )
+}
