@@ -1,7 +1,7 @@
 //! Error-bounded optical depth with a second-order certified bracket.
 //!
 //! The model's layers are gathered into groups that share a coordinate and cut into pieces
-//! on which every layer is monotone with a known shape ([`along`](super::along)). On a
+//! on which every layer is monotone with a known shape (the private `along` module). On a
 //! region [l, r] of width h with a layer's values f_l, f_r at its ends, the layer's
 //! integral is certified to lie in a bracket:
 //!

@@ -5,7 +5,7 @@
 //! - [`bounded`]: any model, transmittance certified within ε, second-order bracket.
 //! - [`chapter`]: the chapter's bounded method (first order), for comparison.
 //! - [`march`]: the chapter's adaptive ray march and the fixed-step trapezoid.
-//! - [`reference`]: adaptive Gauss–Legendre to a relative tolerance, for validation.
+//! - [`mod@reference`]: adaptive Gauss–Legendre to a relative tolerance, for validation.
 //!
 //! [`Method`] names one of them with its parameters, and
 //! [`DensityModel::optical_depth`] runs it.

@@ -633,7 +633,8 @@ impl Sky {
     /// Per-channel optical depth from `point` along the unit `direction` to space, or
     /// `None` where the ground sphere blocks the way. Always integrated (the table is not
     /// used here): Rayleigh and Mie by `bounded` so that every channel's transmittance is
-    /// within the sky's ε (see [`Species`]), ozone by Gauss–Legendre.
+    /// within the sky's ε (each species scaled by its least channel's extinction and
+    /// integrated at ε/(4·κ_max/κ_min)), ozone by Gauss–Legendre.
     ///
     /// # Errors
     /// As [`DensityModel::optical_depth`], within
@@ -703,7 +704,8 @@ impl Sky {
 
     /// The same sky with the Rayleigh and Mie part of its light extinction interpolated
     /// from a [`TransmittanceTable`] over the shell from the ground to the top radius,
-    /// built at the sky's ε from `bounded` at ε/16 (per channel, see [`Species`]); what it
+    /// built at the sky's ε from `bounded` at ε/16 (per channel, as
+    /// [`Sky::optical_depth_to_space`]); what it
     /// stores and its error contract: see [`TransmittanceTable`]. Rays that meet the ground
     /// are blocked, as on the exact path. The ozone tent stays integrated per lookup (its
     /// Gauss–Legendre pieces, accurate to rounding): its τ has (μ − μ_t)^(3/2) kinks where
