@@ -4,9 +4,10 @@
 //!
 //! Not a criterion bench: criterion times one function at a time, and the ratio of two of
 //! its medians taken minutes apart carries the drift of a shared host between them (we
-//! measured ±30 % a minute apart). Here each ratio is taken pair by pair: 60 pairs of
-//! frames rendered back to back in alternating order, reported as the median (with p10
-//! and p90) of the per-pair ratios.
+//! measured ±30 % a minute apart). Here each ratio is taken from 60 pairs of frames
+//! rendered back to back in alternating order, reported as the ratio of the least times
+//! of the two (noise on a shared host only adds time), and in brackets the median (p10–
+//! p90) of the 60 per-pair ratios.
 //! - speedup: (one-thread frame) / (two-thread frame);
 //! - ceiling: 2 × (one-thread frame) / (two independent one-thread frames rendered at once,
 //!   sharing nothing but the cores);

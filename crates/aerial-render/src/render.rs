@@ -269,7 +269,7 @@ impl Scene {
         let camera = self.camera_for(width, height);
         let air = Composition::new(&self.atmospheres, self.view.position);
         let tiles_across = width.div_ceil(TILE) as usize;
-        let mut pixels = vec![[0.0f32; 3]; (width * height) as usize];
+        let mut pixels = vec![[0.0f32; 3]; width as usize * height as usize];
         let counts = pixels
             .par_chunks_mut((TILE * width) as usize)
             .enumerate()

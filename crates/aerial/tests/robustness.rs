@@ -894,17 +894,15 @@ mod scattering {
 }
 
 /// Eight spikes far narrower than the ray (Gaussians with 1/√falloff = 1e−40, τ = 1e−3
-/// across each: closed form), each inside a wide Gaussian of the same centre (so that no
-/// piece ends near it), need ~140 bisections each to be found; with the stack of 256
-/// regions full, the equal regions of the streaming pass narrow the τ bracket only as
-/// m⁻¹ and no pass within the 2·10⁸ budget can certify ε. `bounded` used to stream pass
-/// after pass toward that budget (the `scattering` fuzz target's timeout: 8.9·10⁶
-/// evaluations per light ray); it now says so after the first pass, from the least number
-/// of regions that could certify ε even at a rate of m⁻³. The same pairs with spikes
-/// 10³⁹ times wider still need streaming passes at ε = 1e−9 and are certified (within ε
-/// of the closed form): the rule does not refuse what the budget can do.
+/// across each: closed form), each inside a wide Gaussian of the same centre, whose cut
+/// stretches the spike's piece to ~70: with the stack of 256 regions full, the equal
+/// regions of the streaming pass narrow the τ bracket only as m⁻¹, and within a budget of
+/// 2²⁰ evaluations `bounded` reports ε not met (with its full 2·10⁸ it streams for some
+/// 20 s to the same end: not run here). The same pairs with spikes 10³⁹ times wider still
+/// need streaming passes at ε = 1e−9 and are certified, within ε of the closed form.
 #[test]
-fn bounded_refuses_at_once_what_no_pass_within_its_budget_can_certify() {
+fn spikes_beyond_a_budget_are_refused_and_resolvable_ones_certified() {
+    use aerial::depth::bounded;
     let ray = Ray::new(DVec3::new(-60.0, 0.0, 0.0), DVec3::X).unwrap();
     for t_end in [100.0, f64::INFINITY] {
         let narrow = spikes(8, 1e80, true);
@@ -913,9 +911,8 @@ fn bounded_refuses_at_once_what_no_pass_within_its_budget_can_certify() {
             .unwrap()
             .tau;
         assert!(exact > 8e-3, "{exact}");
-        let epsilon = 1.0 / 512.0;
         assert!(matches!(
-            narrow.optical_depth(&ray, t_end, &Method::Bounded { epsilon }),
+            bounded::optical_depth_within(&narrow, &ray, t_end, 1.0 / 512.0, 1 << 20),
             Err(DepthError::EpsilonNotMet { .. })
         ));
         let wide = spikes(8, 1e2, true);
@@ -997,7 +994,8 @@ fn light_rays_stop_at_their_evaluation_budget() {
 /// τ = 0.1093). Checked against a 10⁶-step trapezoid (no pieces) and against the sum of
 /// each layer alone (linearity: the exponential by `reference` in a group of its own, the
 /// Gaussian by its closed form), for rays starting before, at and after the closest
-/// approach.
+/// approach (from −80 the cut is passed on both sides). A Gaussian alone on finite rays
+/// (now cut as well, on both sides) against its closed form.
 #[test]
 fn a_gaussian_does_not_cut_off_a_wider_layer_of_the_same_centre() {
     use aerial::density::ExponentialRadial;
@@ -1006,7 +1004,7 @@ fn a_gaussian_does_not_cut_off_a_wider_layer_of_the_same_centre() {
     let sum = DensityModel::from(Sum::new(vec![g.into(), e.into()]).unwrap());
     let (g, e) = (DensityModel::from(g), DensityModel::from(e));
     let reference = Method::Reference { rel_tol: 1e-13 };
-    for start in [-30.0, -0.01, 0.0, 0.05, 20.0] {
+    for start in [-80.0, -30.0, -0.01, 0.0, 0.05, 20.0] {
         for t_end in [f64::INFINITY, 40.0] {
             let ray = Ray::new(DVec3::new(start, 0.1, 0.0), DVec3::X).unwrap();
             let alone = e.optical_depth(&ray, t_end, &reference).unwrap().tau
@@ -1037,6 +1035,54 @@ fn a_gaussian_does_not_cut_off_a_wider_layer_of_the_same_centre() {
                 );
             }
         }
+    }
+    for start in [-80.0, -1.0, -0.01, 0.05, 20.0] {
+        for t_end in [0.02, 1.0, 40.0, 100.0, f64::INFINITY] {
+            let ray = Ray::new(DVec3::new(start, 0.1, 0.0), DVec3::X).unwrap();
+            let exact = g
+                .optical_depth(&ray, t_end, &Method::ClosedForm)
+                .unwrap()
+                .tau;
+            let precise = g.optical_depth(&ray, t_end, &reference).unwrap().tau;
+            assert!(
+                (precise - exact).abs() <= 1e-12 * exact,
+                "{start} {t_end}: {precise} {exact}"
+            );
+            for epsilon in [1.0 / 512.0, 1e-9] {
+                let tau = g
+                    .optical_depth(&ray, t_end, &Method::Bounded { epsilon })
+                    .unwrap()
+                    .tau;
+                assert!(
+                    ((-tau).exp() - (-exact).exp()).abs() <= epsilon,
+                    "{start} {t_end} {epsilon}: {tau} {exact}"
+                );
+            }
+        }
+    }
+}
+
+/// `MistFromOrigin` downward where expm1(u)/slope overflows but τ does not (found in
+/// review: +∞ for τ = 3.7e302): it falls back to the closed form, and stays within 1e−12
+/// of it on either side of the overflow.
+#[test]
+fn mist_from_origin_is_finite_where_tau_is() {
+    use aerial::density::ExponentialMist;
+    use aerial::depth::ClosedForm;
+    let mist = ExponentialMist::new(1e-6, 1e-5).unwrap();
+    let origin = DVec3::new(0.0, 0.0, 1e3);
+    let ray = Ray::new(origin, -DVec3::Z).unwrap();
+    let prepared = mist.from_origin(origin);
+    for length in [1e7, 6.9e7, 6.99e7, 7e7] {
+        let (fast, closed) = (
+            prepared.optical_depth(&ray, length),
+            mist.optical_depth(&ray, length),
+        );
+        assert!(closed.is_finite() && (length < 6e7 || closed > 1e295), "{closed}");
+        assert!(
+            (fast - closed).abs() <= 1e-12 * closed,
+            "L = {length}: {fast} {closed}"
+        );
     }
 }
 

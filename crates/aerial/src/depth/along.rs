@@ -507,83 +507,57 @@ impl Group<'_> {
                     .map(|l| l.support_end(&approach))
                     .fold(0.0, f64::max);
                 let (mut a, mut b) = (beta.max(-support), (beta + t_end).min(support));
-                let mut tail_hi = 0.0;
-                if support == f64::INFINITY {
-                    // Gaussian layers: cut where each has fallen by e^(−tail) from its value
-                    // at |s| = s₀ (the point of [a, b] nearest the closest approach), but
-                    // not before the supports of the group's other layers end; bound what
-                    // lies beyond by the Mills ratio ∫_S^∞ e^(−B·s²) ds ≤ e^(−B·S²)/(2BS),
-                    // on each side of the closest approach that reaches past the cut.
-                    // (Else a spike far narrower than the ray is left for bisection to
-                    // find: ~log₂(length·peak/ε) bisections each.)
-                    let s0 = if b < 0.0 { -b } else { a.max(0.0) };
-                    let others = self
-                        .leaves
-                        .iter()
-                        .filter(|l| !matches!(l, Leaf::Gaussian(_)))
-                        .map(|l| l.support_end(&approach))
-                        .fold(0.0, f64::max);
-                    let s_cut = self
-                        .leaves
-                        .iter()
-                        .filter_map(|l| match *l {
-                            Leaf::Gaussian(g) => {
-                                let cut = (s0 * s0 + gaussian_tail / g.falloff()).sqrt();
-                                Some(if cut.is_finite() {
-                                    cut
-                                } else {
-                                    s0.hypot(gaussian_tail.sqrt() / g.falloff().sqrt())
-                                })
-                            }
-                            _ => None,
-                        })
-                        .fold(others, f64::max);
-                    // A falloff below ~1e−307 overflows the cut: stop at a quarter of
-                    // the largest float rather than make an infinite piece (NaN
-                    // quadrature), so that sums of piece ends cannot overflow either.
-                    let cut = s_cut.min(f64::MAX / 4.0);
-                    let sides = f64::from(u8::from(cut < b)) + f64::from(u8::from(cut < -a));
-                    if sides > 0.0 {
-                        for leaf in &self.leaves {
-                            if let Leaf::Gaussian(g) = *leaf {
-                                tail_hi +=
-                                    sides * leaf.radial(cut, &approach) / (2.0 * g.falloff() * cut);
-                            }
-                        }
-                        (a, b) = (a.max(-cut), b.min(cut));
-                    }
-                }
-                // Radial exponential layers whose support reaches far beyond their scale:
-                // cut where each has fallen by e^(−tail) from its value at |s| = s₀, bound
-                // the rest: ρ is convex, ρ(s) ≥ ρ(S) + (s − S)·S/ρ(S), so
-                // ∫_S^∞ σ ds ≤ σ(S)·ρ(S)/(B·S). (Else a layer 10⁸⁴ thick inside a support
-                // of 10¹⁸⁶ is invisible to every rule on the whole piece.)
-                // (s₀: the point of [a, b] nearest the closest approach.)
+                // Each layer's reach from s₀ (the point of [a, b] nearest the closest
+                // approach): a Gaussian or a radial exponential where it has fallen by
+                // e^(−tail) from its value at s₀ (an exponential at most to its support's
+                // end), a profile at its support's end. Past the farthest reach S, on each
+                // side of the closest approach that goes beyond it, what is left is bounded:
+                // a Gaussian's by the Mills ratio ∫_S^∞ e^(−B·s²) ds ≤ e^(−B·S²)/(2BS); an
+                // exponential's by ∫_S^∞ σ ds ≤ σ(S)·ρ(S)/(B·S), since ρ is convex,
+                // ρ(s) ≥ ρ(S) + (s − S)·S/ρ(S). (Else a spike far narrower than the ray, or
+                // a layer 10⁸⁴ thick inside a support of 10¹⁸⁶, is left for bisection to
+                // find or is invisible to every rule on the whole piece.)
                 let s0 = if b < 0.0 { -b } else { a.max(0.0) };
                 let reach = self
                     .leaves
                     .iter()
                     .map(|l| match *l {
+                        Leaf::Gaussian(g) => {
+                            let cut = (s0 * s0 + gaussian_tail / g.falloff()).sqrt();
+                            if cut.is_finite() {
+                                cut
+                            } else {
+                                s0.hypot(gaussian_tail.sqrt() / g.falloff().sqrt())
+                            }
+                        }
                         Leaf::Exponential(e) => {
                             let end = l.support_end(&approach);
                             let cut =
                                 approach.s_at(approach.radius(s0) + gaussian_tail / e.falloff());
                             if cut > s0 { cut.min(end) } else { end }
                         }
-                        Leaf::Profile(_) => l.support_end(&approach),
-                        _ => f64::INFINITY,
+                        _ => l.support_end(&approach),
                     })
-                    .fold(0.0, f64::max);
+                    .fold(0.0, f64::max)
+                    // A falloff below ~1e−307 overflows a cut: stop at a quarter of the
+                    // largest float rather than make an infinite piece (NaN quadrature),
+                    // so that sums of piece ends cannot overflow either.
+                    .min(f64::MAX / 4.0);
                 let sides = f64::from(u8::from(reach < b)) + f64::from(u8::from(reach < -a));
-                if sides > 0.0 {
+                let mut tail_hi = 0.0;
+                if sides > 0.0 && reach > 0.0 {
                     let r = approach.radius(reach);
                     for leaf in &self.leaves {
-                        if let Leaf::Exponential(e) = *leaf
-                            && leaf.support_end(&approach) > reach
-                        {
-                            let bound = leaf.radial(reach, &approach) * (r / reach) / e.falloff();
-                            tail_hi += sides * bound;
-                        }
+                        tail_hi += sides
+                            * match *leaf {
+                                Leaf::Gaussian(g) => {
+                                    leaf.radial(reach, &approach) / (2.0 * g.falloff() * reach)
+                                }
+                                Leaf::Exponential(e) if leaf.support_end(&approach) > reach => {
+                                    leaf.radial(reach, &approach) * (r / reach) / e.falloff()
+                                }
+                                _ => 0.0,
+                            };
                     }
                     (a, b) = (a.max(-reach), b.min(reach));
                 }

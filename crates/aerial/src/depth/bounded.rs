@@ -243,7 +243,8 @@ pub fn optical_depth(
 
 /// As [`optical_depth`], failing with [`DepthError::EpsilonNotMet`] where the streaming
 /// pass would exceed `max_evaluations` (in place of [`MAX_EVALUATIONS`]; the first
-/// [`REGIONS`] bisections are always spent). `epsilon` is not range-checked here.
+/// [`REGIONS`] bisections and the first streaming pass, 65 evaluations per piece, are
+/// always spent). `epsilon` is not range-checked here.
 pub fn optical_depth_within(
     model: &DensityModel,
     ray: &Ray,
@@ -329,25 +330,6 @@ pub fn optical_depth_within(
     streaming(&groups, t_end, epsilon, evaluations, max_evaluations)
 }
 
-/// A lower bound on the regions per piece at which the τ bracket `width` (now, at `m` per
-/// piece, its lower end `lo`) could first certify `epsilon`, were it to narrow as fast as
-/// m⁻³ from here on.
-///
-/// Each region's chord–tangent bracket is O(h³) on a smooth layer, so the total narrows
-/// as m⁻²; before a feature narrower than a region is resolved it narrows only as m⁻¹
-/// (the region's width there is ~h·peak). m⁻³ is beyond both: a ray whose width would
-/// still need more regions than the budget holds, even then, cannot be certified within
-/// it, and is answered now instead of after passes that approach the budget.
-/// Certifying needs e^(−lo)·(1 − e^(−w))/2 ≤ ε, i.e. w ≤ −ln(1 − 2ε·e^lo).
-fn least_regions_for(epsilon: f64, lo: f64, width: f64, m: u64) -> f64 {
-    let allowed = -(-2.0 * epsilon * lo.exp()).ln_1p();
-    if !(allowed < width) {
-        // Already narrow enough in τ (or any width certifies where e^(−lo) ≤ 2ε).
-        return 0.0;
-    }
-    m as f64 * (width / allowed).cbrt()
-}
-
 /// The storage-free fallback: each pass cuts every piece into `m` equal regions and keeps
 /// only running sums.
 fn streaming(
@@ -406,14 +388,10 @@ fn streaming(
             });
         }
         best = half;
-        let hopeless = evaluations as f64
-            + least_regions_for(epsilon, lo, width, m) * pieces as f64
-            > max_evaluations as f64;
         // The bracket shrinks as m⁻²: aim a quarter beyond the predicted m.
         let predicted = (m as f64 * (half / epsilon).sqrt() * 1.25).ceil() as u64;
         m = predicted.max(2 * m).min(max_evaluations);
-        if hopeless || evaluations.saturating_add((m + 1).saturating_mul(pieces)) > max_evaluations
-        {
+        if evaluations.saturating_add((m + 1).saturating_mul(pieces)) > max_evaluations {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
                 achieved: best,

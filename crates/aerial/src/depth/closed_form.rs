@@ -94,9 +94,9 @@ impl ClosedForm for ExponentialMist {
 /// With z_d = up·d, slope B·|z_d| and u = B·|z_d|·L over [0, L]:
 /// - upward or level (z_d ≥ 0, the origin the denser end): τ = σ_o·L·φ(u),
 ///   φ(u) = −expm1(−u)/u, the mist's closed form itself, to the bit;
-/// - downward: e^(−B·h_end) = σ_o·e^u/A, so τ = σ_o·L·ψ(u) with ψ(u) = expm1(u)/u, a few
-///   ulp from the closed form (u ≤ 700 and σ_o normal; beyond, or from another origin, the
-///   closed form itself).
+/// - downward: e^(−B·h_end) = σ_o·e^u/A, so τ = σ_o·L·ψ(u) with ψ(u) = expm1(u)/u, within
+///   ~u ulp of the closed form, the conditioning both share (u ≤ 700, σ_o normal and the
+///   result finite; else, or from another origin, the closed form itself).
 ///
 /// Both forms have the closed form's condition number (~u, from the rounding of u) and
 /// its contract: relative error ≤ 1e−12 for finite rays (tested against the same mpmath
@@ -158,11 +158,19 @@ impl MistFromOrigin {
                 -(-u).exp_m1() / slope
             }
         } else if u <= 700.0 && sigma_o >= f64::MIN_POSITIVE {
-            if u <= 1.0 {
-                length * (u.exp_m1() / u)
+            let tau = sigma_o
+                * if u <= 1.0 {
+                    length * (u.exp_m1() / u)
+                } else {
+                    u.exp_m1() / slope
+                };
+            // expm1(u)/slope overflows for a slope below ~e^700/f64::MAX, where σ_o·τ
+            // may still be finite: the closed form then.
+            return if tau.is_finite() {
+                tau
             } else {
-                u.exp_m1() / slope
-            }
+                self.mist.optical_depth(ray, t_end)
+            };
         } else {
             return self.mist.optical_depth(ray, t_end);
         };

@@ -190,7 +190,8 @@ impl DensityModel {
 
     /// As [`DensityModel::optical_depth`], with at most `max_evaluations` spent by
     /// `bounded` (which then fails with [`DepthError::EpsilonNotMet`]; its first
-    /// [`REGIONS`](super::bounded::REGIONS) bisections are always spent) and `reference`
+    /// [`REGIONS`](super::bounded::REGIONS) bisections and its first streaming pass, 65
+    /// evaluations per piece, are always spent) and `reference`
     /// (which then accepts its intervals as they stand), each also capped at its own
     /// `MAX_EVALUATIONS`. The other methods are bounded by their own parameters and ignore
     /// it.

@@ -25,11 +25,12 @@ pub use single::{
 pub use table::TransmittanceTable;
 
 /// Density evaluations one light ray (from a point of a camera ray toward a light, or
-/// a transmittance-table node) may spend in `bounded` or `reference` before it fails
-/// with [`DepthError::EpsilonNotMet`](crate::depth::DepthError::EpsilonNotMet) (or
-/// `reference` stops): 2²⁰, about 10 ms. A light ray of the built-in scenes spends 2–20;
-/// a render asks for one per step and light, so the library's full 2·10⁸ per ray would
-/// let one pathological model stall it for hours.
+/// a transmittance-table node) may spend in `bounded` or `reference` per species before
+/// it fails with [`DepthError::EpsilonNotMet`](crate::depth::DepthError::EpsilonNotMet)
+/// (or `reference` stops): 2²⁰, some tens of milliseconds (the physical sky's two species
+/// may spend it each). Rays of the planetary test set spend 2–13 at ε = 1/512
+/// (BENCHMARKS.md); a render asks for one light ray per step and light, so the library's
+/// full 2·10⁸ per ray would let one pathological model stall it for hours.
 pub const LIGHT_RAY_EVALUATIONS: u64 = 1 << 20;
 
 /// Beer's law: T = e^(−τ) for τ ≥ 0 (T = 0 for τ = +∞).
