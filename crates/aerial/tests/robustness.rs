@@ -1078,7 +1078,10 @@ fn mist_from_origin_is_finite_where_tau_is() {
             prepared.optical_depth(&ray, length),
             mist.optical_depth(&ray, length),
         );
-        assert!(closed.is_finite() && (length < 6e7 || closed > 1e295), "{closed}");
+        assert!(
+            closed.is_finite() && (length < 6e7 || closed > 1e295),
+            "{closed}"
+        );
         assert!(
             (fast - closed).abs() <= 1e-12 * closed,
             "L = {length}: {fast} {closed}"
