@@ -1062,6 +1062,40 @@ fn a_gaussian_does_not_cut_off_a_wider_layer_of_the_same_centre() {
     }
 }
 
+/// A Gaussian beside a radial exponential layer of the same centre whose support reaches
+/// 10¹⁰⁰ (found in review): the Gaussian's presence used to disable the exponential's own
+/// cut, and `bounded` could not certify ε (achieved 6e−3); the group is now cut at the
+/// farthest reach of either. Against the sum of each layer alone (the exponential in a
+/// group of its own, the Gaussian by its closed form), with a handful of evaluations.
+#[test]
+fn a_gaussian_does_not_disable_a_thin_layers_cut() {
+    use aerial::density::ExponentialRadial;
+    let g = GaussianRadial::new(1.0, 1.0, DVec3::ZERO).unwrap();
+    let e = ExponentialRadial::new(1.0, 1.0, 1.0, 1e100, DVec3::ZERO).unwrap();
+    let sum = DensityModel::from(Sum::new(vec![g.into(), e.into()]).unwrap());
+    let (g, e) = (DensityModel::from(g), DensityModel::from(e));
+    let epsilon = 1.0 / 512.0;
+    for start in [-5.0, 0.3, 4.0] {
+        let ray = Ray::new(DVec3::new(start, 1.5, 0.0), DVec3::X).unwrap();
+        let alone = e
+            .optical_depth(&ray, f64::INFINITY, &Method::Bounded { epsilon: 1e-9 })
+            .unwrap()
+            .tau
+            + g.optical_depth(&ray, f64::INFINITY, &Method::ClosedForm)
+                .unwrap()
+                .tau;
+        let got = sum
+            .optical_depth(&ray, f64::INFINITY, &Method::Bounded { epsilon })
+            .unwrap();
+        assert!(
+            ((-got.tau).exp() - (-alone).exp()).abs() <= epsilon + 1e-9,
+            "{start}: {} {alone}",
+            got.tau
+        );
+        assert!(got.evaluations < 100, "{}", got.evaluations);
+    }
+}
+
 /// `MistFromOrigin` downward where expm1(u)/slope overflows but τ does not (found in
 /// review: +∞ for τ = 3.7e302): it falls back to the closed form, and stays within 1e−12
 /// of it on either side of the overflow.
