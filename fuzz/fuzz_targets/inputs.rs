@@ -325,12 +325,21 @@ fn single(s: Single, model: Model, ray: &Ray, t_end: f64, lights: &[(DVec3, Rgb)
             epsilon: s.epsilon.unwrap_or(Method::DEFAULT_EPSILON),
         }
     };
+    // As the renderer: once a light ray fails the camera ray fails, and no more light rays
+    // are asked for (each may spend the library's per-light-ray budget).
+    let mut failed = false;
     let result = shader.march(&model, ray, t_end, |p| {
         let mut light = Rgb::ZERO;
         for (toward, radiance) in lights {
-            if let Ok(t) = light_extinction(&model, p, *toward, shader.extinction, &method) {
-                assert_colour("light extinction", t, &|| format!("{model:?} at {p}"));
-                light += *radiance * t;
+            if failed {
+                break;
+            }
+            match light_extinction(&model, p, *toward, shader.extinction, &method) {
+                Ok(t) => {
+                    assert_colour("light extinction", t, &|| format!("{model:?} at {p}"));
+                    light += *radiance * t;
+                }
+                Err(_) => failed = true,
             }
         }
         light

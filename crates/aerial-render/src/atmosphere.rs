@@ -394,6 +394,10 @@ impl Atmosphere {
         };
         let inscatter = shader.march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
             let mut light = Rgb::ZERO;
+            if failure.is_some() {
+                // The ray fails anyway: no more light rays (each may spend its budget).
+                return light;
+            }
             lights(
                 p,
                 &mut |toward, radiance| match path.transmittance(p, toward) {

@@ -1170,3 +1170,39 @@ fn sky_depths_are_the_same_in_metres_and_in_extreme_scene_units() {
         })
     ));
 }
+
+/// Once a light ray fails, the physical sky's march fails at once instead of asking for
+/// the rest of its light rays (each may spend `LIGHT_RAY_EVALUATIONS`: the `scattering`
+/// fuzz target found a camera ray taking 7.8 s so). The Rayleigh layer is the paired
+/// spikes above, whose light rays along the axis `bounded` cannot certify within the
+/// budget once two of them lie ahead: the lights are asked for up to that step, the
+/// fifth of 64 (before: at every step).
+#[test]
+fn a_failed_light_ray_ends_the_physical_march() {
+    use aerial::scatter::{PhysicalSky, Rayleigh};
+    let sky = PhysicalSky {
+        ground_radius: 1.0,
+        top_radius: 200.0,
+        rayleigh: Rayleigh {
+            model: Some(spikes(8, 1e80, true)),
+            ..Rayleigh::default()
+        },
+        ..PhysicalSky::default()
+    }
+    .build()
+    .unwrap();
+    // From x = −40 toward the ground at x = −1: every light ray toward −x crosses the
+    // spike at x = −49.63.
+    let ray = Ray::new(DVec3::new(-40.0, 0.0, 0.0), DVec3::X).unwrap();
+    let mut asked = 0;
+    let result = sky.march(&ray, f64::INFINITY, |_, visit| {
+        asked += 1;
+        visit(-DVec3::X, DVec3::ONE);
+    });
+    assert!(
+        matches!(result, Err(DepthError::EpsilonNotMet { .. })),
+        "{result:?}"
+    );
+    // Steps 1–4 see one spike ahead, which the stack of regions resolves; step 5 two.
+    assert_eq!(asked, 5);
+}

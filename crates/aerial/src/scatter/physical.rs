@@ -842,6 +842,10 @@ impl Sky {
                 self.mie.scattering * rho_m * weight,
             );
             let mut source = Rgb::ZERO;
+            if failure.is_some() {
+                // The march fails anyway: no more light rays (each may spend its budget).
+                break;
+            }
             if beta_r.max_element() > 0.0 || beta_m.max_element() > 0.0 {
                 lights(
                     p,
