@@ -90,8 +90,8 @@ pub enum StepRule {
     ///
     /// After a smooth step the next spacing is h·min(2, 0.9/√r), r = max_c e_c/budget_c
     /// (e ∝ h³ against a budget ∝ h), after a discontinuity the spacing tried before it,
-    /// never above `clear_step` outside the shadow span nor `max_step` within it (a step
-    /// about to enter the span ends at its start).
+    /// never below `min_step`, nor above `clear_step` outside the shadow span nor
+    /// `max_step` within it (a step about to enter the span ends at its start).
     Adaptive {
         /// Tolerance on each channel of the pixel, linear colour, in [1e−8, 0.5];
         /// default 1/512.
@@ -619,7 +619,12 @@ impl SingleScattering {
                         } else {
                             2.0 * h
                         }
-                        .min(clear_step);
+                        .min(clear_step)
+                        // (Not below the floor: after a step accepted at min_step with
+                        // r > 1, h·0.9/√r would shrink the spacing to nothing, step after
+                        // step — found by the `scattering` fuzz target, 10⁷ samples on a
+                        // ray 500 min_steps long.)
+                        .max(min_step);
                         a = b;
                         break;
                     }
