@@ -1206,3 +1206,34 @@ fn a_failed_light_ray_ends_the_physical_march() {
     // Steps 1–4 see one spike ahead, which the stack of regions resolves; step 5 two.
     assert_eq!(asked, 5);
 }
+
+/// A step whose midpoint rounds onto one of its ends is taken as it is — and the march
+/// used to stay at its start after taking it, going round 10⁷ times until it failed (a ray
+/// of length 5e−324, found by the `scattering` fuzz target). Now such a march ends after
+/// a sample or two, with the transmittance of so short a path: 1 (Beer's law, exactly to
+/// rounding).
+#[test]
+fn a_step_below_rounding_moves_the_march_on() {
+    use aerial::density::Homogeneous;
+    use aerial::scatter::{SingleScattering, StepRule};
+    let model = DensityModel::from(Homogeneous::new(0.5).unwrap());
+    let shader = SingleScattering {
+        step: StepRule::Adaptive {
+            tolerance: 1.0 / 512.0,
+            min_step: 1e-3,
+            max_step: 1.0,
+            clear_step: None,
+        },
+        ..SingleScattering::default()
+    };
+    let ray = Ray::new(DVec3::ZERO, DVec3::X).unwrap();
+    let mut samples = 0u64;
+    let result = shader
+        .march(&model, &ray, 5e-324, |_| {
+            samples += 1;
+            DVec3::ONE
+        })
+        .unwrap();
+    assert!(samples <= 4, "{samples}");
+    assert_eq!(result.transmittance, DVec3::ONE);
+}

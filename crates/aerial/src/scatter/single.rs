@@ -573,8 +573,11 @@ impl SingleScattering {
             loop {
                 let t_m = a.t + 0.5 * (b.t - a.t);
                 if !(t_m > a.t && t_m < b.t) {
-                    // Spacing below rounding: take the step as it is.
+                    // Spacing below rounding: take the step as it is. (And move on: a
+                    // ray of length 5e−324 went round this branch 10⁷ times, found by
+                    // the `scattering` fuzz target.)
                     acc.add(step(self.extinction, &a, &b));
+                    a = b;
                     break;
                 }
                 acc.count(min_step)?;
