@@ -74,16 +74,7 @@ impl ClosedForm for ExponentialMist {
         let length = t_end - t_start;
         let slope = b * z_d.abs();
         let u = slope * length;
-        // L·φ(u), written so that neither a subnormal slope (u ≤ 1) nor an overflowing
-        // u·L (u > 1) spoils it.
-        let length_phi = if u == 0.0 {
-            length
-        } else if u <= 1.0 {
-            length * (-(-u).exp_m1() / u)
-        } else {
-            -(-u).exp_m1() / slope
-        };
-        a * (-b * h_low).exp() * length_phi
+        a * (-b * h_low).exp() * length_phi(length, slope, u)
     }
 }
 
@@ -138,7 +129,6 @@ impl MistFromOrigin {
         let z_d = self.mist.up().dot(ray.direction());
         if t_end == f64::INFINITY {
             return if z_d > 0.0 {
-                // Not 0/0 = NaN when σ underflowed and so did B·z_d (as the closed form).
                 sigma_o / (b * z_d)
             } else {
                 f64::INFINITY
@@ -147,16 +137,9 @@ impl MistFromOrigin {
         let length = t_end;
         let slope = b * z_d.abs();
         let u = slope * length;
-        // L·φ(u) or L·ψ(u), written as in the closed form so that neither a subnormal
-        // slope (u ≤ 1) nor an overflowing u·L (u > 1) spoils it.
-        let length_factor = if u == 0.0 {
-            length
-        } else if z_d > 0.0 {
-            if u <= 1.0 {
-                length * (-(-u).exp_m1() / u)
-            } else {
-                -(-u).exp_m1() / slope
-            }
+        // L·φ(u) upward as the closed form; L·ψ(u) downward, written the same way.
+        let length_factor = if z_d >= 0.0 || u == 0.0 {
+            length_phi(length, slope, u)
         } else if u <= 700.0 && sigma_o >= f64::MIN_POSITIVE {
             let tau = sigma_o
                 * if u <= 1.0 {
@@ -175,6 +158,19 @@ impl MistFromOrigin {
             return self.mist.optical_depth(ray, t_end);
         };
         sigma_o * length_factor
+    }
+}
+
+/// L·φ(u), φ(u) = −expm1(−u)/u = (1 − e^(−u))/u, φ(0) = 1, for u = slope·L ≥ 0: written
+/// so that neither a subnormal slope (u ≤ 1) nor an overflowing u·L (u > 1) spoils it.
+#[inline]
+fn length_phi(length: f64, slope: f64, u: f64) -> f64 {
+    if u == 0.0 {
+        length
+    } else if u <= 1.0 {
+        length * (-(-u).exp_m1() / u)
+    } else {
+        -(-u).exp_m1() / slope
     }
 }
 
