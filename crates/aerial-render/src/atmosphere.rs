@@ -4,7 +4,9 @@
 use crate::Rgb;
 use aerial::density::{DensityModel, GaussianRadial, Homogeneous};
 use aerial::depth::{ClosedForm, DepthError, Method, MistFromOrigin};
-use aerial::scatter::{Haze, LightPath, SingleScattering, Sky, StepRule, TransmittanceTable};
+use aerial::scatter::{
+    CommonBase, Haze, LightPath, SingleScattering, Sky, StepRule, TransmittanceTable,
+};
 use aerial::{DVec3, Ray};
 use std::sync::Arc;
 
@@ -440,12 +442,19 @@ pub fn composite_all(
 ///
 /// Two exact economies over applying the atmospheres one by one:
 /// - an atmosphere the ray's line misses (the radial-Gaussian cull) is the identity and
-///   is skipped;
+///   is skipped; for rays from the origin within a cone of directions (a tile of the
+///   film), [`Composition::within_cone`] leaves out once for all of them those whose cull
+///   holds for every direction of the cone;
 /// - a run of plain hazes with the same colour h and extinction k, once the skipped ones
 ///   are left out, is applied as one haze of the summed depth, the same composition:
 ///   T₁·(T₂·C + (1 − T₂)·h) + (1 − T₁)·h = T₁T₂·C + (1 − T₁T₂)·h with
 ///   T₁T₂ = e^(−k·(τ₁ + τ₂)). One three-channel exponential per run instead of one per
 ///   atmosphere (the `mandala`'s 25 atmospheres are one run).
+///
+/// And one economy within rounding: where the extinction ratios are whole multiples of
+/// one base (the chapter's (3, 7.5, 60) = 1.5·(2, 5, 40)), the three channels'
+/// exponentials are powers of one ([`CommonBase`]: relative error ≤ (3n + 2kτ + 2)·2⁻⁵³,
+/// ~10⁻¹⁴, where the three `exp`s have (kτ + 2)·2⁻⁵³; the film is `f32`).
 #[derive(Clone, Debug)]
 pub struct Composition<'a> {
     atmospheres: &'a [Atmosphere],
@@ -462,7 +471,26 @@ pub struct Composition<'a> {
     /// exponential mist prepared for rays from `origin`: one `expm1` per ray instead of an
     /// `exp` and an `expm1`).
     depth: Vec<Option<ClosedDepth>>,
+    /// Per atmosphere: its haze's channels as powers of one exponential, where they are.
+    common_base: Vec<Option<CommonBase>>,
+    /// Every atmosphere's index, in order: the candidates of a ray from anywhere.
+    all: Vec<u32>,
 }
+
+/// A [`Composition`] for the rays from its origin within a cone of directions: only the
+/// atmospheres whose cull fails for some direction of the cone are tried
+/// ([`Composition::within_cone`]).
+#[derive(Clone, Debug)]
+pub struct ConeComposition<'c, 'a> {
+    air: &'c Composition<'a>,
+    candidates: Vec<u32>,
+}
+
+/// Angular margin of [`Composition::within_cone`], in radians: it exceeds by far the
+/// rounding of the angles it compares (~10⁻¹⁵) and of the camera's ray directions, so an
+/// atmosphere is left out only where the per-ray cull would skip it on every ray of the
+/// cone (cos θ − cos(θ + δ) ≥ δ²/2 = 5·10⁻¹³, far above the per-ray test's rounding).
+const CONE_MARGIN: f64 = 1e-6;
 
 /// A closed-form τ that cannot fail.
 #[derive(Clone, Copy, Debug)]
@@ -540,6 +568,7 @@ impl<'a> Composition<'a> {
             .iter()
             .map(|a| ClosedDepth::of(a, origin))
             .collect();
+        let common_base = atmospheres.iter().map(|a| a.haze.common_base()).collect();
         Self {
             atmospheres,
             cull,
@@ -547,27 +576,57 @@ impl<'a> Composition<'a> {
             from_origin,
             haze_class,
             depth,
+            common_base,
+            all: (0..atmospheres.len() as u32).collect(),
         }
     }
 
-    /// Bit i of the answer: whether atmosphere `first + i` can act on the ray's line.
-    #[inline]
-    fn visible(&self, ray: &Ray, first: usize) -> u64 {
-        let (o, d) = (ray.origin(), ray.direction());
-        let last = self.cull.len().min(first + 64);
-        let mut bits = 0u64;
-        if o == self.origin {
-            for (i, &[vx, vy, vz, w]) in self.from_origin[first..last].iter().enumerate() {
-                let dv = d.x * vx + d.y * vy + d.z * vz;
-                bits |= u64::from(dv * dv >= w) << i;
-            }
-        } else {
-            for (i, &[cx, cy, cz, r2]) in self.cull[first..last].iter().enumerate() {
-                let closest2 = closest_approach_squared(ray, DVec3::new(cx, cy, cz));
-                bits |= u64::from(closest2 <= r2) << i;
-            }
+    /// The composition for rays from the origin whose unit directions lie within
+    /// `half_angle` (radians) of the unit vector `axis`: atmosphere i is left out when the
+    /// angle between the lines of `axis` and of v_i = origin − c_i exceeds the cone's
+    /// half-angle plus the cull's own, θ_i = acos(√w_i/|v_i|) (a ray from the origin is
+    /// culled iff (d·v_i)² < w_i, i.e. its line is more than θ_i from v_i's), plus
+    /// [`CONE_MARGIN`]. A half-angle of π/2 or more leaves everything in.
+    pub fn within_cone(&self, axis: DVec3, half_angle: f64) -> ConeComposition<'_, 'a> {
+        let angle_between = |a: DVec3, b: DVec3| a.cross(b).length().atan2(a.dot(b));
+        let candidates = self
+            .all
+            .iter()
+            .copied()
+            .filter(|&i| {
+                let [vx, vy, vz, w] = self.from_origin[i as usize];
+                // w = −∞: no cull; a wide or NaN cone: keep everything.
+                if w <= 0.0 || half_angle.is_nan() || half_angle >= std::f64::consts::FRAC_PI_2 {
+                    return true;
+                }
+                let v = DVec3::new(vx, vy, vz);
+                let alpha = angle_between(axis, v);
+                let between_lines = alpha.min(std::f64::consts::PI - alpha);
+                let cull_angle = (v.length_squared() - w).max(0.0).sqrt().atan2(w.sqrt());
+                // NaN (a non-finite axis) keeps the atmosphere.
+                let clear_of_the_cone = between_lines - half_angle > cull_angle + CONE_MARGIN;
+                !clear_of_the_cone
+            })
+            .collect();
+        ConeComposition {
+            air: self,
+            candidates,
         }
-        bits
+    }
+
+    /// Whether atmosphere i can act on the ray's line (its cull fails); `from_origin`:
+    /// the ray starts at the prepared origin.
+    #[inline]
+    fn sees(&self, ray: &Ray, from_origin: bool, i: usize) -> bool {
+        if from_origin {
+            let [vx, vy, vz, w] = self.from_origin[i];
+            let d = ray.direction();
+            let dv = d.x * vx + d.y * vy + d.z * vz;
+            dv * dv >= w
+        } else {
+            let [cx, cy, cz, r2] = self.cull[i];
+            closest_approach_squared(ray, DVec3::new(cx, cy, cz)) <= r2
+        }
     }
 
     /// `color` seen through all the atmospheres, as [`composite_all`].
@@ -578,41 +637,97 @@ impl<'a> Composition<'a> {
         &self,
         ray: &Ray,
         t_end: f64,
+        color: Rgb,
+        lights: &Lights<'_>,
+    ) -> Result<Rgb, DepthError> {
+        self.composite_among(&self.all, ray, t_end, color, lights)
+    }
+
+    /// [`Composition::composite`] trying only the atmospheres `candidates` (increasing
+    /// indices; the others must be culled for this ray).
+    fn composite_among(
+        &self,
+        candidates: &[u32],
+        ray: &Ray,
+        t_end: f64,
         mut color: Rgb,
         lights: &Lights<'_>,
     ) -> Result<Rgb, DepthError> {
         // The run of equal plain hazes being summed: its class and depth so far.
         let mut run: Option<(usize, f64)> = None;
         let flush = |run: Option<(usize, f64)>, color: Rgb| match run {
-            Some((class, tau)) if tau > 0.0 => self.atmospheres[class].haze.composite(color, tau),
+            Some((class, tau)) if tau > 0.0 => {
+                let haze = &self.atmospheres[class].haze;
+                match &self.common_base[class] {
+                    Some(powers) => powers.composite(haze.color(), color, tau),
+                    None => haze.composite(color, tau),
+                }
+            }
             _ => color,
         };
-        for first in (0..self.atmospheres.len()).step_by(64) {
-            let mut bits = self.visible(ray, first);
-            while bits != 0 {
-                let i = first + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let (a, class) = (&self.atmospheres[i], self.haze_class[i]);
-                if class == NOT_PLAIN {
+        let from_origin = ray.origin() == self.origin;
+        for i in candidates.iter().map(|&i| i as usize) {
+            if !self.sees(ray, from_origin, i) {
+                continue;
+            }
+            let (a, class) = (&self.atmospheres[i], self.haze_class[i]);
+            if class == NOT_PLAIN {
+                color = flush(run.take(), color);
+                color = a.composite(ray, t_end, color, lights)?;
+                continue;
+            }
+            let tau = match &self.depth[i] {
+                // (A negative or NaN t_end is left to the model's error.)
+                Some(depth) if t_end >= 0.0 => depth.optical_depth(ray, t_end),
+                _ => a.optical_depth(ray, t_end)?,
+            };
+            match &mut run {
+                Some((current, sum)) if *current == class => *sum += tau,
+                _ => {
                     color = flush(run.take(), color);
-                    color = a.composite(ray, t_end, color, lights)?;
-                    continue;
-                }
-                let tau = match &self.depth[i] {
-                    // (A negative or NaN t_end is left to the model's error.)
-                    Some(depth) if t_end >= 0.0 => depth.optical_depth(ray, t_end),
-                    _ => a.optical_depth(ray, t_end)?,
-                };
-                match &mut run {
-                    Some((current, sum)) if *current == class => *sum += tau,
-                    _ => {
-                        color = flush(run.take(), color);
-                        run = Some((class, tau));
-                    }
+                    run = Some((class, tau));
                 }
             }
         }
         Ok(flush(run, color))
+    }
+
+    /// Every atmosphere a candidate: the composition for rays from anywhere.
+    pub fn everywhere(&self) -> ConeComposition<'_, 'a> {
+        ConeComposition {
+            air: self,
+            candidates: self.all.clone(),
+        }
+    }
+}
+
+impl ConeComposition<'_, '_> {
+    /// `color` seen through all the atmospheres, as [`composite_all`], for a ray whose
+    /// direction lies in the cone (from elsewhere than the origin every atmosphere is
+    /// tried).
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`].
+    #[inline]
+    pub fn composite(
+        &self,
+        ray: &Ray,
+        t_end: f64,
+        color: Rgb,
+        lights: &Lights<'_>,
+    ) -> Result<Rgb, DepthError> {
+        let candidates = if ray.origin() == self.air.origin {
+            &self.candidates
+        } else {
+            &self.air.all
+        };
+        self.air
+            .composite_among(candidates, ray, t_end, color, lights)
+    }
+
+    /// The atmospheres tried for rays from the origin.
+    pub fn candidates(&self) -> &[u32] {
+        &self.candidates
     }
 }
 
@@ -798,27 +913,22 @@ mod tests {
                 f64::from(i / 200) / 50.0 - 1.0,
             );
             let ray = Ray::new(eye, DVec3::new(0.4 * x, 0.25 * y, -1.0)).unwrap();
-            for first in [0, 64] {
-                let (fast, slow) = (prepared.visible(&ray, first), general.visible(&ray, first));
-                for bit in 0..(atmospheres.len() - first).min(64) {
-                    let a = &atmospheres[first + bit];
-                    let (f, g) = ((fast >> bit) & 1 == 1, (slow >> bit) & 1 == 1);
-                    if f {
-                        kept += 1
-                    } else {
-                        skipped += 1
-                    }
-                    if f != g {
-                        let (c, r2) = a.reach.unwrap();
-                        let v = ray.origin() - c;
-                        let closest2 =
-                            (v - ray.direction().dot(v) * ray.direction()).length_squared();
-                        assert!((closest2 / r2 - 1.0).abs() < 1e-9, "{closest2} vs {r2}");
-                    }
-                    if !f {
-                        let line = ray.reversed_at(100.0);
-                        assert!(a.optical_depth(&line, f64::INFINITY).unwrap() < NEGLIGIBLE_TAU);
-                    }
+            for (i, a) in atmospheres.iter().enumerate() {
+                let (f, g) = (prepared.sees(&ray, true, i), general.sees(&ray, false, i));
+                if f {
+                    kept += 1
+                } else {
+                    skipped += 1
+                }
+                if f != g {
+                    let (c, r2) = a.reach.unwrap();
+                    let v = ray.origin() - c;
+                    let closest2 = (v - ray.direction().dot(v) * ray.direction()).length_squared();
+                    assert!((closest2 / r2 - 1.0).abs() < 1e-9, "{closest2} vs {r2}");
+                }
+                if !f {
+                    let line = ray.reversed_at(100.0);
+                    assert!(a.optical_depth(&line, f64::INFINITY).unwrap() < NEGLIGIBLE_TAU);
                 }
             }
         }
@@ -826,5 +936,72 @@ mod tests {
             kept > 10_000 && skipped > 10_000,
             "kept {kept}, skipped {skipped}"
         );
+    }
+
+    /// The cone's candidates against the per-ray cull on the rays themselves: on every
+    /// sampled ray of every tile-sized cone (the corners, the edges, jittered interior
+    /// points) no atmosphere left out is seen by the per-ray test, and the cones leave out
+    /// most atmospheres (they are narrow against the spread of the centres).
+    #[test]
+    fn a_cone_leaves_out_only_atmospheres_culled_on_all_its_rays() {
+        let atmospheres: Vec<Atmosphere> = (0..70)
+            .map(|i| {
+                let a = f64::from(i) * 0.7;
+                let c = DVec3::new(3.0 * a.cos(), 3.0 * a.sin(), 0.1 * f64::from(i % 5));
+                let model = GaussianRadial::new(0.5, 6.0 + f64::from(i % 3), c).unwrap();
+                Atmosphere::new(model.into(), Method::ClosedForm, Haze::default()).unwrap()
+            })
+            .collect();
+        let eye = DVec3::new(0.3, -0.2, 16.0);
+        let air = Composition::new(&atmospheres, eye);
+        let camera = crate::camera::Camera::new(eye, DVec3::ZERO, DVec3::Y, 45.0, 320, 180)
+            .expect("a camera");
+        let (mut left_out, mut tried, mut rays) = (0usize, 0usize, 0usize);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut jitter = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for ty in 0..180 / 16 + 1 {
+            for tx in 0..320 / 16 {
+                let (x0, y0) = (f64::from(tx * 16), f64::from(ty * 16));
+                let (x1, y1) = (x0 + 16.0, (y0 + 16.0).min(180.0));
+                let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+                    .map(|(x, y)| camera.ray(x, y).direction());
+                let axis = corners.iter().sum::<DVec3>().normalize();
+                let half = corners
+                    .iter()
+                    .map(|c| axis.cross(*c).length().atan2(axis.dot(*c)))
+                    .fold(0.0, f64::max);
+                let cone = air.within_cone(axis, half);
+                left_out += atmospheres.len() - cone.candidates().len();
+                tried += atmospheres.len();
+                for k in 0..300 {
+                    let (x, y) = match k {
+                        0..4 => [(x0, y0), (x1, y0), (x0, y1), (x1, y1)][k],
+                        4..40 => (x0 + (x1 - x0) * f64::from(k as u32 - 4) / 36.0, y1),
+                        _ => (x0 + jitter() * (x1 - x0), y0 + jitter() * (y1 - y0)),
+                    };
+                    let ray = camera.ray(x, y);
+                    rays += 1;
+                    for i in 0..atmospheres.len() {
+                        if air.sees(&ray, true, i) {
+                            assert!(
+                                cone.candidates().contains(&(i as u32)),
+                                "tile ({tx}, {ty}) ray ({x}, {y}) sees {i}, left out"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            rays > 60_000 && left_out * 2 > tried,
+            "{left_out} of {tried}"
+        );
+        // A cone of half a right angle or more keeps everything.
+        assert_eq!(air.within_cone(DVec3::Z, 1.6).candidates().len(), 70);
     }
 }

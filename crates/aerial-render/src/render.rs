@@ -2,7 +2,7 @@
 //! within each pixel, rendered in tiles on a rayon thread pool.
 
 use crate::Rgb;
-use crate::atmosphere::Composition;
+use crate::atmosphere::{Composition, ConeComposition};
 use crate::camera::Camera;
 use crate::sampler::{PixelRng, sample_offset, strata};
 use crate::scene::Scene;
@@ -177,14 +177,14 @@ impl Scene {
     /// An optical depth failed.
     pub fn radiance(&self, ray: &Ray) -> Result<Rgb, DepthError> {
         let air = Composition::new(&self.atmospheres, ray.origin());
-        self.radiance_counted(ray, &air, &mut Counts::default())
+        self.radiance_counted(ray, &air.everywhere(), &mut Counts::default())
     }
 
     /// [`Scene::radiance`] with the atmospheres prepared once per render.
     fn radiance_counted(
         &self,
         ray: &Ray,
-        air: &Composition<'_>,
+        air: &ConeComposition<'_, '_>,
         counts: &mut Counts,
     ) -> Result<Rgb, DepthError> {
         counts.camera += 1;
@@ -316,6 +316,8 @@ impl Scene {
         let grid = strata(samples);
         let scale = self.image.exposure / f64::from(samples);
         let mut counts = Counts::default();
+        let width = rows.first().map_or(0, |r| r.len()) as f64;
+        let air = tile_air(camera, air, x0, y0, width, rows.len() as f64);
         for (y, row) in (y0..).zip(rows.iter_mut()) {
             for (x, pixel) in (x0..).zip(row.iter_mut()) {
                 if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
@@ -326,7 +328,7 @@ impl Scene {
                 for i in 0..samples {
                     let (u, v) = sample_offset(i, grid, &mut rng);
                     let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
-                    sum += self.radiance_counted(&ray, air, &mut counts)?;
+                    sum += self.radiance_counted(&ray, &air, &mut counts)?;
                 }
                 let c = (sum * scale).as_vec3();
                 *pixel = [c.x, c.y, c.z];
@@ -334,4 +336,30 @@ impl Scene {
         }
         Ok(counts)
     }
+}
+
+/// The atmospheres for the camera rays through the film rectangle [x₀, x₀ + `width`] ×
+/// [y₀, y₀ + `height`] (a tile; jittered samples stay inside their pixels): those left out
+/// by [`Composition::within_cone`] for the cone around the corner rays. The camera's
+/// direction is affine in the film point before it is normalised, so every ray of the
+/// rectangle is a positive combination of the corner rays and lies in any convex cone
+/// that holds them — the circular cone of axis their normalised sum and half-angle the
+/// largest angle to a corner.
+fn tile_air<'c, 'a>(
+    camera: &Camera,
+    air: &'c Composition<'a>,
+    x0: u32,
+    y0: u32,
+    width: f64,
+    height: f64,
+) -> ConeComposition<'c, 'a> {
+    let (x0, y0) = (f64::from(x0), f64::from(y0));
+    let corners = [(0.0, 0.0), (width, 0.0), (0.0, height), (width, height)]
+        .map(|(dx, dy)| camera.ray(x0 + dx, y0 + dy).direction());
+    let axis = corners.iter().sum::<aerial::DVec3>().normalize_or_zero();
+    let half_angle = corners
+        .iter()
+        .map(|c| axis.cross(*c).length().atan2(axis.dot(*c)))
+        .fold(0.0, f64::max);
+    air.within_cone(axis, half_angle)
 }

@@ -81,6 +81,107 @@ impl Haze {
         let t = self.transmittance(tau);
         t * surface + (Rgb::ONE - t) * self.color
     }
+
+    /// The three channels' transmittances as powers of one exponential, where the
+    /// extinction ratios allow it (see [`CommonBase`]); `None` where they do not.
+    pub fn common_base(&self) -> Option<CommonBase> {
+        CommonBase::of(self.extinction)
+    }
+}
+
+/// Beer's law in three channels for one exponential: where every extinction ratio is a
+/// whole multiple of one base, k_c = n_c·g with n_c ≤ [`CommonBase::MAX_EXPONENT`], then
+/// e^(−k_c·τ) = x^(n_c) with x = e^(−g·τ), and x^(n_c) costs at most 12 multiplications
+/// shared by the channels where [`Haze::transmittance`] costs three `exp`s.
+///
+/// Accuracy, u = 2⁻⁵³: x carries the rounding of g·τ (relative u in the exponent) and the
+/// `exp`'s < 1 ulp (≤ 2u); the n-th power multiplies the latter by n and adds ≤ n·u of
+/// its own (binary powering: the relative errors of the squarings add); and g is found
+/// with n_c·g = k_c to within the rounding of the product (relative u in the exponent).
+/// So the relative error of each channel is at most (3·n_c + 2·k_c·τ + 2)·u: below
+/// 2⁻⁴⁴ for n_c ≤ 64 where k_c·τ ≤ 100 (T ≥ 4·10⁻⁴⁴), against (k_c·τ + 2)·u for the
+/// three `exp`s — far below an `f32` film's 2⁻²⁴. Where the true T_c is subnormal
+/// (below 2⁻¹⁰²²) the relative bound is lost with the bits, but the error stays below
+/// 2⁻¹⁰²²; the powers never underflow before the answer does (x ≤ 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommonBase {
+    base: f64,
+    exponents: [u32; 3],
+}
+
+impl CommonBase {
+    /// The largest exponent n_c accepted: the bound above grows with it.
+    pub const MAX_EXPONENT: u32 = 64;
+
+    /// The base g and exponents n_c of `extinction`, trying g = k_min/m for m = 1 … 8
+    /// (k_min the least positive ratio) and keeping the first with every ratio a whole
+    /// multiple 0 ≤ n_c ≤ [`CommonBase::MAX_EXPONENT`] (to the rounding of n_c·g);
+    /// `None` if none does, or if every ratio is 0.
+    pub fn of(extinction: Rgb) -> Option<Self> {
+        let k_min = super::least_positive(extinction);
+        if !k_min.is_finite() || !extinction.is_finite() {
+            return None;
+        }
+        (1..=8u32).find_map(|m| {
+            let base = k_min / f64::from(m);
+            if !base.is_normal() {
+                return None;
+            }
+            let mut exponents = [0u32; 3];
+            for (n, k) in exponents.iter_mut().zip(extinction.to_array()) {
+                let whole = (k / base).round();
+                if !(0.0..=f64::from(Self::MAX_EXPONENT)).contains(&whole) || whole * base != k {
+                    return None;
+                }
+                *n = whole as u32;
+            }
+            Some(Self { base, exponents })
+        })
+    }
+
+    /// The base g.
+    pub fn base(&self) -> f64 {
+        self.base
+    }
+
+    /// The exponents n_c, k_c = n_c·g.
+    pub fn exponents(&self) -> [u32; 3] {
+        self.exponents
+    }
+
+    /// T_c = e^(−k_c·τ) for τ ≥ 0, as x^(n_c) with x = e^(−g·τ) (T = 0 for τ = +∞, and 1
+    /// in a channel with k_c = 0, as [`Haze::transmittance`]).
+    #[inline]
+    pub fn transmittance(&self, tau: f64) -> Rgb {
+        let x = transmittance(self.base * tau);
+        let [a, b, c] = self.exponents;
+        // Binary powering with the squarings shared: square = x^(2^j) at step j.
+        let (mut ta, mut tb, mut tc) = (1.0, 1.0, 1.0);
+        let mut square = x;
+        let mut bit = 1u32;
+        while bit <= (a | b | c) {
+            if a & bit != 0 {
+                ta *= square;
+            }
+            if b & bit != 0 {
+                tb *= square;
+            }
+            if c & bit != 0 {
+                tc *= square;
+            }
+            square *= square;
+            bit <<= 1;
+        }
+        Rgb::new(ta, tb, tc)
+    }
+
+    /// The colour seen through optical depth `tau` in front of `surface`, in a haze of
+    /// colour `color` with these extinction ratios: as [`Haze::composite`].
+    #[inline]
+    pub fn composite(&self, color: Rgb, surface: Rgb, tau: f64) -> Rgb {
+        let t = self.transmittance(tau);
+        t * surface + (Rgb::ONE - t) * color
+    }
 }
 
 #[cfg(feature = "serde")]
@@ -152,6 +253,81 @@ mod tests {
             Rgb::new(0.2, 0.4, 0.5)
         );
         assert_eq!(haze.composite(surface, 0.0), surface);
+    }
+
+    /// The powers against the three `exp`s of [`Haze::transmittance`] (a different
+    /// evaluation): every channel within the two paths' summed bounds, (3n + 3kτ + 4)·u,
+    /// over τ from 10⁻³⁰⁰ to where T underflows, for the chapter's ratios and random
+    /// bases and exponents; exactly 1 and 0 at τ = 0 and ∞.
+    #[test]
+    fn powers_of_one_exponential_match_three_exponentials() {
+        let u = f64::EPSILON / 2.0;
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut cases = vec![Rgb::new(3.0, 7.5, 60.0), Rgb::new(60.0, 7.5, 3.0)];
+        for _ in 0..200 {
+            // Bases with few significant bits, so that the multiples are exact; the least
+            // exponent at most 8, as `of` looks for.
+            let base = [1.0, 1.5, 1.25, 1.75][(next() % 4) as usize]
+                * 2f64.powi((next() % 40) as i32 - 20);
+            let least = (1 + next() % 8) as f64;
+            let n =
+                |r: u64| [0.0, least + (r % (65 - least as u64)) as f64][(r >> 40) as usize % 2];
+            cases.push(Rgb::new(n(next()), n(next()), least) * base);
+        }
+        let mut compared = 0;
+        for k in cases {
+            let haze = Haze::new(Rgb::ONE, k).unwrap();
+            let powers = haze
+                .common_base()
+                .unwrap_or_else(|| panic!("{k} has a base"));
+            let n = powers.exponents();
+            assert_eq!(powers.transmittance(0.0), Rgb::ONE);
+            let at_infinity = powers.transmittance(f64::INFINITY);
+            assert_eq!(at_infinity, haze.transmittance(f64::INFINITY), "{k}");
+            for step in 0..=3000 {
+                let tau = 10f64.powf(-300.0 + f64::from(step) * 0.1) / k.max_element();
+                let (got, want) = (powers.transmittance(tau), haze.transmittance(tau));
+                for c in 0..3 {
+                    let kt = k[c] * tau;
+                    if want[c] < 2f64.powi(-1000) {
+                        assert!((got[c] - want[c]).abs() < 2f64.powi(-1000), "{k} τ = {tau}");
+                        continue;
+                    }
+                    let bound = (3.0 * f64::from(n[c]) + 3.0 * kt + 4.0) * u;
+                    let error = (got[c] / want[c] - 1.0).abs();
+                    assert!(
+                        error <= bound,
+                        "{k} τ = {tau} channel {c}: {error:e} > {bound:e}"
+                    );
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 500_000, "{compared}");
+    }
+
+    #[test]
+    fn a_common_base_is_found_only_for_whole_multiples() {
+        let chapter = Haze::default().common_base().unwrap();
+        assert_eq!((chapter.base(), chapter.exponents()), (1.5, [2, 5, 40]));
+        let with_zero = CommonBase::of(Rgb::new(0.0, 0.25, 1.0)).unwrap();
+        assert_eq!((with_zero.base(), with_zero.exponents()), (0.25, [0, 1, 4]));
+        assert_eq!(with_zero.transmittance(1e300), Rgb::new(1.0, 0.0, 0.0));
+        // 84 > 64; π is no multiple of anything here; all zero; too far apart.
+        for k in [
+            Rgb::new(1.0, 2.25, 21.0),
+            Rgb::new(1.0, std::f64::consts::PI, 2.0),
+            Rgb::ZERO,
+            Rgb::new(1.0, 1.0, 65.0),
+        ] {
+            assert_eq!(CommonBase::of(k), None, "{k}");
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@ mod physical;
 mod single;
 pub mod table;
 
-pub use haze::{Haze, HazeError};
+pub use haze::{CommonBase, Haze, HazeError};
 pub use physical::{
     Mie, Ozone, PhysicalSky, Preset, Rayleigh, Sky, cornette_shanks_mean_cosine,
     cornette_shanks_phase, rayleigh_phase,
