@@ -4,6 +4,7 @@
 use crate::Rgb;
 use aerial::density::{DensityModel, GaussianRadial, Homogeneous};
 use aerial::depth::{ClosedForm, DepthError, Method, MistFromOrigin};
+use aerial::lanes::LANES;
 use aerial::scatter::{
     CommonBase, Haze, LightPath, SingleScattering, Sky, StepRule, TransmittanceTable,
 };
@@ -490,7 +491,7 @@ pub struct ConeComposition<'c, 'a> {
 /// rounding of the angles it compares (~10⁻¹⁵) and of the camera's ray directions, so an
 /// atmosphere is left out only where the per-ray cull would skip it on every ray of the
 /// cone (cos θ − cos(θ + δ) ≥ δ²/2 = 5·10⁻¹³, far above the per-ray test's rounding).
-const CONE_MARGIN: f64 = 1e-6;
+pub const CONE_MARGIN: f64 = 1e-6;
 
 /// A closed-form τ that cannot fail.
 #[derive(Clone, Copy, Debug)]
@@ -698,6 +699,99 @@ impl<'a> Composition<'a> {
             air: self,
             candidates: self.all.clone(),
         }
+    }
+}
+
+/// A tile's atmospheres when every candidate is a plain haze over an exponential mist in
+/// closed form (the `planes` and `landscape` scenes): composited for [`LANES`] camera
+/// rays at once, their `expm1`s and `exp`s evaluated together
+/// ([`MistFromOrigin::optical_depth_lanes`], [`CommonBase::transmittance_lanes`]). The
+/// same runs and sums as [`Composition::composite`], so each result is that of the ray
+/// alone to within the lanes' few ulp.
+#[derive(Clone, Debug)]
+pub struct MistLanes<'c> {
+    /// The runs of equal hazes in order: the haze, its channels' common base if any, and
+    /// the mists whose depths it sums.
+    runs: Vec<(Haze, Option<CommonBase>, Vec<&'c MistFromOrigin>)>,
+}
+
+impl MistLanes<'_> {
+    /// `color` seen through the atmospheres along each of `rays` (from the composition's
+    /// origin) to `t_end` (≥ 0 or +∞; `None` if one is not: the ray-by-ray path reports it).
+    pub fn composite(
+        &self,
+        rays: &[Ray; LANES],
+        t_end: [f64; LANES],
+        mut color: [Rgb; LANES],
+    ) -> Option<[Rgb; LANES]> {
+        if !t_end.iter().all(|&t| t >= 0.0) {
+            return None;
+        }
+        for (haze, common_base, mists) in &self.runs {
+            let mut tau = [0.0; LANES];
+            for mist in mists {
+                for (sum, t) in tau.iter_mut().zip(mist.optical_depth_lanes(rays, t_end)) {
+                    *sum += t;
+                }
+            }
+            let t = match common_base {
+                Some(powers) => powers.transmittance_lanes(tau),
+                None => haze.extinction().to_array().map(|k| {
+                    // A channel without extinction is not extinguished (not e^(−0·∞)).
+                    if k == 0.0 {
+                        [1.0; LANES]
+                    } else {
+                        let mut argument = [0.0; LANES];
+                        for (a, &tau) in argument.iter_mut().zip(&tau) {
+                            *a = -(k * tau);
+                        }
+                        aerial::lanes::exp(argument)
+                    }
+                }),
+            };
+            let h = haze.color();
+            for (lane, c) in color.iter_mut().enumerate() {
+                let t = Rgb::new(t[0][lane], t[1][lane], t[2][lane]);
+                *c = t * *c + (Rgb::ONE - t) * h;
+            }
+        }
+        Some(color)
+    }
+}
+
+impl<'c> ConeComposition<'c, '_> {
+    /// The tile's atmospheres in lanes, where every candidate is a plain haze over an
+    /// exponential mist in closed form ([`MistLanes`]); `None` otherwise.
+    pub fn mist_lanes(&self) -> Option<MistLanes<'c>> {
+        let air = self.air;
+        let mut runs: Vec<(usize, Haze, Option<CommonBase>, Vec<&'c MistFromOrigin>)> = Vec::new();
+        for i in self.candidates.iter().map(|&i| i as usize) {
+            let class = air.haze_class[i];
+            let Some(ClosedDepth::Mist(mist)) = &air.depth[i] else {
+                return None;
+            };
+            if class == NOT_PLAIN {
+                return None;
+            }
+            match runs.last_mut() {
+                Some((current, _, _, mists)) if *current == class => mists.push(mist),
+                _ => runs.push((
+                    class,
+                    air.atmospheres[class].haze,
+                    air.common_base[class],
+                    vec![mist],
+                )),
+            }
+        }
+        if runs.is_empty() {
+            return None;
+        }
+        Some(MistLanes {
+            runs: runs
+                .into_iter()
+                .map(|(_, haze, base, mists)| (haze, base, mists))
+                .collect(),
+        })
     }
 }
 

@@ -2,13 +2,14 @@
 //! within each pixel, rendered in tiles on a rayon thread pool.
 
 use crate::Rgb;
-use crate::atmosphere::{Composition, ConeComposition};
+use crate::atmosphere::{Composition, ConeComposition, MistLanes};
 use crate::camera::Camera;
 use crate::sampler::{PixelRng, sample_offset, strata};
 use crate::scene::Scene;
 use crate::shapes::Hit;
 use aerial::Ray;
 use aerial::depth::DepthError;
+use aerial::lanes::LANES;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -318,6 +319,9 @@ impl Scene {
         let mut counts = Counts::default();
         let width = rows.first().map_or(0, |r| r.len()) as f64;
         let air = tile_air(camera, air, x0, y0, width, rows.len() as f64);
+        if let Some(lanes) = air.mist_lanes() {
+            return self.render_tile_in_lanes(camera, &air, &lanes, x0, y0, rows, cancel);
+        }
         for (y, row) in (y0..).zip(rows.iter_mut()) {
             for (x, pixel) in (x0..).zip(row.iter_mut()) {
                 if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
@@ -330,6 +334,98 @@ impl Scene {
                     let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
                     sum += self.radiance_counted(&ray, &air, &mut counts)?;
                 }
+                let c = (sum * scale).as_vec3();
+                *pixel = [c.x, c.y, c.z];
+            }
+        }
+        Ok(counts)
+    }
+}
+
+impl Scene {
+    /// [`Scene::render_tile`] with the air of [`LANES`] samples composited at once
+    /// ([`MistLanes`]): the samples' surfaces are found and shaded one by one, in the
+    /// same order, and each pixel sums its samples in the same order, so the film is the
+    /// ray-by-ray one to within the lanes' few ulp per sample, whatever the threads.
+    #[allow(clippy::too_many_arguments)]
+    fn render_tile_in_lanes(
+        &self,
+        camera: &Camera,
+        air: &ConeComposition<'_, '_>,
+        lanes: &MistLanes<'_>,
+        x0: u32,
+        y0: u32,
+        rows: &mut [&mut [[f32; 3]]],
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Counts, RenderError> {
+        let samples = self.image.samples.max(1);
+        let grid = strata(samples);
+        let scale = self.image.exposure / f64::from(samples);
+        let mut counts = Counts::default();
+        let width = rows.first().map_or(0, |r| r.len());
+        let mut sums = vec![Rgb::ZERO; width * rows.len()];
+        // The batch being filled: rays, ends, surfaces, and the pixel each sample is of.
+        let origin = Ray::new(camera.ray(0.5, 0.5).origin(), aerial::DVec3::Z)
+            .expect("the camera's position is finite");
+        let mut rays = [origin; LANES];
+        let mut t_end = [0.0; LANES];
+        let mut surface = [Rgb::ZERO; LANES];
+        let mut pixel_of = [0usize; LANES];
+        let mut filled = 0;
+        let flush = |rays: &[Ray; LANES],
+                     t_end: [f64; LANES],
+                     surface: [Rgb; LANES],
+                     pixel_of: &[usize; LANES],
+                     filled: usize,
+                     sums: &mut [Rgb]|
+         -> Result<(), RenderError> {
+            match lanes.composite(rays, t_end, surface) {
+                Some(colors) => {
+                    for (&pixel, color) in pixel_of.iter().zip(colors).take(filled) {
+                        sums[pixel] += color;
+                    }
+                }
+                // An end the lanes do not take: ray by ray, which reports it.
+                None => {
+                    for lane in 0..filled {
+                        sums[pixel_of[lane]] +=
+                            air.composite(&rays[lane], t_end[lane], surface[lane], &|_, _| {})?;
+                    }
+                }
+            }
+            Ok(())
+        };
+        for (row_index, (y, row)) in (y0..).zip(rows.iter()).enumerate() {
+            for (column, x) in (x0..).take(row.len()).enumerate() {
+                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return Err(RenderError::Cancelled);
+                }
+                let mut rng = PixelRng::new(self.image.seed, x, y, 0);
+                for i in 0..samples {
+                    let (u, v) = sample_offset(i, grid, &mut rng);
+                    let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
+                    counts.camera += 1;
+                    let (color, t) = match self.nearest_hit(&ray) {
+                        Some(hit) => (self.shade(&hit, &mut counts)?, hit.t),
+                        None => (self.background, f64::INFINITY),
+                    };
+                    rays[filled] = ray;
+                    t_end[filled] = t;
+                    surface[filled] = color;
+                    pixel_of[filled] = row_index * width + column;
+                    filled += 1;
+                    if filled == LANES {
+                        flush(&rays, t_end, surface, &pixel_of, filled, &mut sums)?;
+                        filled = 0;
+                    }
+                }
+            }
+        }
+        if filled > 0 {
+            flush(&rays, t_end, surface, &pixel_of, filled, &mut sums)?;
+        }
+        for (row, sums) in rows.iter_mut().zip(sums.chunks(width.max(1))) {
+            for (pixel, &sum) in row.iter_mut().zip(sums) {
                 let c = (sum * scale).as_vec3();
                 *pixel = [c.x, c.y, c.z];
             }
@@ -362,4 +458,57 @@ fn tile_air<'c, 'a>(
         .map(|c| axis.cross(*c).length().atan2(axis.dot(*c)))
         .fold(0.0, f64::max);
     air.within_cone(axis, half_angle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::builtin;
+
+    /// The film of the lanes path ([`MistLanes`], eight samples' air at once) against
+    /// every sample recomputed alone by [`Scene::radiance`] (the ray-by-ray composition,
+    /// libm's `expm1` and `exp`) and summed in the same order: every channel of every
+    /// pixel within one `f32` rounding, on the two mist scenes at several sample counts
+    /// (so batches straddle pixels and rows, and the last batch of a tile is partial).
+    #[test]
+    fn the_lanes_path_is_the_ray_by_ray_film_to_an_f32_rounding() {
+        for (name, samples) in [("planes", 3), ("landscape", 1), ("planes", 5)] {
+            let mut scene = builtin::find(name).unwrap().scene().unwrap();
+            (scene.image.width, scene.image.height, scene.image.samples) = (53, 29, samples);
+            let air = Composition::new(&scene.atmospheres, scene.view.position);
+            assert!(
+                air.everywhere().mist_lanes().is_some(),
+                "{name} takes the lanes"
+            );
+            let (film, _) = scene.render(&RenderOptions::default()).unwrap();
+            let camera = scene.camera();
+            let grid = strata(samples);
+            let scale = scene.image.exposure / f64::from(samples);
+            let mut changed = 0;
+            for y in 0..29 {
+                for x in 0..53 {
+                    let mut rng = PixelRng::new(scene.image.seed, x, y, 0);
+                    let mut sum = Rgb::ZERO;
+                    for i in 0..samples {
+                        let (u, v) = sample_offset(i, grid, &mut rng);
+                        let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
+                        sum += scene.radiance(&ray).unwrap();
+                    }
+                    let want = (sum * scale).as_vec3().to_array();
+                    let got = film.get(x, y);
+                    for c in 0..3 {
+                        let tolerance = f32::EPSILON * want[c].abs().max(got[c].abs());
+                        assert!(
+                            (got[c] - want[c]).abs() <= tolerance,
+                            "{name} ({x}, {y}) channel {c}: {} vs {}",
+                            got[c],
+                            want[c]
+                        );
+                    }
+                    changed += usize::from(got != [0.0; 3]);
+                }
+            }
+            assert!(changed > 1000, "{name}: the film is not blank");
+        }
+    }
 }

@@ -37,6 +37,7 @@
 
 pub mod density;
 pub mod depth;
+pub mod lanes;
 mod ray;
 pub mod scatter;
 pub mod special;

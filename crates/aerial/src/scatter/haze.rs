@@ -1,4 +1,5 @@
 use super::{Rgb, transmittance};
+use crate::lanes::{self, LANES};
 
 /// The chapter's "minimal Rayleigh" haze: τ_c = k_c·τ per channel c, and
 /// C = T_c·C_surface + (1 − T_c)·C_atmosphere with T_c = e^(−τ_c).
@@ -175,6 +176,35 @@ impl CommonBase {
         Rgb::new(ta, tb, tc)
     }
 
+    /// [`CommonBase::transmittance`] for [`LANES`] depths at once, channel by channel:
+    /// the exponentials by [`lanes::exp`] (within 2 ulp of libm's, so within 3 ulp ≤ 6u:
+    /// the bound above with 7·n_c in place of 3·n_c), the powers lane by lane.
+    #[inline]
+    pub fn transmittance_lanes(&self, tau: [f64; LANES]) -> [[f64; LANES]; 3] {
+        let mut argument = [0.0; LANES];
+        for (a, &t) in argument.iter_mut().zip(&tau) {
+            *a = -(self.base * t);
+        }
+        let mut square = lanes::exp(argument);
+        let mut powers = [[1.0; LANES]; 3];
+        let all = self.exponents[0] | self.exponents[1] | self.exponents[2];
+        let mut bit = 1u32;
+        while bit <= all {
+            for (power, n) in powers.iter_mut().zip(self.exponents) {
+                if n & bit != 0 {
+                    for (p, s) in power.iter_mut().zip(&square) {
+                        *p *= s;
+                    }
+                }
+            }
+            for s in &mut square {
+                *s *= *s;
+            }
+            bit <<= 1;
+        }
+        powers
+    }
+
     /// The colour seen through optical depth `tau` in front of `surface`, in a haze of
     /// colour `color` with these extinction ratios: as [`Haze::composite`].
     #[inline]
@@ -255,8 +285,9 @@ mod tests {
         assert_eq!(haze.composite(surface, 0.0), surface);
     }
 
-    /// The powers against the three `exp`s of [`Haze::transmittance`] (a different
-    /// evaluation): every channel within the two paths' summed bounds, (3n + 3kτ + 4)·u,
+    /// The powers, one depth at a time and in lanes, against the three `exp`s of
+    /// [`Haze::transmittance`] (a different evaluation): every channel within the two
+    /// paths' summed bounds, (3n + 3kτ + 4)·u (4n more in lanes),
     /// over τ from 10⁻³⁰⁰ to where T underflows, for the chapter's ratios and random
     /// bases and exponents; exactly 1 and 0 at τ = 0 and ∞.
     #[test]
@@ -290,22 +321,34 @@ mod tests {
             assert_eq!(powers.transmittance(0.0), Rgb::ONE);
             let at_infinity = powers.transmittance(f64::INFINITY);
             assert_eq!(at_infinity, haze.transmittance(f64::INFINITY), "{k}");
-            for step in 0..=3000 {
-                let tau = 10f64.powf(-300.0 + f64::from(step) * 0.1) / k.max_element();
-                let (got, want) = (powers.transmittance(tau), haze.transmittance(tau));
-                for c in 0..3 {
-                    let kt = k[c] * tau;
-                    if want[c] < 2f64.powi(-1000) {
-                        assert!((got[c] - want[c]).abs() < 2f64.powi(-1000), "{k} τ = {tau}");
-                        continue;
+            let taus: Vec<f64> = (0..=3007)
+                .map(|step| 10f64.powf(-300.0 + f64::from(step) * 0.1) / k.max_element())
+                .collect();
+            for chunk in taus.chunks_exact(LANES) {
+                let in_lanes = powers.transmittance_lanes(chunk.try_into().unwrap());
+                for (lane, &tau) in chunk.iter().enumerate() {
+                    let (got, want) = (powers.transmittance(tau), haze.transmittance(tau));
+                    for c in 0..3 {
+                        let kt = k[c] * tau;
+                        let lane_got = in_lanes[c][lane];
+                        if want[c] < 2f64.powi(-1000) {
+                            for g in [got[c], lane_got] {
+                                assert!((g - want[c]).abs() < 2f64.powi(-1000), "{k} τ = {tau}");
+                            }
+                            continue;
+                        }
+                        // The lanes' exponential: 6u where libm's is 2u.
+                        let n = f64::from(n[c]);
+                        for (g, extra) in [(got[c], 0.0), (lane_got, 4.0 * n)] {
+                            let bound = (3.0 * n + extra + 3.0 * kt + 4.0) * u;
+                            let error = (g / want[c] - 1.0).abs();
+                            assert!(
+                                error <= bound,
+                                "{k} τ = {tau} channel {c}: {error:e} > {bound:e}"
+                            );
+                        }
+                        compared += 1;
                     }
-                    let bound = (3.0 * f64::from(n[c]) + 3.0 * kt + 4.0) * u;
-                    let error = (got[c] / want[c] - 1.0).abs();
-                    assert!(
-                        error <= bound,
-                        "{k} τ = {tau} channel {c}: {error:e} > {bound:e}"
-                    );
-                    compared += 1;
                 }
             }
         }

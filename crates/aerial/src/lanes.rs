@@ -1,0 +1,204 @@
+//! `exp` and `expm1` over [`LANES`] values at once, for the renderer's per-sample
+//! atmosphere: written without branches or calls, so that the compiler evaluates the lanes
+//! together in vector registers (libm's are one value per call and cannot be vectorised).
+//!
+//! Written here because no stable-Rust crate does it well: SLEEF's Rust ports need the
+//! nightly `portable_simd`, and `wide`'s four-lane `exp` (its SIMD chosen when the crate is
+//! compiled, so SSE2 on the baseline target) measured slower than libm for our three
+//! channels.
+//!
+//! Both use Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so
+//! that n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a degree-13
+//! Taylor polynomial on r, whose truncation error is below r¹⁴/14!·e^|r| < 6·10⁻¹⁸ < u/18
+//! (u = 2⁻⁵³) relative, and scaling by 2ⁿ as two exact powers of two (so results that
+//! are subnormal are rounded once). No fused multiply–add is used, so every lane's result
+//! is bitwise the same whatever instructions the compiler picks: renders do not depend on
+//! the machine's vector width.
+//!
+//! Accuracy (tested against libm, which is within 1 ulp, on sweeps of 10⁶ points):
+//! [`exp`] within 2 ulp, [`expm1`] within 3 ulp of libm; both return NaN for NaN, 0 (−1
+//! for `expm1`) below −746 and +∞ above 710, as the libm functions do.
+
+/// The lane count of [`exp`] and [`expm1`]: two AVX registers, four SSE2 ones.
+pub const LANES: usize = 8;
+
+/// 1.5·2⁵²: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
+/// nearest integer (ties to even) without a call.
+const ROUND: f64 = 6_755_399_441_055_744.0;
+/// 2⁵²: the bits of 2⁵² + k, for an integer 0 ≤ k < 2⁵², end in k.
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+/// ln 2 = LN2_HI + LN2_LO; LN2_HI has its low 21 bits zero (fdlibm's split).
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+
+/// 1/k! for k = 0 … 13, the Taylor coefficients of eʳ.
+const INVERSE_FACTORIALS: [f64; 14] = {
+    let mut c = [1.0; 14];
+    let mut k = 1;
+    while k < 14 {
+        c[k] = c[k - 1] / k as f64;
+        k += 1;
+    }
+    c
+};
+
+/// 2ᵏ for an integer-valued `k` in [−1022, 1023], from its bits (no call, no branch).
+#[inline(always)]
+fn power_of_two(k: f64) -> f64 {
+    f64::from_bits((k + (1023.0 + TWO_52)).to_bits() << 52)
+}
+
+/// x clamped to [−746, 710] (NaN passes), its n = round(x/ln 2) and r = x − n·ln 2.
+#[inline(always)]
+fn reduce(x: f64) -> (f64, f64) {
+    // (`clamp` passes NaN through.)
+    let x = x.clamp(-746.0, 710.0);
+    let n = (x * std::f64::consts::LOG2_E + ROUND) - ROUND;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    (n, r)
+}
+
+/// 2ⁿ as two factors, each in the normal range, for integer-valued n in [−1077, 1025].
+#[inline(always)]
+fn split_power(n: f64) -> (f64, f64) {
+    let half = (n * 0.5 + ROUND) - ROUND;
+    (power_of_two(half), power_of_two(n - half))
+}
+
+/// eˣ in each lane (see the module's accuracy statement).
+#[inline]
+pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
+    let mut out = [0.0; LANES];
+    for (out, &x) in out.iter_mut().zip(&x) {
+        let (n, r) = reduce(x);
+        // Horner, highest order first: p = Σ r^k/k!.
+        let mut p = INVERSE_FACTORIALS[13];
+        for k in (0..13).rev() {
+            p = p * r + INVERSE_FACTORIALS[k];
+        }
+        let (a, b) = split_power(n);
+        *out = p * a * b;
+    }
+    out
+}
+
+/// eˣ − 1 in each lane, accurate near 0 (see the module's accuracy statement):
+/// 2ⁿ·expm1(r) + (2ⁿ − 1), expm1(r) by its Taylor polynomial, 2ⁿ − 1 exact for |n| ≤ 53
+/// and the two terms never cancelling by more than a factor 1.5; (expm1(r) + 1)·2ⁿ for
+/// n > 53, where the −1 is below half an ulp.
+#[inline]
+pub fn expm1(x: [f64; LANES]) -> [f64; LANES] {
+    let mut out = [0.0; LANES];
+    for (out, &x) in out.iter_mut().zip(&x) {
+        let (n, r) = reduce(x);
+        // expm1(r) = r·Σ r^k/(k+1)!, highest order first.
+        let mut q = INVERSE_FACTORIALS[13];
+        for k in (1..13).rev() {
+            q = q * r + INVERSE_FACTORIALS[k];
+        }
+        let em = q * r;
+        let (a, b) = split_power(n);
+        let scale = a * b;
+        // n = 0: exactly em (also for subnormal x, and ±0 keeps its sign). n > 53: the
+        // −1 is below half an ulp, and 2ⁿ·eʳ is taken in two exact scalings (2ⁿ may
+        // overflow where the answer does not).
+        let large = (em + 1.0) * a * b;
+        let moderate = scale * em + (scale - 1.0);
+        *out = if n == 0.0 {
+            em
+        } else if n > 53.0 {
+            large
+        } else {
+            moderate
+        };
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance in units in the last place of `want`, counting through zero and the
+    /// subnormals as the ordered bit patterns do.
+    fn ulps(got: f64, want: f64) -> u64 {
+        let key = |x: f64| {
+            let b = x.to_bits() as i64;
+            if b < 0 { i64::MIN - b } else { b }
+        };
+        key(got).abs_diff(key(want))
+    }
+
+    /// Points of [lo, hi]: a uniform sweep plus values clustered near 0 of every binade.
+    fn sweep(lo: f64, hi: f64, count: usize) -> Vec<f64> {
+        let mut xs: Vec<f64> = (0..count)
+            .map(|i| lo + (hi - lo) * i as f64 / (count - 1) as f64)
+            .collect();
+        for e in -1074..0 {
+            let tiny = 2f64.powi(e);
+            xs.extend([tiny, -tiny, 1.37 * tiny, -1.37 * tiny]);
+        }
+        xs.retain(|x| (lo..=hi).contains(x));
+        xs
+    }
+
+    fn worst(f: fn([f64; LANES]) -> [f64; LANES], libm: fn(f64) -> f64, xs: &[f64]) -> u64 {
+        let mut worst = 0;
+        for chunk in xs.chunks(LANES) {
+            let mut lanes = [0.0; LANES];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = f(lanes);
+            for (&x, &y) in chunk.iter().zip(&got) {
+                let error = ulps(y, libm(x));
+                assert!(error <= 3, "x = {x:e}: {y:e} against {:e}", libm(x));
+                worst = worst.max(error);
+            }
+        }
+        worst
+    }
+
+    /// Against libm's `exp` (glibc: within 1 ulp, a different algorithm): within 2 ulp
+    /// on 10⁶ points over the whole finite-result range and near 0, down to the
+    /// subnormal results.
+    #[test]
+    fn exp_is_within_two_ulp_of_libm() {
+        let xs = sweep(-745.0, 709.7, 1_000_000);
+        let worst = worst(exp, f64::exp, &xs);
+        eprintln!("exp: worst {worst} ulp from libm");
+        assert!(worst <= 2, "{worst} ulp");
+    }
+
+    /// Against libm's `expm1`: within 3 ulp on 10⁶ points of [−40, 709.7], a dense sweep
+    /// of [−1, 1] and every binade down to the least subnormal.
+    #[test]
+    fn expm1_is_within_three_ulp_of_libm() {
+        let mut xs = sweep(-40.0, 709.7, 1_000_000);
+        xs.extend(sweep(-1.0, 1.0, 200_000));
+        let worst = worst(expm1, f64::exp_m1, &xs);
+        eprintln!("expm1: worst {worst} ulp from libm");
+        assert!(worst <= 3, "{worst} ulp");
+    }
+
+    #[test]
+    fn the_ends_and_nan_are_those_of_libm() {
+        let x = [
+            f64::NEG_INFINITY,
+            -800.0,
+            -746.0,
+            f64::INFINITY,
+            711.0,
+            f64::NAN,
+            0.0,
+            -0.0,
+        ];
+        let (e, m) = (exp(x), expm1(x));
+        assert_eq!(e[..5], [0.0, 0.0, 0.0, f64::INFINITY, f64::INFINITY]);
+        assert_eq!(m[..5], [-1.0, -1.0, -1.0, f64::INFINITY, f64::INFINITY]);
+        assert!(e[5].is_nan() && m[5].is_nan());
+        assert_eq!((e[6], e[7]), (1.0, 1.0));
+        assert_eq!(
+            (m[6].to_bits(), m[7].to_bits()),
+            (0.0f64.to_bits(), (-0.0f64).to_bits())
+        );
+    }
+}
