@@ -596,11 +596,15 @@ impl<'a> Composition<'a> {
             .copied()
             .filter(|&i| {
                 let [vx, vy, vz, w] = self.from_origin[i as usize];
-                // w = −∞: no cull; a wide or NaN cone: keep everything.
-                if w <= 0.0 || half_angle.is_nan() || half_angle >= std::f64::consts::FRAC_PI_2 {
+                let v = DVec3::new(vx, vy, vz);
+                // w = −∞: no cull; |v|² or w beyond f64 (a centre ~10¹⁵⁴ away), or a wide
+                // or NaN cone: keep it, the angles would not be sound.
+                if !(w > 0.0 && w.is_finite() && v.length_squared().is_finite())
+                    || half_angle.is_nan()
+                    || half_angle >= std::f64::consts::FRAC_PI_2
+                {
                     return true;
                 }
-                let v = DVec3::new(vx, vy, vz);
                 let alpha = angle_between(axis, v);
                 let between_lines = alpha.min(std::f64::consts::PI - alpha);
                 let cull_angle = (v.length_squared() - w).max(0.0).sqrt().atan2(w.sqrt());
@@ -736,18 +740,20 @@ impl MistLanes<'_> {
             }
             let t = match common_base {
                 Some(powers) => powers.transmittance_lanes(tau),
-                None => haze.extinction().to_array().map(|k| {
-                    // A channel without extinction is not extinguished (not e^(−0·∞)).
-                    if k == 0.0 {
-                        [1.0; LANES]
-                    } else {
-                        let mut argument = [0.0; LANES];
-                        for (a, &tau) in argument.iter_mut().zip(&tau) {
-                            *a = -(k * tau);
+                None => {
+                    let mut t = [[1.0; LANES]; 3];
+                    for (t, k) in t.iter_mut().zip(haze.extinction().to_array()) {
+                        // A channel without extinction is not extinguished (not e^(−0·∞)).
+                        if k != 0.0 {
+                            let mut argument = [0.0; LANES];
+                            for (a, &tau) in argument.iter_mut().zip(&tau) {
+                                *a = -(k * tau);
+                            }
+                            *t = aerial::lanes::exp(argument);
                         }
-                        aerial::lanes::exp(argument)
                     }
-                }),
+                    t
+                }
             };
             let h = haze.color();
             for (lane, c) in color.iter_mut().enumerate() {
@@ -1097,5 +1103,74 @@ mod tests {
         );
         // A cone of half a right angle or more keeps everything.
         assert_eq!(air.within_cone(DVec3::Z, 1.6).candidates().len(), 70);
+    }
+
+    /// The lanes against the ray-by-ray composition (libm's `expm1` and `exp`, a
+    /// different evaluation) on rays from a mist scene's eye in every direction, with ends
+    /// near, far, 0 and +∞: three mists, two hazes (one with a channel without extinction
+    /// and no common base, so the lanes' three-`exp` branch is taken), deep depths where
+    /// the powers give way to one `exp` per channel. Every channel within 10⁻¹³ relative
+    /// (or 10⁻³⁰⁰ absolute).
+    #[test]
+    fn the_lanes_match_the_ray_by_ray_composition() {
+        use aerial::density::ExponentialMist;
+        let haze = Haze::new(Rgb::new(1.0, 0.65, 0.5), Rgb::new(3.0, 7.5, 60.0)).unwrap();
+        let odd = Haze::new(Rgb::new(0.2, 0.4, 1.0), Rgb::new(0.0, 1.3, 2.9)).unwrap();
+        assert!(odd.common_base().is_none());
+        let mist = |a, b, h| {
+            let model = ExponentialMist::new(a, b).unwrap();
+            Atmosphere::new(model.into(), Method::ClosedForm, h).unwrap()
+        };
+        let atmospheres = vec![
+            mist(0.02, 0.5, haze),
+            mist(0.3, 0.05, haze),
+            mist(0.01, 2.0, odd),
+        ];
+        let eye = DVec3::new(0.0, -8.0, 2.2);
+        let air = Composition::new(&atmospheres, eye);
+        let lanes = air
+            .everywhere()
+            .mist_lanes()
+            .expect("three closed-form mists");
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut changed, mut deep) = (0, 0);
+        for batch in 0..5000 {
+            let rays: [Ray; LANES] = std::array::from_fn(|_| {
+                Ray::new(eye, DVec3::new(next(), next(), next() * 0.3)).unwrap()
+            });
+            let t_end: [f64; LANES] = std::array::from_fn(|i| match (batch + i) % 7 {
+                0 => f64::INFINITY,
+                1 => 0.0,
+                2 => 1e-3 * next().abs(),
+                _ => 10f64.powf(4.0 * next().abs()),
+            });
+            let color: [Rgb; LANES] = std::array::from_fn(|i| Rgb::splat(i as f64 / 8.0));
+            let got = lanes.composite(&rays, t_end, color).unwrap();
+            for lane in 0..LANES {
+                let want = air
+                    .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
+                    .unwrap();
+                for c in 0..3 {
+                    let error = (got[lane][c] - want[c]).abs();
+                    assert!(
+                        error <= 1e-13 * want[c].abs() + 1e-300,
+                        "batch {batch} lane {lane}: {} vs {want}",
+                        got[lane]
+                    );
+                }
+                changed += usize::from(got[lane] != color[lane]);
+                deep += usize::from(got[lane].z == haze.color().z || got[lane].z == 1.0);
+            }
+        }
+        assert!(
+            changed > 30_000 && deep > 1000,
+            "changed {changed}, deep {deep}"
+        );
     }
 }

@@ -385,7 +385,8 @@ impl Scene {
                         sums[pixel] += color;
                     }
                 }
-                // An end the lanes do not take: ray by ray, which reports it.
+                // An end the lanes do not take: ray by ray, which reports it. No lights:
+                // `mist_lanes` admits only plain hazes, which do not use them.
                 None => {
                     for lane in 0..filled {
                         sums[pixel_of[lane]] +=

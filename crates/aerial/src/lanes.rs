@@ -17,7 +17,10 @@
 //!
 //! Accuracy (tested against libm, which is within 1 ulp, on sweeps of 10⁶ points):
 //! [`exp`] within 2 ulp, [`expm1`] within 3 ulp of libm; both return NaN for NaN, 0 (−1
-//! for `expm1`) below −746 and +∞ above 710, as the libm functions do.
+//! for `expm1`) below −746 and +∞ above 710, as the libm functions do. Neither does
+//! arithmetic on subnormal numbers for a normal result (x86 takes a microcode assist of
+//! ~100 cycles for each such operation): `exp`'s subnormal results are left to libm, and
+//! `expm1` below −40 is −1.
 
 /// The lane count of [`exp`] and [`expm1`]: two AVX registers, four SSE2 ones.
 pub const LANES: usize = 8;
@@ -48,11 +51,11 @@ fn power_of_two(k: f64) -> f64 {
     f64::from_bits((k + (1023.0 + TWO_52)).to_bits() << 52)
 }
 
-/// x clamped to [−746, 710] (NaN passes), its n = round(x/ln 2) and r = x − n·ln 2.
+/// x clamped to [`low`, 710] (NaN passes), its n = round(x/ln 2) and r = x − n·ln 2.
 #[inline(always)]
-fn reduce(x: f64) -> (f64, f64) {
+fn reduce(x: f64, low: f64) -> (f64, f64) {
     // (`clamp` passes NaN through.)
-    let x = x.clamp(-746.0, 710.0);
+    let x = x.clamp(low, 710.0);
     let n = (x * std::f64::consts::LOG2_E + ROUND) - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     (n, r)
@@ -65,12 +68,17 @@ fn split_power(n: f64) -> (f64, f64) {
     (power_of_two(half), power_of_two(n - half))
 }
 
+/// Below this, eˣ is subnormal: [`exp`] leaves those lanes to libm, so that no lane's
+/// arithmetic is on subnormal numbers (which cost a microcode assist of ~100 cycles per
+/// operation on x86, measured: four rays of `planes` 116 → ... ns).
+const SUBNORMAL_EXP: f64 = -708.0;
+
 /// eˣ in each lane (see the module's accuracy statement).
-#[inline]
+#[inline(always)]
 pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
     let mut out = [0.0; LANES];
     for (out, &x) in out.iter_mut().zip(&x) {
-        let (n, r) = reduce(x);
+        let (n, r) = reduce(x, SUBNORMAL_EXP);
         // Horner, highest order first: p = Σ r^k/k!.
         let mut p = INVERSE_FACTORIALS[13];
         for k in (0..13).rev() {
@@ -79,18 +87,34 @@ pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
         let (a, b) = split_power(n);
         *out = p * a * b;
     }
+    if x.iter().any(|&x| x < SUBNORMAL_EXP) {
+        subnormal_exp(&x, &mut out);
+    }
     out
+}
+
+/// The lanes of [`exp`] whose result is subnormal or 0, by libm.
+#[cold]
+#[inline(never)]
+fn subnormal_exp(x: &[f64; LANES], out: &mut [f64; LANES]) {
+    for (out, &x) in out.iter_mut().zip(x) {
+        if x < SUBNORMAL_EXP {
+            *out = x.exp();
+        }
+    }
 }
 
 /// eˣ − 1 in each lane, accurate near 0 (see the module's accuracy statement):
 /// 2ⁿ·expm1(r) + (2ⁿ − 1), expm1(r) by its Taylor polynomial, 2ⁿ − 1 exact for |n| ≤ 53
 /// and the two terms never cancelling by more than a factor 1.5; (expm1(r) + 1)·2ⁿ for
 /// n > 53, where the −1 is below half an ulp.
-#[inline]
+#[inline(always)]
 pub fn expm1(x: [f64; LANES]) -> [f64; LANES] {
     let mut out = [0.0; LANES];
     for (out, &x) in out.iter_mut().zip(&x) {
-        let (n, r) = reduce(x);
+        // Below −40, eˣ < 2⁻⁵⁷ and eˣ − 1 rounds to −1: computed from −40 (so that nothing
+        // is subnormal) and replaced by −1.
+        let (n, r) = reduce(x, -40.0);
         // expm1(r) = r·Σ r^k/(k+1)!, highest order first.
         let mut q = INVERSE_FACTORIALS[13];
         for k in (1..13).rev() {
@@ -104,7 +128,9 @@ pub fn expm1(x: [f64; LANES]) -> [f64; LANES] {
         // overflow where the answer does not).
         let large = (em + 1.0) * a * b;
         let moderate = scale * em + (scale - 1.0);
-        *out = if n == 0.0 {
+        *out = if x < -40.0 {
+            -1.0
+        } else if n == 0.0 {
             em
         } else if n > 53.0 {
             large

@@ -46,8 +46,8 @@ fn mist_from_its_origin_matches_mpmath_to_1e_minus_12() {
 
 /// [`MistFromOrigin::optical_depth_lanes`] (the `expm1`s of eight rays at once, by
 /// `aerial::lanes`) against the same mpmath values and contract: each case's ray in every
-/// lane, beside lanes of other lengths along the same ray, and each lane equal to the
-/// lane-by-lane evaluation of its own ray.
+/// lane, beside lanes of other lengths along the same ray (those against the ray-by-ray
+/// form within 10⁻¹³), and each lane equal to the evaluation of its own ray alone.
 #[test]
 fn mist_from_its_origin_in_lanes_matches_mpmath_to_1e_minus_12() {
     use aerial::lanes::LANES;
@@ -63,6 +63,10 @@ fn mist_from_its_origin_in_lanes_matches_mpmath_to_1e_minus_12() {
             for (i, (&tau, &end)) in taus.iter().zip(&ends).enumerate() {
                 let alone = prepared.optical_depth_lanes(&[ray; LANES], [end; LANES])[0];
                 assert_eq!(tau.to_bits(), alone.to_bits(), "{}: lane {i}", case.name);
+                // The other lengths against the ray-by-ray form (libm's expm1).
+                let scalar = prepared.optical_depth(&ray, end);
+                let close = tau == scalar || ((tau - scalar) / scalar).abs() <= 1e-13;
+                assert!(close, "{}: lane {i}: {tau:e} vs {scalar:e}", case.name);
             }
             Some(taus[0])
         }

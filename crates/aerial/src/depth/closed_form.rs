@@ -166,9 +166,9 @@ impl MistFromOrigin {
     /// `expm1`s taken together by [`lanes::expm1`] (within 3 ulp of libm's; with the
     /// rounding of u = slope·L, a few ulp from the ray-by-ray forms: the same contract,
     /// tested against the same mpmath values); every other lane (another origin, an end
-    /// that is 0, +∞ or not a number, a subnormal slope or σ_o, a downward u beyond 700, a
-    /// non-finite result) by `optical_depth` itself.
-    #[inline]
+    /// that is 0 or not a number, a subnormal slope, σ_o, u or σ_o·|e|, a downward u
+    /// beyond 700, a non-finite result) by `optical_depth` itself.
+    #[inline(always)]
     pub fn optical_depth_lanes(&self, rays: &[Ray; LANES], t_end: [f64; LANES]) -> [f64; LANES] {
         let b = self.mist.falloff();
         let up = self.mist.up();
@@ -190,9 +190,9 @@ impl MistFromOrigin {
         let mut quick = [false; LANES];
         for i in 0..LANES {
             let finite = t_end[i] < f64::INFINITY;
-            // One division per lane: L·φ(u) = |e|/slope (u = slope·L, a normal slope
-            // rounding it by one ulp), or to infinity σ_o/(B·z_d), as `optical_depth` to
-            // the bit (+∞ for z_d ≤ 0).
+            // One division per lane: L·φ(u) = |e|/slope (u = slope·L, normal, rounding
+            // it by one ulp), or to infinity σ_o/(B·z_d), as `optical_depth` to the bit
+            // (+∞ for z_d ≤ 0).
             let (numerator, denominator) = if finite {
                 (sigma_o * e[i].abs(), slope[i])
             } else {
@@ -211,7 +211,11 @@ impl MistFromOrigin {
                 f64::INFINITY
             };
             // `&` and `|`, not `&&` and `||`: every test taken, the lanes branch-free.
+            // Nothing subnormal: u and σ_o·|e| would carry too few bits.
+            let normal =
+                (u[i] == 0.0) | ((u[i] >= f64::MIN_POSITIVE) & (numerator >= f64::MIN_POSITIVE));
             let quick_along = ((slope[i] == 0.0) | (slope[i] >= f64::MIN_POSITIVE))
+                & normal
                 & ((z_d[i] >= 0.0) | (u[i] <= 700.0))
                 & tau[i].is_finite();
             quick[i] = (t_end[i] > 0.0) & (!finite | quick_along);

@@ -92,8 +92,9 @@ impl Haze {
 
 /// Beer's law in three channels for one exponential: where every extinction ratio is a
 /// whole multiple of one base, k_c = n_c·g with n_c ≤ [`CommonBase::MAX_EXPONENT`], then
-/// e^(−k_c·τ) = x^(n_c) with x = e^(−g·τ), and x^(n_c) costs at most 12 multiplications
-/// shared by the channels where [`Haze::transmittance`] costs three `exp`s.
+/// e^(−k_c·τ) = x^(n_c) with x = e^(−g·τ): at most 6 squarings shared by the channels
+/// and one product per set bit of each n_c (the chapter's (2, 5, 40): 5 squarings and 4
+/// products) where [`Haze::transmittance`] costs three `exp`s.
 ///
 /// Accuracy, u = 2⁻⁵³: x carries the rounding of g·τ (relative u in the exponent) and the
 /// `exp`'s < 1 ulp (≤ 2u); the n-th power multiplies the latter by n and adds ≤ n·u of
@@ -101,9 +102,10 @@ impl Haze {
 /// with n_c·g = k_c to within the rounding of the product (relative u in the exponent).
 /// So the relative error of each channel is at most (3·n_c + 2·k_c·τ + 2)·u: below
 /// 2⁻⁴⁴ for n_c ≤ 64 where k_c·τ ≤ 100 (T ≥ 4·10⁻⁴⁴), against (k_c·τ + 2)·u for the
-/// three `exp`s — far below an `f32` film's 2⁻²⁴. Where the true T_c is subnormal
-/// (below 2⁻¹⁰²²) the relative bound is lost with the bits, but the error stays below
-/// 2⁻¹⁰²²; the powers never underflow before the answer does (x ≤ 1).
+/// three `exp`s — far below an `f32` film's 2⁻²⁴. Where some channel's T may be below
+/// e^(−708) (g·τ·max n_c > 708) the channels are taken one `exp` each instead, e^(−(n_c·g)·τ),
+/// so that no power is ever a subnormal number (x86 takes ~100 cycles per operation on
+/// one); the bound holds there too.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommonBase {
     base: f64,
@@ -154,6 +156,9 @@ impl CommonBase {
     /// in a channel with k_c = 0, as [`Haze::transmittance`]).
     #[inline]
     pub fn transmittance(&self, tau: f64) -> Rgb {
+        if self.is_deep(tau) {
+            return self.deep_transmittance(tau);
+        }
         let x = transmittance(self.base * tau);
         let [a, b, c] = self.exponents;
         // Binary powering with the squarings shared: square = x^(2^j) at step j.
@@ -170,20 +175,49 @@ impl CommonBase {
             if c & bit != 0 {
                 tc *= square;
             }
-            square *= square;
             bit <<= 1;
+            if bit <= (a | b | c) {
+                square *= square;
+            }
         }
         Rgb::new(ta, tb, tc)
+    }
+
+    /// Whether some channel's T at depth `tau` may be below e^(−708), where the powers
+    /// would reach subnormal numbers (each operation on one costs x86 a microcode assist
+    /// of ~100 cycles); below that depth every power x^j computed is ≥ the least T_c and
+    /// so normal.
+    #[inline]
+    fn is_deep(&self, tau: f64) -> bool {
+        let largest = self.exponents.into_iter().max().unwrap_or(0);
+        self.base * tau * f64::from(largest) > 708.0
+    }
+
+    /// T_c = e^(−(n_c·g)·τ) channel by channel (libm: `exp` returns subnormals and 0
+    /// without arithmetic on them), for depths [`CommonBase::is_deep`].
+    #[cold]
+    #[inline(never)]
+    fn deep_transmittance(&self, tau: f64) -> Rgb {
+        Rgb::from(self.exponents.map(|n| {
+            if n == 0 {
+                1.0
+            } else {
+                transmittance(f64::from(n) * self.base * tau)
+            }
+        }))
     }
 
     /// [`CommonBase::transmittance`] for [`LANES`] depths at once, channel by channel:
     /// the exponentials by [`lanes::exp`] (within 2 ulp of libm's, so within 3 ulp ≤ 6u:
     /// the bound above with 7·n_c in place of 3·n_c), the powers lane by lane.
-    #[inline]
+    #[inline(always)]
     pub fn transmittance_lanes(&self, tau: [f64; LANES]) -> [[f64; LANES]; 3] {
         let mut argument = [0.0; LANES];
-        for (a, &t) in argument.iter_mut().zip(&tau) {
-            *a = -(self.base * t);
+        let mut deep = [false; LANES];
+        for ((a, d), &t) in argument.iter_mut().zip(&mut deep).zip(&tau) {
+            *d = self.is_deep(t);
+            // A deep lane's powers are taken of 1 (nothing subnormal), then replaced.
+            *a = if *d { 0.0 } else { -(self.base * t) };
         }
         let mut square = lanes::exp(argument);
         let mut powers = [[1.0; LANES]; 3];
@@ -197,10 +231,20 @@ impl CommonBase {
                     }
                 }
             }
-            for s in &mut square {
-                *s *= *s;
-            }
             bit <<= 1;
+            if bit <= all {
+                for s in &mut square {
+                    *s *= *s;
+                }
+            }
+        }
+        if deep.iter().any(|&d| d) {
+            for (lane, &t) in tau.iter().enumerate().filter(|&(lane, _)| deep[lane]) {
+                let deep = self.deep_transmittance(t);
+                for (power, value) in powers.iter_mut().zip(deep.to_array()) {
+                    power[lane] = value;
+                }
+            }
         }
         powers
     }
