@@ -128,15 +128,18 @@ pub fn expm1(x: [f64; LANES]) -> [f64; LANES] {
         // overflow where the answer does not).
         let large = (em + 1.0) * a * b;
         let moderate = scale * em + (scale - 1.0);
-        *out = if x < -40.0 {
-            -1.0
-        } else if n == 0.0 {
+        *out = if n == 0.0 {
             em
         } else if n > 53.0 {
             large
         } else {
             moderate
         };
+    }
+    for (out, &x) in out.iter_mut().zip(&x) {
+        if x < -40.0 {
+            *out = -1.0;
+        }
     }
     out
 }
