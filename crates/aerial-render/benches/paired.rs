@@ -7,7 +7,7 @@
 //! measured ±30 % a minute apart). Here each ratio is taken from 60 pairs of frames
 //! rendered back to back in alternating order, reported as the ratio of the least times
 //! of the two (noise on a shared host only adds time), and in brackets the median (p10–
-//! p90) of the 60 per-pair ratios.
+//! p90) of the 60 per-pair ratios (`AERIAL_PAIRS=N` takes N pairs instead).
 //! - speedup: (one-thread frame) / (two-thread frame);
 //! - ceiling: 2 × (one-thread frame) / (two independent one-thread frames rendered at once,
 //!   sharing nothing but the cores);
@@ -20,7 +20,13 @@ use aerial_render::render::RenderOptions;
 use aerial_render::scene::{Scene, builtin};
 use std::time::Instant;
 
-const PAIRS: usize = 60;
+/// Pairs per ratio: 60, or `AERIAL_PAIRS` from the environment (more for a noisier host).
+fn pairs() -> usize {
+    std::env::var("AERIAL_PAIRS")
+        .ok()
+        .and_then(|p| p.parse().ok())
+        .unwrap_or(60)
+}
 
 fn main() {
     let filters: Vec<String> = std::env::args()
@@ -73,26 +79,30 @@ fn main() {
         let ceiling = paired(one, independent, |a, b| 2.0 * a / b);
         let atmosphere = paired(one, without, |a, b| a / b - 1.0);
         println!(
-            "{name:>10}: speedup {}  ceiling {}  atmosphere {}",
+            "{name:>10}: speedup {}  ceiling {}  atmosphere {} (least {:.2} ms, without {:.2} ms)",
             summary(&speedup, "×", 1.0, 2),
             summary(&ceiling, "×", 1.0, 2),
             summary(&atmosphere, " %", 100.0, 0),
+            atmosphere.least.0 * 1e3,
+            atmosphere.least.1 * 1e3,
         );
     }
 }
 
-/// Timings of `a` and `b` over [`PAIRS`] pairs run back to back, `a` first in even pairs
+/// Timings of `a` and `b` over [`pairs`] pairs run back to back, `a` first in even pairs
 /// and second in odd ones: the sorted per-pair `ratio(a, b)`s, and `ratio` of the two
 /// least times (noise on a shared host only adds time, so the least of many interleaved
 /// runs is the steadiest estimate of each).
 struct Paired {
     sorted: Vec<f64>,
     of_least: f64,
+    /// The two least times, seconds.
+    least: (f64, f64),
 }
 
 fn paired(a: impl Fn() -> f64, b: impl Fn() -> f64, ratio: impl Fn(f64, f64) -> f64) -> Paired {
     let (mut least_a, mut least_b) = (f64::INFINITY, f64::INFINITY);
-    let mut sorted: Vec<f64> = (0..PAIRS)
+    let mut sorted: Vec<f64> = (0..pairs())
         .map(|i| {
             let (ta, tb) = if i % 2 == 0 {
                 let ta = a();
@@ -109,6 +119,7 @@ fn paired(a: impl Fn() -> f64, b: impl Fn() -> f64, ratio: impl Fn(f64, f64) -> 
     Paired {
         sorted,
         of_least: ratio(least_a, least_b),
+        least: (least_a, least_b),
     }
 }
 
