@@ -367,7 +367,6 @@ impl Atmosphere {
         let Some(shader) = &self.single else {
             return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
         };
-        let mut failure = None;
         let shadows = match shader.step {
             StepRule::Adaptive {
                 clear_step: Some(_),
@@ -395,25 +394,21 @@ impl Atmosphere {
                 &owned
             }
         };
-        let inscatter = shader.march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
-            let mut light = Rgb::ZERO;
-            if failure.is_some() {
-                // The ray fails anyway: no more light rays (each may spend its budget).
-                return light;
-            }
-            lights(
-                p,
-                &mut |toward, radiance| match path.transmittance(p, toward) {
-                    Ok(t) => light += radiance * t,
-                    Err(e) => failure = Some(e),
-                },
-            );
-            light
-        })?;
-        match failure {
-            Some(e) => Err(e),
-            None => Ok(inscatter.composite(color)),
-        }
+        // The march stops at the first light ray that fails (each may spend its budget).
+        let inscatter =
+            shader.try_march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
+                let (mut light, mut failure) = (Rgb::ZERO, Ok(()));
+                lights(p, &mut |toward, radiance| {
+                    if failure.is_ok() {
+                        match path.transmittance(p, toward) {
+                            Ok(t) => light += radiance * t,
+                            Err(e) => failure = Err(e),
+                        }
+                    }
+                });
+                failure.map(|()| light)
+            })?;
+        Ok(inscatter.composite(color))
     }
 }
 

@@ -449,6 +449,23 @@ impl SingleScattering {
         shadows: (f64, f64),
         mut light: impl FnMut(DVec3) -> Rgb,
     ) -> Result<Inscatter, DepthError> {
+        self.try_march_shadowed_within(model, ray, t_end, shadows, |p| Ok(light(p)))
+    }
+
+    /// As [`Self::march_shadowed_within`] with a light that can fail (its light rays
+    /// integrated to a bounded ε, say): the march stops at the first failure, asking for
+    /// no more light, and returns it.
+    ///
+    /// # Errors
+    /// As [`Self::march`], or the light's error.
+    pub fn try_march_shadowed_within(
+        &self,
+        model: &DensityModel,
+        ray: &Ray,
+        t_end: f64,
+        shadows: (f64, f64),
+        mut light: impl FnMut(DVec3) -> Result<Rgb, DepthError>,
+    ) -> Result<Inscatter, DepthError> {
         self.validate()?;
         let (t_in, t_out) = match support(model, ray, t_end) {
             Support::Empty => {
@@ -464,13 +481,13 @@ impl SingleScattering {
         };
         let mut sample = |t: f64| {
             let p = ray.at(t);
-            Sample {
+            Ok(Sample {
                 t,
                 // σ above f64::MAX/16 is opaque over any step; capped there, the
                 // σ-weighted mean of the light stays finite.
                 sigma: model.density(p).min(f64::MAX / 16.0),
-                light: light(p),
-            }
+                light: light(p)?,
+            })
         };
         let mut acc = Accumulator {
             color: Rgb::ZERO,
@@ -478,7 +495,7 @@ impl SingleScattering {
             evaluations: 1,
             live: self.extinction.cmpgt(Rgb::ZERO),
         };
-        let first = sample(t_in);
+        let first = sample(t_in)?;
         match self.step {
             StepRule::Chapter {
                 k,
@@ -493,7 +510,7 @@ impl SingleScattering {
                         break;
                     }
                     acc.count(min_step)?;
-                    let b = sample(t_next);
+                    let b = sample(t_next)?;
                     acc.add(step(self.extinction, &a, &b));
                     a = b;
                 }
@@ -531,7 +548,7 @@ impl SingleScattering {
         mut a: Sample,
         t_out: f64,
         limits: Spacing,
-        sample: &mut impl FnMut(f64) -> Sample,
+        sample: &mut impl FnMut(f64) -> Result<Sample, DepthError>,
     ) -> Result<(), DepthError> {
         let Spacing {
             tolerance,
@@ -564,7 +581,7 @@ impl SingleScattering {
                         break;
                     }
                     acc.count(min_step)?;
-                    sample(t_b)
+                    sample(t_b)?
                 }
             };
             let tried = 0.5 * (b.t - a.t);
@@ -581,7 +598,7 @@ impl SingleScattering {
                     break;
                 }
                 acc.count(min_step)?;
-                let m = sample(t_m);
+                let m = sample(t_m)?;
                 let (o_c, c_c) = step(self.extinction, &a, &b);
                 let (o_1, c_1) = step(self.extinction, &a, &m);
                 let (o_2, c_2) = step(self.extinction, &m, &b);
@@ -892,6 +909,45 @@ mod tests {
                 .max_element()
                 < 1e-13
         );
+    }
+
+    /// A light that fails on its third call, under both step rules: the march returns
+    /// that error and asks for no light after it; a light that never fails gives the
+    /// infallible march's answer, bit for bit.
+    #[test]
+    fn a_failing_light_ends_the_march_with_its_error() {
+        let model: DensityModel = ExponentialMist::new(0.3, 0.8).unwrap().into();
+        let ray = Ray::new(DVec3::new(0.0, 0.0, 1.5), DVec3::X).unwrap();
+        let everywhere = (f64::NEG_INFINITY, f64::INFINITY);
+        for step in [StepRule::CHAPTER, StepRule::adaptive(1e-3)] {
+            let shader = SingleScattering {
+                step,
+                ..SingleScattering::default()
+            };
+            let mut calls = 0;
+            let failed = shader.try_march_shadowed_within(&model, &ray, 40.0, everywhere, |_| {
+                calls += 1;
+                if calls == 3 {
+                    Err(DepthError::EpsilonNotMet {
+                        epsilon: 1e-3,
+                        achieved: 7.0,
+                    })
+                } else {
+                    Ok(Rgb::ONE)
+                }
+            });
+            assert!(
+                matches!(failed, Err(DepthError::EpsilonNotMet { achieved, .. }) if achieved == 7.0),
+                "{failed:?}"
+            );
+            assert_eq!(calls, 3, "{step:?}");
+            let light = |p: DVec3| Rgb::splat(1.0 / (1.0 + p.x));
+            let plain = shader.march(&model, &ray, 40.0, light).unwrap();
+            let fallible = shader
+                .try_march_shadowed_within(&model, &ray, 40.0, everywhere, |p| Ok(light(p)))
+                .unwrap();
+            assert_eq!(plain, fallible);
+        }
     }
 
     #[test]
