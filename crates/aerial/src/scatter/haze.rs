@@ -110,6 +110,8 @@ impl Haze {
 pub struct CommonBase {
     base: f64,
     exponents: [u32; 3],
+    /// τ beyond which some channel's T may be below e^(−708): 708/(g·max n_c).
+    deep: f64,
 }
 
 impl CommonBase {
@@ -138,7 +140,13 @@ impl CommonBase {
                 }
                 *n = whole as u32;
             }
-            Some(Self { base, exponents })
+            let largest = exponents.into_iter().max().unwrap_or(0);
+            let deep = 708.0 / (base * f64::from(largest));
+            Some(Self {
+                base,
+                exponents,
+                deep,
+            })
         })
     }
 
@@ -189,8 +197,21 @@ impl CommonBase {
     /// so normal.
     #[inline]
     fn is_deep(&self, tau: f64) -> bool {
-        let largest = self.exponents.into_iter().max().unwrap_or(0);
-        self.base * tau * f64::from(largest) > 708.0
+        tau > self.deep
+    }
+
+    /// [`CommonBase::deep_transmittance`] in the lanes of `tau` that are deep.
+    #[cold]
+    #[inline(never)]
+    fn deep_lanes(&self, tau: &[f64; LANES], powers: &mut [[f64; LANES]; 3]) {
+        for (lane, &t) in tau.iter().enumerate() {
+            if self.is_deep(t) {
+                let deep = self.deep_transmittance(t);
+                for (power, value) in powers.iter_mut().zip(deep.to_array()) {
+                    power[lane] = value;
+                }
+            }
+        }
     }
 
     /// T_c = e^(−(n_c·g)·τ) channel by channel (libm: `exp` returns subnormals and 0
@@ -213,11 +234,9 @@ impl CommonBase {
     #[inline(always)]
     pub fn transmittance_lanes(&self, tau: [f64; LANES]) -> [[f64; LANES]; 3] {
         let mut argument = [0.0; LANES];
-        let mut deep = [false; LANES];
-        for ((a, d), &t) in argument.iter_mut().zip(&mut deep).zip(&tau) {
-            *d = self.is_deep(t);
+        for (a, &t) in argument.iter_mut().zip(&tau) {
             // A deep lane's powers are taken of 1 (nothing subnormal), then replaced.
-            *a = if *d { 0.0 } else { -(self.base * t) };
+            *a = if t > self.deep { 0.0 } else { -(self.base * t) };
         }
         let mut square = lanes::exp(argument);
         let mut powers = [[1.0; LANES]; 3];
@@ -238,13 +257,11 @@ impl CommonBase {
                 }
             }
         }
-        if deep.iter().any(|&d| d) {
-            for (lane, &t) in tau.iter().enumerate().filter(|&(lane, _)| deep[lane]) {
-                let deep = self.deep_transmittance(t);
-                for (power, value) in powers.iter_mut().zip(deep.to_array()) {
-                    power[lane] = value;
-                }
-            }
+        let deep = tau
+            .iter()
+            .fold(0u32, |bits, &t| bits << 1 | u32::from(t > self.deep));
+        if deep != 0 {
+            self.deep_lanes(&tau, &mut powers);
         }
         powers
     }
