@@ -1237,3 +1237,70 @@ fn a_step_below_rounding_moves_the_march_on() {
     assert!(samples <= 4, "{samples}");
     assert_eq!(result.transmittance, DVec3::ONE);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3000))]
+
+    /// The mist's eight-lane depths ([`MistFromOrigin::optical_depth_lanes`]) against the
+    /// ray-by-ray ones on any mist the constructor accepts, origins up to ±1e300 and the
+    /// awkward ends (0, subnormal, huge, +∞): never NaN where the ray-by-ray
+    /// depth is not, +∞ where it is, else within 1e−12 (or both below 1e−290).
+    #[test]
+    fn the_mists_lanes_give_the_ray_by_ray_depths_on_any_input(
+        density in any_f64(),
+        falloff in any_f64(),
+        origin in vec3(coordinate()),
+        directions in prop::array::uniform8(direction()),
+        ends in prop::array::uniform8(t_end()),
+    ) {
+        use aerial::density::ExponentialMist;
+        use aerial::lanes::LANES;
+        // Every case counts: values the constructors refuse are replaced.
+        let mist = ExponentialMist::new(density.abs(), falloff.abs())
+            .or_else(|_| ExponentialMist::new(density.abs(), 1.0))
+            .or_else(|_| ExponentialMist::new(1.0, 1.0))
+            .unwrap();
+        let rays: [Ray; LANES] = std::array::from_fn(|i| {
+            Ray::new(origin, directions[i]).unwrap_or_else(|_| Ray::new(origin, DVec3::Z).unwrap())
+        });
+        let prepared = mist.from_origin(origin);
+        let lanes = prepared.optical_depth_lanes(&rays, ends);
+        for (i, (ray, &end)) in rays.iter().zip(&ends).enumerate() {
+            let alone = prepared.optical_depth(ray, end);
+            let got = lanes[i];
+            let same = got.to_bits() == alone.to_bits()
+                || (got.is_finite() && alone.is_finite()
+                    && ((got - alone).abs() <= 1e-12 * got.abs().max(alone.abs())
+                        || got.abs().max(alone.abs()) < 1e-290));
+            prop_assert!(same, "lane {}: {:e} vs {:e} (end {:e})", i, got, alone, end);
+        }
+    }
+
+    /// Beer's law as powers in lanes against the scalar powers, at any depth (0, tiny,
+    /// deep, +∞, NaN) and any base with the chapter's exponents: the same up to the
+    /// lanes' `exp` (≤ 3 ulp of libm's, so ≤ 4·n ulp after the n-th power), or both below
+    /// 1e−290, or both NaN.
+    #[test]
+    fn the_powers_in_lanes_give_the_scalar_powers_on_any_depth(
+        scale in (-30.0..30.0f64).prop_map(|e| 2f64.powf(e.round())),
+        taus in prop::array::uniform8(any_f64()),
+    ) {
+        use aerial::scatter::CommonBase;
+        let Some(powers) = CommonBase::of(aerial::scatter::Rgb::new(3.0, 7.5, 60.0) * scale) else {
+            return Err(TestCaseError::fail("the chapter's ratios have a base"));
+        };
+        let taus = taus.map(f64::abs);
+        let lanes = powers.transmittance_lanes(taus);
+        for (lane, &tau) in taus.iter().enumerate() {
+            let alone = powers.transmittance(tau);
+            for (c, n) in powers.exponents().into_iter().enumerate() {
+                let (got, want) = (lanes[c][lane], alone[c]);
+                let same = got.to_bits() == want.to_bits()
+                    || (got.is_nan() && want.is_nan())
+                    || got.max(want) < 1e-290
+                    || (got / want - 1.0).abs() <= 8.0 * f64::from(n) * f64::EPSILON;
+                prop_assert!(same, "τ = {:e} channel {}: {:e} vs {:e}", tau, c, got, want);
+            }
+        }
+    }
+}
