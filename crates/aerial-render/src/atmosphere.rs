@@ -592,9 +592,9 @@ impl<'a> Composition<'a> {
             .filter(|&i| {
                 let [vx, vy, vz, w] = self.from_origin[i as usize];
                 let v = DVec3::new(vx, vy, vz);
-                // w = −∞: no cull; |v|² or w beyond f64 (a centre ~10¹⁵⁴ away), or a wide
-                // or NaN cone: keep it, the angles would not be sound.
-                if !(w > 0.0 && w.is_finite() && v.length_squared().is_finite())
+                // w = −∞: no cull; w = +∞ (|v|² beyond f64, a centre ~10¹⁵⁴ away), or a
+                // wide or NaN cone: keep it, the angles would not be sound.
+                if !(w > 0.0 && w.is_finite())
                     || half_angle.is_nan()
                     || half_angle >= std::f64::consts::FRAC_PI_2
                 {
@@ -706,7 +706,8 @@ impl<'a> Composition<'a> {
 /// rays at once, their `expm1`s and `exp`s evaluated together
 /// ([`MistFromOrigin::optical_depth_lanes`], [`CommonBase::transmittance_lanes`]). The
 /// same runs and sums as [`Composition::composite`], so each result is that of the ray
-/// alone to within the lanes' few ulp.
+/// alone to within the lanes' rounding: a few ulp in τ, ~7n ulp in a transmittance
+/// taken as an n-th power (n ≤ 64).
 #[derive(Clone, Debug)]
 pub struct MistLanes<'c> {
     /// The runs of equal hazes in order: the haze, its channels' common base if any, and
@@ -1103,9 +1104,10 @@ mod tests {
     /// The lanes against the ray-by-ray composition (libm's `expm1` and `exp`, a
     /// different evaluation) on rays from a mist scene's eye in every direction, with ends
     /// near, far, 0 and +∞: three mists, two hazes (one with a channel without extinction
-    /// and no common base, so the lanes' three-`exp` branch is taken), deep depths where
-    /// the powers give way to one `exp` per channel. Every channel within 10⁻¹³ relative
-    /// (or 10⁻³⁰⁰ absolute).
+    /// and no common base, so the lanes' three-`exp` branch is taken). Every channel within
+    /// 10⁻¹³ relative (or 10⁻³⁰⁰ absolute). (The deep depths, where the powers give way to
+    /// one `exp` per channel, are below that tolerance here; `CommonBase`'s own tests
+    /// compare them.)
     #[test]
     fn the_lanes_match_the_ray_by_ray_composition() {
         use aerial::density::ExponentialMist;
@@ -1134,7 +1136,7 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
-        let (mut changed, mut deep) = (0, 0);
+        let mut changed = 0;
         for batch in 0..5000 {
             let rays: [Ray; LANES] = std::array::from_fn(|_| {
                 Ray::new(eye, DVec3::new(next(), next(), next() * 0.3)).unwrap()
@@ -1160,12 +1162,23 @@ mod tests {
                     );
                 }
                 changed += usize::from(got[lane] != color[lane]);
-                deep += usize::from(got[lane].z == haze.color().z || got[lane].z == 1.0);
             }
         }
-        assert!(
-            changed > 30_000 && deep > 1000,
-            "changed {changed}, deep {deep}"
-        );
+        assert!(changed > 30_000, "changed {changed}");
+    }
+
+    /// A Gaussian ~10¹⁶⁰ away: |v|² overflows, its stored w is +∞ and the per-ray test
+    /// (d·v)² ≥ w sees it on every ray with |d·v| > 1.3·10¹⁵⁴. The cone must keep it
+    /// (it left it out before: the cull angle came out 0 from ∞ − ∞).
+    #[test]
+    fn a_cone_keeps_an_atmosphere_whose_distance_squared_overflows() {
+        let far = GaussianRadial::new(1e-200, 1e-300, DVec3::new(0.0, 0.0, -1e160)).unwrap();
+        let atmospheres =
+            vec![Atmosphere::new(far.into(), Method::ClosedForm, Haze::default()).unwrap()];
+        let air = Composition::new(&atmospheres, DVec3::ZERO);
+        let ray = Ray::new(DVec3::ZERO, DVec3::new(0.01, 0.0, -1.0)).unwrap();
+        assert!(air.sees(&ray, true, 0), "the per-ray test sees it");
+        let cone = air.within_cone(DVec3::new(0.01, 0.0, -1.0).normalize(), 1e-3);
+        assert_eq!(cone.candidates(), &[0]);
     }
 }

@@ -10,17 +10,17 @@
 //! Both use Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so
 //! that n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a degree-13
 //! Taylor polynomial on r, whose truncation error is below r¹⁴/14!·e^|r| < 6·10⁻¹⁸ < u/18
-//! (u = 2⁻⁵³) relative, and scaling by 2ⁿ as two exact powers of two (so results that
-//! are subnormal are rounded once). No fused multiply–add is used, so every lane's result
+//! (u = 2⁻⁵³) relative, and scaling by 2ⁿ as two exact powers of two (2ⁿ itself may
+//! overflow where the result does not). No fused multiply–add is used, so every lane's result
 //! is bitwise the same whatever instructions the compiler picks: renders do not depend on
 //! the machine's vector width.
 //!
 //! Accuracy (tested against libm, which is within 1 ulp, on sweeps of 10⁶ points):
 //! [`exp`] within 2 ulp, [`expm1`] within 3 ulp of libm; both return NaN for NaN, 0 (−1
 //! for `expm1`) below −746 and +∞ above 710, as the libm functions do. Neither does
-//! arithmetic on subnormal numbers for a normal result (x86 takes a microcode assist of
-//! ~100 cycles for each such operation): `exp`'s subnormal results are left to libm, and
-//! `expm1` below −40 is −1.
+//! arithmetic on subnormal numbers for arguments of magnitude above ~10⁻²⁹⁸ (x86 takes a
+//! microcode assist of ~100 cycles for each such operation): `exp`'s results below
+//! e^(−708) are left to libm, and `expm1` below −40 is −1.
 
 /// The lane count of [`exp`] and [`expm1`]: two AVX registers, four SSE2 ones.
 pub const LANES: usize = 8;
@@ -61,16 +61,18 @@ fn reduce(x: f64, low: f64) -> (f64, f64) {
     (n, r)
 }
 
-/// 2ⁿ as two factors, each in the normal range, for integer-valued n in [−1077, 1025].
+/// 2ⁿ as two factors, each in the normal range, for integer-valued n in [−1077, 1025]
+/// (the clamps of [`reduce`] keep n in [−1022, 1025]).
 #[inline(always)]
 fn split_power(n: f64) -> (f64, f64) {
     let half = (n * 0.5 + ROUND) - ROUND;
     (power_of_two(half), power_of_two(n - half))
 }
 
-/// Below this, eˣ is subnormal: [`exp`] leaves those lanes to libm, so that no lane's
-/// arithmetic is on subnormal numbers (which cost a microcode assist of ~100 cycles per
-/// operation on x86, measured: four rays of `planes` 116 → ... ns).
+/// Near where eˣ turns subnormal (below −708.396): [`exp`] leaves the lanes below it to
+/// libm, so that no lane's arithmetic is on subnormal numbers (which cost x86 a microcode
+/// assist of ~100 cycles per operation; with the powers of `CommonBase` kept normal the
+/// same way, eight rays of `planes` went from 290 to 228 ns, BENCHMARKS.md).
 const SUBNORMAL_EXP: f64 = -708.0;
 
 /// eˣ in each lane (see the module's accuracy statement).

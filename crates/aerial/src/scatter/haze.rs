@@ -93,7 +93,7 @@ impl Haze {
 /// Beer's law in three channels for one exponential: where every extinction ratio is a
 /// whole multiple of one base, k_c = n_c·g with n_c ≤ [`CommonBase::MAX_EXPONENT`], then
 /// e^(−k_c·τ) = x^(n_c) with x = e^(−g·τ): at most 6 squarings shared by the channels
-/// and one product per set bit of each n_c (the chapter's (2, 5, 40): 5 squarings and 4
+/// and one product per set bit of each n_c (the chapter's (2, 5, 40): 5 squarings and 5
 /// products) where [`Haze::transmittance`] costs three `exp`s.
 ///
 /// Accuracy, u = 2⁻⁵³: x carries the rounding of g·τ (relative u in the exponent) and the
@@ -382,7 +382,8 @@ mod tests {
             assert_eq!(powers.transmittance(0.0), Rgb::ONE);
             let at_infinity = powers.transmittance(f64::INFINITY);
             assert_eq!(at_infinity, haze.transmittance(f64::INFINITY), "{k}");
-            let taus: Vec<f64> = (0..=3007)
+            // To k·τ ≈ 1000: past the deep threshold and to where T underflows.
+            let taus: Vec<f64> = (0..=3031)
                 .map(|step| 10f64.powf(-300.0 + f64::from(step) * 0.1) / k.max_element())
                 .collect();
             for chunk in taus.chunks_exact(LANES) {

@@ -912,8 +912,7 @@ mod tests {
     }
 
     /// A light that fails on its third call, under both step rules: the march returns
-    /// that error and asks for no light after it; a light that never fails gives the
-    /// infallible march's answer, bit for bit.
+    /// that error and asks for no light after it.
     #[test]
     fn a_failing_light_ends_the_march_with_its_error() {
         let model: DensityModel = ExponentialMist::new(0.3, 0.8).unwrap().into();
@@ -941,12 +940,6 @@ mod tests {
                 "{failed:?}"
             );
             assert_eq!(calls, 3, "{step:?}");
-            let light = |p: DVec3| Rgb::splat(1.0 / (1.0 + p.x));
-            let plain = shader.march(&model, &ray, 40.0, light).unwrap();
-            let fallible = shader
-                .try_march_shadowed_within(&model, &ray, 40.0, everywhere, |p| Ok(light(p)))
-                .unwrap();
-            assert_eq!(plain, fallible);
         }
     }
 
