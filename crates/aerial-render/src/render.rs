@@ -303,7 +303,11 @@ impl Scene {
     }
 
     /// Renders the tile whose top-left pixel is (`x0`, `y0`) into `rows`, its row pieces
-    /// from top to bottom.
+    /// from top to bottom. Where every atmosphere the tile can see is a closed-form mist
+    /// haze, the air of [`LANES`] samples is composited at once ([`MistLanes`]): the
+    /// samples' surfaces are still found and shaded one by one in the same order, and
+    /// each pixel sums its samples in the same order, so the film is the ray-by-ray one to
+    /// within the lanes' rounding, whatever the threads.
     fn render_tile(
         &self,
         camera: &Camera,
@@ -313,118 +317,32 @@ impl Scene {
         rows: &mut [&mut [[f32; 3]]],
         cancel: Option<&AtomicBool>,
     ) -> Result<Counts, RenderError> {
-        let samples = self.image.samples.max(1);
-        let grid = strata(samples);
-        let scale = self.image.exposure / f64::from(samples);
-        let mut counts = Counts::default();
-        let width = rows.first().map_or(0, |r| r.len()) as f64;
-        let air = tile_air(camera, air, x0, y0, width, rows.len() as f64);
-        if let Some(lanes) = air.mist_lanes() {
-            return self.render_tile_in_lanes(camera, &air, &lanes, x0, y0, rows, cancel);
-        }
-        for (y, row) in (y0..).zip(rows.iter_mut()) {
-            for (x, pixel) in (x0..).zip(row.iter_mut()) {
-                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                    return Err(RenderError::Cancelled);
-                }
-                let mut rng = PixelRng::new(self.image.seed, x, y, 0);
-                let mut sum = Rgb::ZERO;
-                for i in 0..samples {
-                    let (u, v) = sample_offset(i, grid, &mut rng);
-                    let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
-                    sum += self.radiance_counted(&ray, &air, &mut counts)?;
-                }
-                let c = (sum * scale).as_vec3();
-                *pixel = [c.x, c.y, c.z];
-            }
-        }
-        Ok(counts)
-    }
-}
-
-impl Scene {
-    /// [`Scene::render_tile`] with the air of [`LANES`] samples composited at once
-    /// ([`MistLanes`]): the samples' surfaces are found and shaded one by one, in the
-    /// same order, and each pixel sums its samples in the same order, so the film is the
-    /// ray-by-ray one to within the lanes' few ulp per sample, whatever the threads.
-    #[allow(clippy::too_many_arguments)]
-    fn render_tile_in_lanes(
-        &self,
-        camera: &Camera,
-        air: &ConeComposition<'_, '_>,
-        lanes: &MistLanes<'_>,
-        x0: u32,
-        y0: u32,
-        rows: &mut [&mut [[f32; 3]]],
-        cancel: Option<&AtomicBool>,
-    ) -> Result<Counts, RenderError> {
-        let samples = self.image.samples.max(1);
-        let grid = strata(samples);
-        let scale = self.image.exposure / f64::from(samples);
         let mut counts = Counts::default();
         let width = rows.first().map_or(0, |r| r.len());
+        let air = tile_air(camera, air, x0, y0, width as f64, rows.len() as f64);
         let mut sums = vec![Rgb::ZERO; width * rows.len()];
-        // The batch being filled: rays, ends, surfaces, and the pixel each sample is of.
-        let origin = Ray::new(camera.ray(0.5, 0.5).origin(), aerial::DVec3::Z)
-            .expect("the camera's position is finite");
-        let mut rays = [origin; LANES];
-        let mut t_end = [0.0; LANES];
-        let mut surface = [Rgb::ZERO; LANES];
-        let mut pixel_of = [0usize; LANES];
-        let mut filled = 0;
-        let flush = |rays: &[Ray; LANES],
-                     t_end: [f64; LANES],
-                     surface: [Rgb; LANES],
-                     pixel_of: &[usize; LANES],
-                     filled: usize,
-                     sums: &mut [Rgb]|
-         -> Result<(), RenderError> {
-            match lanes.composite(rays, t_end, surface) {
-                Some(colors) => {
-                    for (&pixel, color) in pixel_of.iter().zip(colors).take(filled) {
-                        sums[pixel] += color;
-                    }
-                }
-                // An end the lanes do not take: ray by ray, which reports it. No lights:
-                // `mist_lanes` admits only plain hazes, which do not use them.
-                None => {
-                    for lane in 0..filled {
-                        sums[pixel_of[lane]] +=
-                            air.composite(&rays[lane], t_end[lane], surface[lane], &|_, _| {})?;
-                    }
-                }
-            }
-            Ok(())
-        };
-        for (row_index, (y, row)) in (y0..).zip(rows.iter()).enumerate() {
-            for (column, x) in (x0..).take(row.len()).enumerate() {
-                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                    return Err(RenderError::Cancelled);
-                }
-                let mut rng = PixelRng::new(self.image.seed, x, y, 0);
-                for i in 0..samples {
-                    let (u, v) = sample_offset(i, grid, &mut rng);
-                    let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
+        match air.mist_lanes() {
+            Some(lanes) => {
+                let mut batch = Batch::new(camera);
+                self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
                     counts.camera += 1;
                     let (color, t) = match self.nearest_hit(&ray) {
                         Some(hit) => (self.shade(&hit, &mut counts)?, hit.t),
                         None => (self.background, f64::INFINITY),
                     };
-                    rays[filled] = ray;
-                    t_end[filled] = t;
-                    surface[filled] = color;
-                    pixel_of[filled] = row_index * width + column;
-                    filled += 1;
-                    if filled == LANES {
-                        flush(&rays, t_end, surface, &pixel_of, filled, &mut sums)?;
-                        filled = 0;
+                    if batch.push(ray, t, color, pixel) {
+                        batch.flush(&lanes, &air, &mut sums)?;
                     }
-                }
+                    Ok(())
+                })?;
+                batch.flush(&lanes, &air, &mut sums)?;
             }
+            None => self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
+                sums[pixel] += self.radiance_counted(&ray, &air, &mut counts)?;
+                Ok(())
+            })?,
         }
-        if filled > 0 {
-            flush(&rays, t_end, surface, &pixel_of, filled, &mut sums)?;
-        }
+        let scale = self.image.exposure / f64::from(self.image.samples.max(1));
         for (row, sums) in rows.iter_mut().zip(sums.chunks(width.max(1))) {
             for (pixel, &sum) in row.iter_mut().zip(sums) {
                 let c = (sum * scale).as_vec3();
@@ -432,6 +350,101 @@ impl Scene {
             }
         }
         Ok(counts)
+    }
+
+    /// Calls `each(pixel, ray)` for every sample of the tile whose top-left pixel is
+    /// (`x0`, `y0`) and whose rows are `rows`, pixel by pixel (row-major, `pixel` its
+    /// index within the tile) and sample by sample: stratified and jittered, with the
+    /// pixel's own generator. Checks `cancel` before every pixel.
+    fn for_each_sample(
+        &self,
+        camera: &Camera,
+        x0: u32,
+        y0: u32,
+        rows: &[&mut [[f32; 3]]],
+        cancel: Option<&AtomicBool>,
+        mut each: impl FnMut(usize, Ray) -> Result<(), RenderError>,
+    ) -> Result<(), RenderError> {
+        let samples = self.image.samples.max(1);
+        let grid = strata(samples);
+        let mut pixel = 0;
+        for (y, row) in (y0..).zip(rows) {
+            for x in (x0..).take(row.len()) {
+                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return Err(RenderError::Cancelled);
+                }
+                let mut rng = PixelRng::new(self.image.seed, x, y, 0);
+                for i in 0..samples {
+                    let (u, v) = sample_offset(i, grid, &mut rng);
+                    each(pixel, camera.ray(f64::from(x) + u, f64::from(y) + v))?;
+                }
+                pixel += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Up to [`LANES`] samples whose surfaces are found, waiting for their air: rays, ends,
+/// surface colours and the pixel (within the tile) each is of.
+struct Batch {
+    rays: [Ray; LANES],
+    t_end: [f64; LANES],
+    surface: [Rgb; LANES],
+    pixel: [usize; LANES],
+    filled: usize,
+}
+
+impl Batch {
+    fn new(camera: &Camera) -> Self {
+        let any = camera.ray(0.5, 0.5);
+        Self {
+            rays: [any; LANES],
+            t_end: [0.0; LANES],
+            surface: [Rgb::ZERO; LANES],
+            pixel: [0; LANES],
+            filled: 0,
+        }
+    }
+
+    /// Adds a sample; whether the batch is now full.
+    fn push(&mut self, ray: Ray, t_end: f64, surface: Rgb, pixel: usize) -> bool {
+        let i = self.filled;
+        (self.rays[i], self.t_end[i], self.surface[i], self.pixel[i]) =
+            (ray, t_end, surface, pixel);
+        self.filled += 1;
+        self.filled == LANES
+    }
+
+    /// Composites the samples' air and adds each to its pixel's sum; empties the batch.
+    /// (The lanes past `filled` hold stale samples, computed and dropped.)
+    fn flush(
+        &mut self,
+        lanes: &MistLanes<'_>,
+        air: &ConeComposition<'_, '_>,
+        sums: &mut [Rgb],
+    ) -> Result<(), RenderError> {
+        let filled = std::mem::take(&mut self.filled);
+        if filled == 0 {
+            return Ok(());
+        }
+        match lanes.composite(&self.rays, self.t_end, self.surface) {
+            Some(colors) => {
+                for (&pixel, color) in self.pixel.iter().zip(colors).take(filled) {
+                    sums[pixel] += color;
+                }
+            }
+            // An end the lanes do not take: ray by ray, which reports it. No lights:
+            // `mist_lanes` admits only plain hazes, which do not use them.
+            None => {
+                for lane in 0..filled {
+                    let (ray, t_end, surface) =
+                        (&self.rays[lane], self.t_end[lane], self.surface[lane]);
+                    sums[self.pixel[lane]] += air.composite(ray, t_end, surface, &|_, _| {})?;
+                }
+            }
+        }
+        Ok(())
     }
 }
 
