@@ -703,8 +703,8 @@ impl<'a> Composition<'a> {
 
 /// A tile's atmospheres when every candidate is a plain haze over an exponential mist in
 /// closed form (the `planes` and `landscape` scenes): composited for [`LANES`] camera
-/// rays at once, their `expm1`s and `exp`s evaluated together
-/// ([`MistFromOrigin::optical_depth_lanes`], [`CommonBase::transmittance_lanes`]). The
+/// rays at once, the depths ray by ray and Beer's law for all of them together
+/// ([`CommonBase::transmittance_lanes`], or [`aerial::lanes::exp`] per channel). The
 /// same runs and sums as [`Composition::composite`], so each result is that of the ray
 /// alone to within the lanes' rounding: a few ulp in τ, ~7n ulp in a transmittance
 /// taken as an n-th power (n ≤ 64).
@@ -728,10 +728,12 @@ impl MistLanes<'_> {
             return None;
         }
         for (haze, common_base, mists) in &self.runs {
+            // The mists' depths ray by ray (`MistFromOrigin`: one libm `expm1` each; an
+            // eight-lane form of it measured slower, 186 against 141 ns for eight rays).
             let mut tau = [0.0; LANES];
             for mist in mists {
-                for (sum, t) in tau.iter_mut().zip(mist.optical_depth_lanes(rays, t_end)) {
-                    *sum += t;
+                for ((sum, ray), &end) in tau.iter_mut().zip(rays).zip(&t_end) {
+                    *sum += mist.optical_depth(ray, end);
                 }
             }
             let t = match common_base {

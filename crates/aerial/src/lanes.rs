@@ -1,6 +1,11 @@
-//! `exp` and `expm1` over [`LANES`] values at once, for the renderer's per-sample
-//! atmosphere: written without branches or calls, so that the compiler evaluates the lanes
-//! together in vector registers (libm's are one value per call and cannot be vectorised).
+//! `exp` and `expm1` over [`LANES`] values at once, written without branches or calls so
+//! that the compiler evaluates the lanes together in vector registers (libm's are one
+//! value per call and cannot be vectorised). `exp` serves Beer's law in lanes
+//! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes),
+//! the renderer's batches of samples); `expm1` is for callers with batches of their own
+//! (eight values 40 ns against libm's 51 ns, BENCHMARKS.md). An eight-lane form of the
+//! mist's depth built on it measured slower than eight calls of the scalar one, whose
+//! other arithmetic does not vectorise as well, and was not kept.
 //!
 //! Written here because no stable-Rust crate does it well: SLEEF's Rust ports need the
 //! nightly `portable_simd`, and `wide`'s four-lane `exp` (its SIMD chosen when the crate is

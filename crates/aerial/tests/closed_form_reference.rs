@@ -44,37 +44,6 @@ fn mist_from_its_origin_matches_mpmath_to_1e_minus_12() {
     assert!(checked > 2_000, "{checked}");
 }
 
-/// [`MistFromOrigin::optical_depth_lanes`] (the `expm1`s of eight rays at once, by
-/// `aerial::lanes`) against the same mpmath values and contract: each case's ray in every
-/// lane, beside lanes of other lengths along the same ray (those against the ray-by-ray
-/// form within 10⁻¹³), and each lane equal to the evaluation of its own ray alone.
-#[test]
-fn mist_from_its_origin_in_lanes_matches_mpmath_to_1e_minus_12() {
-    use aerial::lanes::LANES;
-    let checked = within_contract(|case| match &case.model {
-        DensityModel::ExponentialMist(mist) => {
-            let (ray, t_end) = case.ray();
-            let prepared = mist.from_origin(ray.origin());
-            let mut ends = [t_end; LANES];
-            for (i, end) in ends.iter_mut().enumerate().skip(1).step_by(2) {
-                *end = t_end * (1.0 + i as f64);
-            }
-            let taus = prepared.optical_depth_lanes(&[ray; LANES], ends);
-            for (i, (&tau, &end)) in taus.iter().zip(&ends).enumerate() {
-                let alone = prepared.optical_depth_lanes(&[ray; LANES], [end; LANES])[0];
-                assert_eq!(tau.to_bits(), alone.to_bits(), "{}: lane {i}", case.name);
-                // The other lengths against the ray-by-ray form (libm's expm1).
-                let scalar = prepared.optical_depth(&ray, end);
-                let close = tau == scalar || ((tau - scalar) / scalar).abs() <= 1e-13;
-                assert!(close, "{}: lane {i}: {tau:e} vs {scalar:e}", case.name);
-            }
-            Some(taus[0])
-        }
-        _ => None,
-    });
-    assert!(checked > 2_000, "{checked}");
-}
-
 /// Checks `tau` (None: not applicable) on every reference case against the contract,
 /// prints the worst relative error per family and returns the cases checked.
 fn within_contract(tau: impl Fn(&reference_data::Case) -> Option<f64>) -> usize {

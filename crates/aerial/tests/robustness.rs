@@ -1241,41 +1241,6 @@ fn a_step_below_rounding_moves_the_march_on() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(3000))]
 
-    /// The mist's eight-lane depths ([`MistFromOrigin::optical_depth_lanes`]) against the
-    /// ray-by-ray ones on any mist the constructor accepts, origins up to ±1e300 and the
-    /// awkward ends (0, subnormal, huge, +∞): never NaN where the ray-by-ray
-    /// depth is not, +∞ where it is, else within 1e−12 (or both below 1e−290).
-    #[test]
-    fn the_mists_lanes_give_the_ray_by_ray_depths_on_any_input(
-        density in any_f64(),
-        falloff in any_f64(),
-        origin in vec3(coordinate()),
-        directions in prop::array::uniform8(direction()),
-        ends in prop::array::uniform8(t_end()),
-    ) {
-        use aerial::density::ExponentialMist;
-        use aerial::lanes::LANES;
-        // Every case counts: values the constructors refuse are replaced.
-        let mist = ExponentialMist::new(density.abs(), falloff.abs())
-            .or_else(|_| ExponentialMist::new(density.abs(), 1.0))
-            .or_else(|_| ExponentialMist::new(1.0, 1.0))
-            .unwrap();
-        let rays: [Ray; LANES] = std::array::from_fn(|i| {
-            Ray::new(origin, directions[i]).unwrap_or_else(|_| Ray::new(origin, DVec3::Z).unwrap())
-        });
-        let prepared = mist.from_origin(origin);
-        let lanes = prepared.optical_depth_lanes(&rays, ends);
-        for (i, (ray, &end)) in rays.iter().zip(&ends).enumerate() {
-            let alone = prepared.optical_depth(ray, end);
-            let got = lanes[i];
-            let same = got.to_bits() == alone.to_bits()
-                || (got.is_finite() && alone.is_finite()
-                    && ((got - alone).abs() <= 1e-12 * got.abs().max(alone.abs())
-                        || got.abs().max(alone.abs()) < 1e-290));
-            prop_assert!(same, "lane {}: {:e} vs {:e} (end {:e})", i, got, alone, end);
-        }
-    }
-
     /// Beer's law as powers in lanes against the scalar powers, at any depth (0, tiny,
     /// deep, +∞, NaN) and any base with the chapter's exponents: the same up to the
     /// lanes' `exp` (≤ 3 ulp of libm's, so ≤ 4·n ulp after the n-th power), or both below

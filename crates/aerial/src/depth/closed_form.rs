@@ -8,7 +8,6 @@
 
 use super::gauss_legendre;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
-use crate::lanes::{self, LANES};
 use crate::special::{erf, erfcx};
 use crate::{DVec3, Ray};
 
@@ -159,85 +158,6 @@ impl MistFromOrigin {
             return self.mist.optical_depth(ray, t_end);
         };
         sigma_o * length_factor
-    }
-
-    /// [`MistFromOrigin::optical_depth`] for [`LANES`] rays at once: the finite rays from
-    /// the origin in the quick forms written as σ_o·|expm1(∓u)|/slope, one division, the
-    /// `expm1`s taken together by [`lanes::expm1`] (within 3 ulp of libm's; with the
-    /// rounding of u = slope·L, a few ulp from the ray-by-ray forms: the same contract,
-    /// tested against the same mpmath values); every other lane (another origin, an end
-    /// that is 0 or not a number, a subnormal slope, σ_o, u or σ_o·|e|, a downward u
-    /// beyond 700, a non-finite result) by `optical_depth` itself.
-    #[inline(always)]
-    pub fn optical_depth_lanes(&self, rays: &[Ray; LANES], t_end: [f64; LANES]) -> [f64; LANES] {
-        let b = self.mist.falloff();
-        let up = self.mist.up();
-        let mut z_d = [0.0; LANES];
-        for (z, ray) in z_d.iter_mut().zip(rays) {
-            *z = up.dot(ray.direction());
-        }
-        let (mut slope, mut u, mut argument) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        for i in 0..LANES {
-            slope[i] = b * z_d[i].abs();
-            u[i] = slope[i] * t_end[i];
-            // expm1(−u) upward (τ = σ_o·L·φ(u)), expm1(u) downward (τ = σ_o·L·ψ(u));
-            // the magnitude |e| serves both.
-            argument[i] = if z_d[i] >= 0.0 { -u[i] } else { u[i] };
-        }
-        let e = lanes::expm1(argument);
-        let sigma_o = self.sigma_origin;
-        let mut tau = [0.0; LANES];
-        let mut quick = [false; LANES];
-        for i in 0..LANES {
-            let finite = t_end[i] < f64::INFINITY;
-            // One division per lane: L·φ(u) = |e|/slope (u = slope·L, normal, rounding
-            // it by one ulp), or to infinity σ_o/(B·z_d), as `optical_depth` to the bit
-            // (+∞ for z_d ≤ 0).
-            let (numerator, denominator) = if finite {
-                (sigma_o * e[i].abs(), slope[i])
-            } else {
-                (sigma_o, b * z_d[i])
-            };
-            let ratio = numerator / denominator;
-            tau[i] = if finite {
-                if u[i] == 0.0 {
-                    sigma_o * t_end[i]
-                } else {
-                    ratio
-                }
-            } else if z_d[i] > 0.0 {
-                ratio
-            } else {
-                f64::INFINITY
-            };
-            // `&` and `|`, not `&&` and `||`: every test taken, the lanes branch-free.
-            // Nothing subnormal: u and σ_o·|e| would carry too few bits.
-            let normal =
-                (u[i] == 0.0) | ((u[i] >= f64::MIN_POSITIVE) & (numerator >= f64::MIN_POSITIVE));
-            let quick_along = ((slope[i] == 0.0) | (slope[i] >= f64::MIN_POSITIVE))
-                & normal
-                & ((z_d[i] >= 0.0) | (u[i] <= 700.0))
-                & tau[i].is_finite();
-            quick[i] = (t_end[i] > 0.0) & (!finite | quick_along);
-        }
-        let from_origin = rays.iter().all(|r| r.origin() == self.origin);
-        if !(from_origin && sigma_o >= f64::MIN_POSITIVE && quick.iter().all(|&q| q)) {
-            for i in 0..LANES {
-                if !(quick[i] && from_origin && sigma_o >= f64::MIN_POSITIVE) {
-                    tau[i] = self.optical_depth_out_of_line(&rays[i], t_end[i]);
-                }
-            }
-        }
-        tau
-    }
-}
-
-impl MistFromOrigin {
-    /// `optical_depth` kept out of [`MistFromOrigin::optical_depth_lanes`]'s loops, so
-    /// that its branches do not stop them being vectorised.
-    #[inline(never)]
-    fn optical_depth_out_of_line(&self, ray: &Ray, t_end: f64) -> f64 {
-        self.optical_depth(ray, t_end)
     }
 }
 
