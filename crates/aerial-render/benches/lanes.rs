@@ -1,5 +1,5 @@
 //! The atmosphere of eight camera rays of `planes` (spread over the frame, each to its
-//! own hit) at once (`MistLanes::composite`: the
+//! own hit) at once (`HazeLanes::composite`: the
 //! mist's τ, Beer's law as powers of one exponential, the blend) against the same eight
 //! rays one by one (`Composition::composite`): `cargo bench -p aerial-render --bench lanes`.
 
@@ -15,7 +15,7 @@ fn bench(c: &mut Criterion) {
     let scene = builtin::find("planes").unwrap().scene().unwrap();
     let air = Composition::new(&scene.atmospheres, scene.view.position);
     let everywhere = air.everywhere();
-    let lanes = everywhere.mist_lanes().expect("planes takes the lanes");
+    let lanes = everywhere.haze_lanes().expect("planes takes the lanes");
     let camera = scene.camera();
     // Eight rays spread over the frame, each to its own hit (walls, ground, sky).
     let rays: [Ray; LANES] =
@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
         std::array::from_fn(|i| scene.nearest_hit(&rays[i]).map_or(f64::INFINITY, |h| h.t));
     let color = [Rgb::new(0.1, 0.1, 0.1); LANES];
     let mut group = c.benchmark_group("planes' air, eight rays");
-    group.bench_function("MistLanes::composite", |b| {
+    group.bench_function("HazeLanes::composite", |b| {
         b.iter(|| lanes.composite(black_box(&rays), black_box(t_end), black_box(color)))
     });
     group.bench_function("Composition::composite ×8", |b| {

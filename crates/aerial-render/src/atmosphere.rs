@@ -701,21 +701,36 @@ impl<'a> Composition<'a> {
     }
 }
 
-/// A tile's atmospheres when every candidate is a plain haze over an exponential mist in
-/// closed form (the `planes` and `landscape` scenes): composited for [`LANES`] camera
-/// rays at once, the depths ray by ray and Beer's law for all of them together
-/// ([`CommonBase::transmittance_lanes`], or [`aerial::lanes::exp`] per channel). The
-/// same runs and sums as [`Composition::composite`], so each result is that of the ray
-/// alone to within the lanes' rounding: a few ulp in τ, ~7n ulp in a transmittance
-/// taken as an n-th power (n ≤ 64).
+/// A tile's atmospheres when every candidate is a plain haze with a closed form (an
+/// exponential mist, a radial Gaussian, a homogeneous fog: all the chapter's figures):
+/// composited for [`LANES`] camera rays at once, the depths ray by ray (each with its
+/// cull, as [`Composition::composite`]) and Beer's law for all of them together
+/// ([`CommonBase::transmittance_lanes`], or [`aerial::lanes::exp`] per channel). The runs
+/// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
+/// run, where the ray-by-ray path leaves it out and may merge its neighbours' runs: the
+/// same composition by the merge identity), so each result is that of the ray alone to
+/// within rounding: a few ulp in τ, ~7n ulp in a transmittance taken as an n-th power
+/// (n ≤ 64).
 #[derive(Clone, Debug)]
-pub struct MistLanes<'c> {
-    /// The runs of equal hazes in order: the haze, its channels' common base if any, and
-    /// the mists whose depths it sums.
-    runs: Vec<(Haze, Option<CommonBase>, Vec<&'c MistFromOrigin>)>,
+pub struct HazeLanes<'c> {
+    air: &'c Composition<'c>,
+    /// The runs of equal hazes, in order.
+    runs: Vec<HazeRun>,
 }
 
-impl MistLanes<'_> {
+/// A run of [`HazeLanes`]: consecutive candidates with equal plain hazes.
+#[derive(Clone, Debug)]
+struct HazeRun {
+    /// The [`Composition`]'s haze class of the run.
+    class: usize,
+    haze: Haze,
+    /// The haze's channels as powers of one exponential, where they are.
+    common_base: Option<CommonBase>,
+    /// The atmospheres (index, closed form) whose depths the run sums.
+    members: Vec<(usize, ClosedDepth)>,
+}
+
+impl HazeLanes<'_> {
     /// `color` seen through the atmospheres along each of `rays` (from the composition's
     /// origin) to `t_end` (≥ 0 or +∞; `None` if one is not: the ray-by-ray path reports it).
     pub fn composite(
@@ -727,13 +742,23 @@ impl MistLanes<'_> {
         if !t_end.iter().all(|&t| t >= 0.0) {
             return None;
         }
-        for (haze, common_base, mists) in &self.runs {
-            // The mists' depths ray by ray (`MistFromOrigin`: one libm `expm1` each; an
-            // eight-lane form of it measured slower, 186 against 141 ns for eight rays).
+        let from_origin = rays.map(|r| r.origin() == self.air.origin);
+        for HazeRun {
+            haze,
+            common_base,
+            members,
+            ..
+        } in &self.runs
+        {
+            // The depths ray by ray (the mist's one libm `expm1` each: an eight-lane form
+            // of it measured slower, 186 against 141 ns for eight rays of `planes`).
             let mut tau = [0.0; LANES];
-            for mist in mists {
-                for ((sum, ray), &end) in tau.iter_mut().zip(rays).zip(&t_end) {
-                    *sum += mist.optical_depth(ray, end);
+            for &(i, depth) in members {
+                let culled = self.air.atmospheres[i].reach.is_some();
+                for (lane, sum) in tau.iter_mut().enumerate() {
+                    if !culled || self.air.sees(&rays[lane], from_origin[lane], i) {
+                        *sum += depth.optical_depth(&rays[lane], t_end[lane]);
+                    }
                 }
             }
             let t = match common_base {
@@ -764,38 +789,31 @@ impl MistLanes<'_> {
 }
 
 impl<'c> ConeComposition<'c, '_> {
-    /// The tile's atmospheres in lanes, where every candidate is a plain haze over an
-    /// exponential mist in closed form ([`MistLanes`]); `None` otherwise.
-    pub fn mist_lanes(&self) -> Option<MistLanes<'c>> {
+    /// The tile's atmospheres in lanes, where every candidate is a plain haze with a
+    /// closed form ([`HazeLanes`]); `None` otherwise, or if there are none.
+    pub fn haze_lanes(&self) -> Option<HazeLanes<'c>> {
         let air = self.air;
-        let mut runs: Vec<(usize, Haze, Option<CommonBase>, Vec<&'c MistFromOrigin>)> = Vec::new();
+        let mut runs: Vec<HazeRun> = Vec::new();
         for i in self.candidates.iter().map(|&i| i as usize) {
             let class = air.haze_class[i];
-            let Some(ClosedDepth::Mist(mist)) = &air.depth[i] else {
-                return None;
-            };
+            let depth = air.depth[i]?;
             if class == NOT_PLAIN {
                 return None;
             }
             match runs.last_mut() {
-                Some((current, _, _, mists)) if *current == class => mists.push(mist),
-                _ => runs.push((
+                Some(run) if run.class == class => run.members.push((i, depth)),
+                _ => runs.push(HazeRun {
                     class,
-                    air.atmospheres[class].haze,
-                    air.common_base[class],
-                    vec![mist],
-                )),
+                    haze: air.atmospheres[class].haze,
+                    common_base: air.common_base[class],
+                    members: vec![(i, depth)],
+                }),
             }
         }
         if runs.is_empty() {
             return None;
         }
-        Some(MistLanes {
-            runs: runs
-                .into_iter()
-                .map(|(_, haze, base, mists)| (haze, base, mists))
-                .collect(),
-        })
+        Some(HazeLanes { air, runs })
     }
 }
 
@@ -1129,7 +1147,7 @@ mod tests {
         let air = Composition::new(&atmospheres, eye);
         let lanes = air
             .everywhere()
-            .mist_lanes()
+            .haze_lanes()
             .expect("three closed-form mists");
         let mut state = 0x2545_f491_4f6c_dd1du64;
         let mut next = move || {

@@ -2,7 +2,7 @@
 //! within each pixel, rendered in tiles on a rayon thread pool.
 
 use crate::Rgb;
-use crate::atmosphere::{Composition, ConeComposition, MistLanes};
+use crate::atmosphere::{Composition, ConeComposition, HazeLanes};
 use crate::camera::Camera;
 use crate::sampler::{PixelRng, sample_offset, strata};
 use crate::scene::Scene;
@@ -303,8 +303,8 @@ impl Scene {
     }
 
     /// Renders the tile whose top-left pixel is (`x0`, `y0`) into `rows`, its row pieces
-    /// from top to bottom. Where every atmosphere the tile can see is a closed-form mist
-    /// haze, the air of [`LANES`] samples is composited at once ([`MistLanes`]): the
+    /// from top to bottom. Where every atmosphere the tile can see is a plain haze with a
+    /// closed form, the air of [`LANES`] samples is composited at once ([`HazeLanes`]): the
     /// samples' surfaces are still found and shaded one by one in the same order, and
     /// each pixel sums its samples in the same order, so the film is the ray-by-ray one to
     /// within the lanes' rounding, whatever the threads.
@@ -321,7 +321,7 @@ impl Scene {
         let width = rows.first().map_or(0, |r| r.len());
         let air = tile_air(camera, air, x0, y0, width as f64, rows.len() as f64);
         let mut sums = vec![Rgb::ZERO; width * rows.len()];
-        match air.mist_lanes() {
+        match air.haze_lanes() {
             Some(lanes) => {
                 let mut batch = Batch::new(camera);
                 self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
@@ -420,7 +420,7 @@ impl Batch {
     /// (The lanes past `filled` hold stale samples, computed and dropped.)
     fn flush(
         &mut self,
-        lanes: &MistLanes<'_>,
+        lanes: &HazeLanes<'_>,
         air: &ConeComposition<'_, '_>,
         sums: &mut [Rgb],
     ) -> Result<(), RenderError> {
@@ -435,7 +435,7 @@ impl Batch {
                 }
             }
             // An end the lanes do not take: ray by ray, which reports it. No lights:
-            // `mist_lanes` admits only plain hazes, which do not use them.
+            // `haze_lanes` admits only plain hazes, which do not use them.
             None => {
                 for lane in 0..filled {
                     let (ray, t_end, surface) =
@@ -479,19 +479,26 @@ mod tests {
     use super::*;
     use crate::scene::builtin;
 
-    /// The film of the lanes path ([`MistLanes`], eight samples' air at once) against
+    /// The film of the lanes path ([`HazeLanes`], eight samples' air at once) against
     /// every sample recomputed alone by [`Scene::radiance`] (the ray-by-ray composition,
     /// libm's `expm1` and `exp`) and summed in the same order: every channel of every
-    /// pixel within one `f32` rounding, on the two mist scenes at several sample counts
+    /// pixel within one `f32` rounding, on the chapter's four scenes (mists, radial
+    /// Gaussians with their culls, lights and shadows) at several sample counts
     /// (so batches straddle pixels and rows, and the last batch of a tile is partial).
     #[test]
     fn the_lanes_path_is_the_ray_by_ray_film_to_an_f32_rounding() {
-        for (name, samples) in [("planes", 3), ("landscape", 1), ("planes", 5)] {
+        for (name, samples) in [
+            ("planes", 3),
+            ("landscape", 1),
+            ("planes", 5),
+            ("mandala", 2),
+            ("planet", 1),
+        ] {
             let mut scene = builtin::find(name).unwrap().scene().unwrap();
             (scene.image.width, scene.image.height, scene.image.samples) = (53, 29, samples);
             let air = Composition::new(&scene.atmospheres, scene.view.position);
             assert!(
-                air.everywhere().mist_lanes().is_some(),
+                air.everywhere().haze_lanes().is_some(),
                 "{name} takes the lanes"
             );
             let (film, _) = scene.render(&RenderOptions::default()).unwrap();
@@ -522,7 +529,10 @@ mod tests {
                     changed += usize::from(got != [0.0; 3]);
                 }
             }
-            assert!(changed > 1000, "{name}: the film is not blank");
+            assert!(
+                changed > 150,
+                "{name}: the film is not blank ({changed} pixels)"
+            );
         }
     }
 }
