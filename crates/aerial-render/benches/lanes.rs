@@ -1,7 +1,7 @@
 //! The atmosphere of eight camera rays of `planes` (spread over the frame, each to its
-//! own hit) at once (`HazeLanes::composite`: the
-//! mist's τ, Beer's law as powers of one exponential, the blend) against the same eight
-//! rays one by one (`Composition::composite`): `cargo bench -p aerial-render --bench lanes`.
+//! own hit) at once (`HazeLanes::composite`: the mist's τ ray by ray, Beer's law for the
+//! eight as powers of one exponential, the blend) against the same eight rays one by one
+//! (`Composition::composite`): `cargo bench -p aerial-render --bench lanes`.
 
 use aerial::Ray;
 use aerial::lanes::LANES;
