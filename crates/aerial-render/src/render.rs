@@ -478,6 +478,7 @@ fn tile_air<'c, 'a>(
 mod tests {
     use super::*;
     use crate::scene::builtin;
+    use proptest::prelude::*;
 
     /// The film of the lanes path ([`HazeLanes`], eight samples' air at once) against
     /// every sample recomputed alone by [`Scene::radiance`] (the ray-by-ray composition,
@@ -533,6 +534,100 @@ mod tests {
                 changed > 150,
                 "{name}: the film is not blank ({changed} pixels)"
             );
+        }
+    }
+
+    /// (kind, density, falloff, centre, colour, extinction) of [`random_haze_scene`].
+    type RandomHaze = (u8, f64, f64, [f64; 3], [f64; 3], [f64; 3]);
+
+    /// A 24×16 scene for the test below: a wall, a sphere, a plane and a light, seen from
+    /// near `eye` through `atmospheres`, each (kind: mist, radial Gaussian or fog;
+    /// density; falloff; Gaussian centre; haze colour; extinction ratios).
+    fn random_haze_scene(atmospheres: &[RandomHaze], eye: [f64; 3]) -> Scene {
+        let mut toml = format!(
+            "[image]\nwidth = 24\nheight = 16\nsamples = 2\n\n\
+             [camera]\nposition = [{:e}, {:e}, {:e}]\nlook_at = [0.0, 30.0, 1.0]\nfov = 70.0\n\n\
+             [ambient]\ncolor = [0.3, 0.3, 0.3]\n\n\
+             [[light]]\nkind = \"distant\"\ndirection = [0.3, -0.5, 0.8]\n\n\
+             [[object]]\nkind = \"wall\"\ncorner = [-2.0, 0.0, 0.0]\nedge_u = [0.0, 500.0, 0.0]\nedge_v = [0.0, 0.0, 4.0]\ncolor = [0.0, 0.0, 0.0]\n\n\
+             [[object]]\nkind = \"sphere\"\ncenter = [1.5, 12.0, 1.0]\nradius = 1.0\ncolor = [0.9, 0.8, 0.7]\n\n\
+             [[object]]\nkind = \"plane\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\ncolor = [0.2, 0.2, 0.2]\n",
+            eye[0], eye[1], eye[2]
+        );
+        for &(kind, density, falloff, center, color, extinction) in atmospheres {
+            let model = match kind % 3 {
+                0 => format!(
+                    "{{ kind = \"exponential_mist\", density = {density:e}, falloff = {falloff:e} }}"
+                ),
+                1 => format!(
+                    "{{ kind = \"gaussian_radial\", density = {density:e}, falloff = {falloff:e}, center = [{:e}, {:e}, {:e}] }}",
+                    center[0], center[1], center[2]
+                ),
+                _ => format!("{{ kind = \"homogeneous\", density = {density:e} }}"),
+            };
+            toml += &format!(
+                "\n[[atmosphere]]\nmodel = {model}\nscattering = {{ kind = \"haze\", color = [{:e}, {:e}, {:e}], extinction = [{:e}, {:e}, {:e}] }}\n",
+                color[0], color[1], color[2], extinction[0], extinction[1], extinction[2]
+            );
+        }
+        Scene::from_toml(&toml, "random-haze").unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(120))]
+
+        /// Random closed-form hazes (1 to 3 of mists, radial Gaussians and fogs, densities
+        /// and falloffs over many decades, hazes with and without a common base and with
+        /// channels without extinction) rendered by the lanes and recomputed sample by
+        /// sample ray by ray: every channel of every pixel within one `f32` rounding (or
+        /// both below 1e−30). Fails if the lanes' τ is off by 10⁻⁶.
+        #[test]
+        fn the_lanes_match_the_ray_by_ray_film_on_random_closed_form_hazes(
+            atmospheres in proptest::collection::vec(
+                (
+                    0u8..3,
+                    (-6.0..1.0f64).prop_map(|e| 10f64.powf(e)),
+                    (-4.0..2.0f64).prop_map(|e| 10f64.powf(e)),
+                    proptest::array::uniform3(-20.0..20.0f64),
+                    proptest::array::uniform3(0.0..1.0f64),
+                    proptest::prop_oneof![
+                        proptest::strategy::Just([3.0, 7.5, 60.0]),
+                        proptest::strategy::Just([60.0, 7.5, 3.0]),
+                        proptest::strategy::Just([0.0, 2.0, 5.0]),
+                        proptest::array::uniform3(0.0..70.0f64),
+                    ],
+                ),
+                1..4,
+            ),
+            eye in proptest::array::uniform3(-1.0..1.0f64),
+        ) {
+            let mut scene = random_haze_scene(&atmospheres, [eye[0], eye[1] - 6.0, eye[2] + 1.5]);
+            let air = Composition::new(&scene.atmospheres, scene.view.position);
+            prop_assert!(air.everywhere().haze_lanes().is_some());
+            scene.image.exposure = 1.0;
+            let (film, _) = scene.render(&RenderOptions::default()).unwrap();
+            let camera = scene.camera();
+            let samples = scene.image.samples;
+            let grid = strata(samples);
+            let scale = 1.0 / f64::from(samples);
+            for y in 0..scene.image.height {
+                for x in 0..scene.image.width {
+                    let mut rng = PixelRng::new(scene.image.seed, x, y, 0);
+                    let mut sum = Rgb::ZERO;
+                    for i in 0..samples {
+                        let (u, v) = sample_offset(i, grid, &mut rng);
+                        sum += scene.radiance(&camera.ray(f64::from(x) + u, f64::from(y) + v)).unwrap();
+                    }
+                    let want = (sum * scale).as_vec3().to_array();
+                    let got = film.get(x, y);
+                    for c in 0..3 {
+                        let close = (got[c] - want[c]).abs()
+                            <= f32::EPSILON * want[c].abs().max(got[c].abs())
+                            || got[c].abs().max(want[c].abs()) < 1e-30;
+                        prop_assert!(close, "({}, {}) channel {}: {} vs {}", x, y, c, got[c], want[c]);
+                    }
+                }
+            }
         }
     }
 }
