@@ -814,6 +814,11 @@ impl Sky {
         let view = ray.direction();
         let mut failure = None;
         for i in 0..self.steps {
+            if failure.is_some() {
+                // The march fails anyway: no more steps, so no more light rays (each may
+                // spend its budget).
+                break;
+            }
             let p = ray.at(start + (f64::from(i) + 0.5) * h);
             // Densities beyond f64::MAX/16 (over the channel ratio) are opaque over any
             // step; capped there, κ and β·ρ stay finite (∞·0 would be NaN below).
@@ -842,14 +847,13 @@ impl Sky {
                 self.mie.scattering * rho_m * weight,
             );
             let mut source = Rgb::ZERO;
-            if failure.is_some() {
-                // The march fails anyway: no more light rays (each may spend its budget).
-                break;
-            }
             if beta_r.max_element() > 0.0 || beta_m.max_element() > 0.0 {
-                lights(
-                    p,
-                    &mut |toward, radiance| match self.transmittance_to_space(p, toward) {
+                lights(p, &mut |toward, radiance| {
+                    // After a failure, not the point's other lights either.
+                    if failure.is_some() {
+                        return;
+                    }
+                    match self.transmittance_to_space(p, toward) {
                         Ok(t) => {
                             let mu = view.dot(toward);
                             let phase = beta_r * rayleigh_phase(mu)
@@ -857,8 +861,8 @@ impl Sky {
                             source += self.irradiance * radiance * t * phase;
                         }
                         Err(e) => failure = Some(e),
-                    },
-                );
+                    }
+                });
             }
             result.color += result.transmittance * source;
             result.transmittance *= step_t;
