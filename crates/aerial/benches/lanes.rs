@@ -1,4 +1,4 @@
-//! The lane-wise `exp`/`expm1` and Beer's law in lanes against one value per libm call:
+//! The lane-wise `exp` and Beer's law in lanes against one value per libm call:
 //! eight values at once (`aerial::lanes`, `CommonBase::transmittance_lanes`) vs eight calls.
 //!
 //! `cargo bench -p aerial --bench lanes`
@@ -13,10 +13,6 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("eight values");
     group.bench_function("lanes::exp", |b| b.iter(|| lanes::exp(black_box(x))));
     group.bench_function("libm exp ×8", |b| b.iter(|| black_box(x).map(f64::exp)));
-    group.bench_function("lanes::expm1", |b| b.iter(|| lanes::expm1(black_box(x))));
-    group.bench_function("libm expm1 ×8", |b| {
-        b.iter(|| black_box(x).map(f64::exp_m1))
-    });
     let powers = Haze::default().common_base().expect("the chapter's ratios");
     group.bench_function("CommonBase::transmittance_lanes", |b| {
         b.iter(|| powers.transmittance_lanes(black_box(x).map(|v| -v)))

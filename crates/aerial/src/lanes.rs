@@ -1,33 +1,30 @@
-//! `exp` and `expm1` over [`LANES`] values at once, written without branches or calls so
-//! that the compiler evaluates the lanes together in vector registers (libm's are one
-//! value per call and cannot be vectorised). `exp` serves Beer's law in lanes
-//! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes),
-//! the renderer's batches of samples); `expm1` is for callers with batches of their own
-//! (eight values 40 ns against libm's 51 ns, BENCHMARKS.md). An eight-lane form of the
-//! mist's depth built on it measured slower than eight calls of the scalar one, whose
-//! other arithmetic does not vectorise as well, and was not kept.
+//! `exp` over [`LANES`] values at once, written without branches or calls so that the
+//! compiler evaluates the lanes together in vector registers (libm's is one value per
+//! call and cannot be vectorised): Beer's law in lanes
+//! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes)),
+//! for the renderer's batches of samples. (An `expm1` in lanes and the mist's depth built on it
+//! measured slower than eight calls of the scalar depth, whose other arithmetic does not
+//! vectorise as well, and were not kept.)
 //!
 //! Written here because no stable-Rust crate does it well: SLEEF's Rust ports need the
 //! nightly `portable_simd`, and `wide`'s four-lane `exp` (its SIMD chosen when the crate is
 //! compiled, so SSE2 on the baseline target) measured slower than libm for our three
 //! channels.
 //!
-//! Both use Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so
-//! that n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a degree-13
+//! Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so that
+//! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a degree-13
 //! Taylor polynomial on r, whose truncation error is below r¹⁴/14!·e^|r| < 6·10⁻¹⁸ < u/18
-//! (u = 2⁻⁵³) relative, and scaling by 2ⁿ as two exact powers of two (2ⁿ itself may
-//! overflow where the result does not). No fused multiply–add is used, so every lane's result
-//! is bitwise the same whatever instructions the compiler picks: renders do not depend on
-//! the machine's vector width.
+//! (u = 2⁻⁵³) relative, and scaling by 2ⁿ as two exact powers of two. No fused
+//! multiply–add is used, so every lane's result is bitwise the same whatever instructions
+//! the compiler picks: renders do not depend on the machine's vector width.
 //!
-//! Accuracy (tested against libm, which is within 1 ulp, on sweeps of 10⁶ points):
-//! [`exp`] within 2 ulp, [`expm1`] within 3 ulp of libm; both return NaN for NaN, 0 (−1
-//! for `expm1`) below −746 and +∞ above 710, as the libm functions do. Neither does
-//! arithmetic on subnormal numbers for arguments of magnitude above ~10⁻²⁹⁸ (x86 takes a
-//! microcode assist of ~100 cycles for each such operation): `exp`'s results below
-//! e^(−708) are left to libm, and `expm1` below −40 is −1.
+//! Accuracy (tested against libm, which is within 1 ulp, on a sweep of 10⁶ points):
+//! [`exp`] within 2 ulp of libm; NaN for NaN, 0 below −746 and +∞ above 710, as libm's.
+//! No arithmetic on subnormal numbers for arguments of magnitude above ~10⁻²⁹⁸ (x86 takes
+//! a microcode assist of ~100 cycles for each such operation): results below e^(−708) are
+//! left to libm.
 
-/// The lane count of [`exp`] and [`expm1`]: two AVX registers, four SSE2 ones.
+/// The lane count of [`exp`]: two AVX registers, four SSE2 ones.
 pub const LANES: usize = 8;
 
 /// 1.5·2⁵²: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
@@ -56,18 +53,19 @@ fn power_of_two(k: f64) -> f64 {
     f64::from_bits((k + (1023.0 + TWO_52)).to_bits() << 52)
 }
 
-/// x clamped to [`low`, 710] (NaN passes), its n = round(x/ln 2) and r = x − n·ln 2.
+/// x clamped to [[`SUBNORMAL_EXP`], 710] (NaN passes), its n = round(x/ln 2) and
+/// r = x − n·ln 2.
 #[inline(always)]
-fn reduce(x: f64, low: f64) -> (f64, f64) {
+fn reduce(x: f64) -> (f64, f64) {
     // (`clamp` passes NaN through.)
-    let x = x.clamp(low, 710.0);
+    let x = x.clamp(SUBNORMAL_EXP, 710.0);
     let n = (x * std::f64::consts::LOG2_E + ROUND) - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     (n, r)
 }
 
 /// 2ⁿ as two factors, each in the normal range, for integer-valued n in [−1077, 1025]
-/// (the clamps of [`reduce`] keep n in [−1022, 1025]).
+/// (the clamp of [`reduce`] keeps n in [−1022, 1025]).
 #[inline(always)]
 fn split_power(n: f64) -> (f64, f64) {
     let half = (n * 0.5 + ROUND) - ROUND;
@@ -85,7 +83,7 @@ const SUBNORMAL_EXP: f64 = -708.0;
 pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
     let mut out = [0.0; LANES];
     for (out, &x) in out.iter_mut().zip(&x) {
-        let (n, r) = reduce(x, SUBNORMAL_EXP);
+        let (n, r) = reduce(x);
         // Horner, highest order first: p = Σ r^k/k!.
         let mut p = INVERSE_FACTORIALS[13];
         for k in (0..13).rev() {
@@ -109,46 +107,6 @@ fn subnormal_exp(x: &[f64; LANES], out: &mut [f64; LANES]) {
             *out = x.exp();
         }
     }
-}
-
-/// eˣ − 1 in each lane, accurate near 0 (see the module's accuracy statement):
-/// 2ⁿ·expm1(r) + (2ⁿ − 1), expm1(r) by its Taylor polynomial, 2ⁿ − 1 exact for |n| ≤ 53
-/// and the two terms never cancelling by more than a factor 1.5; (expm1(r) + 1)·2ⁿ for
-/// n > 53, where the −1 is below half an ulp.
-#[inline(always)]
-pub fn expm1(x: [f64; LANES]) -> [f64; LANES] {
-    let mut out = [0.0; LANES];
-    for (out, &x) in out.iter_mut().zip(&x) {
-        // Below −40, eˣ < 2⁻⁵⁷ and eˣ − 1 rounds to −1: computed from −40 (so that nothing
-        // is subnormal) and replaced by −1.
-        let (n, r) = reduce(x, -40.0);
-        // expm1(r) = r·Σ r^k/(k+1)!, highest order first.
-        let mut q = INVERSE_FACTORIALS[13];
-        for k in (1..13).rev() {
-            q = q * r + INVERSE_FACTORIALS[k];
-        }
-        let em = q * r;
-        let (a, b) = split_power(n);
-        let scale = a * b;
-        // n = 0: exactly em (also for subnormal x, and ±0 keeps its sign). n > 53: the
-        // −1 is below half an ulp, and 2ⁿ·eʳ is taken in two exact scalings (2ⁿ may
-        // overflow where the answer does not).
-        let large = (em + 1.0) * a * b;
-        let moderate = scale * em + (scale - 1.0);
-        *out = if n == 0.0 {
-            em
-        } else if n > 53.0 {
-            large
-        } else {
-            moderate
-        };
-    }
-    for (out, &x) in out.iter_mut().zip(&x) {
-        if x < -40.0 {
-            *out = -1.0;
-        }
-    }
-    out
 }
 
 #[cfg(test)]
@@ -204,17 +162,6 @@ mod tests {
         assert!(worst <= 2, "{worst} ulp");
     }
 
-    /// Against libm's `expm1`: within 3 ulp on 10⁶ points of [−40, 709.7], a dense sweep
-    /// of [−1, 1] and every binade down to the least subnormal.
-    #[test]
-    fn expm1_is_within_three_ulp_of_libm() {
-        let mut xs = sweep(-40.0, 709.7, 1_000_000);
-        xs.extend(sweep(-1.0, 1.0, 200_000));
-        let worst = worst(expm1, f64::exp_m1, &xs);
-        eprintln!("expm1: worst {worst} ulp from libm");
-        assert!(worst <= 3, "{worst} ulp");
-    }
-
     #[test]
     fn the_ends_and_nan_are_those_of_libm() {
         let x = [
@@ -227,14 +174,9 @@ mod tests {
             0.0,
             -0.0,
         ];
-        let (e, m) = (exp(x), expm1(x));
+        let e = exp(x);
         assert_eq!(e[..5], [0.0, 0.0, 0.0, f64::INFINITY, f64::INFINITY]);
-        assert_eq!(m[..5], [-1.0, -1.0, -1.0, f64::INFINITY, f64::INFINITY]);
-        assert!(e[5].is_nan() && m[5].is_nan());
+        assert!(e[5].is_nan());
         assert_eq!((e[6], e[7]), (1.0, 1.0));
-        assert_eq!(
-            (m[6].to_bits(), m[7].to_bits()),
-            (0.0f64.to_bits(), (-0.0f64).to_bits())
-        );
     }
 }
