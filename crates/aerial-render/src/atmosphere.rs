@@ -659,7 +659,7 @@ impl<'a> Composition<'a> {
             Some((class, tau)) if tau > 0.0 => {
                 let haze = &self.atmospheres[class].haze;
                 match &self.common_base[class] {
-                    Some(powers) => powers.composite(haze.color(), color, tau),
+                    Some(powers) => haze.blend(powers.transmittance(tau), color),
                     None => haze.composite(color, tau),
                 }
             }
@@ -705,7 +705,7 @@ impl<'a> Composition<'a> {
 /// exponential mist, a radial Gaussian, a homogeneous fog: all the chapter's figures):
 /// composited for [`LANES`] camera rays at once, the depths ray by ray (each with its
 /// cull, as [`Composition::composite`]) and Beer's law for all of them together
-/// ([`CommonBase::transmittance_lanes`], or [`aerial::lanes::exp`] per channel). The runs
+/// ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
 /// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
 /// run, where the ray-by-ray path leaves it out and may merge its neighbours' runs: the
 /// same composition by the merge identity), so each result is that of the ray alone to
@@ -763,25 +763,10 @@ impl HazeLanes<'_> {
             }
             let t = match common_base {
                 Some(powers) => powers.transmittance_lanes(tau),
-                None => {
-                    let mut t = [[1.0; LANES]; 3];
-                    for (t, k) in t.iter_mut().zip(haze.extinction().to_array()) {
-                        // A channel without extinction is not extinguished (not e^(−0·∞)).
-                        if k != 0.0 {
-                            let mut argument = [0.0; LANES];
-                            for (a, &tau) in argument.iter_mut().zip(&tau) {
-                                *a = -(k * tau);
-                            }
-                            *t = aerial::lanes::exp(argument);
-                        }
-                    }
-                    t
-                }
+                None => haze.transmittance_lanes(tau),
             };
-            let h = haze.color();
             for (lane, c) in color.iter_mut().enumerate() {
-                let t = Rgb::new(t[0][lane], t[1][lane], t[2][lane]);
-                *c = t * *c + (Rgb::ONE - t) * h;
+                *c = haze.blend(Rgb::new(t[0][lane], t[1][lane], t[2][lane]), *c);
             }
         }
         Some(color)

@@ -1,8 +1,9 @@
 //! `exp` over [`LANES`] values at once, written without branches or calls so that the
 //! compiler evaluates the lanes together in vector registers (libm's is one value per
 //! call and cannot be vectorised): Beer's law in lanes
-//! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes)),
-//! for the renderer's batches of samples. (An `expm1` in lanes and the mist's depth built on it
+//! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes),
+//! [`Haze::transmittance_lanes`](crate::scatter::Haze::transmittance_lanes)), for the
+//! renderer's batches of samples. (An `expm1` in lanes and the mist's depth built on it
 //! measured slower than eight calls of the scalar depth, whose other arithmetic does not
 //! vectorise as well, and were not kept.)
 //!

@@ -79,8 +79,32 @@ impl Haze {
 
     /// The colour seen through a path of optical depth `tau` in front of `surface`.
     pub fn composite(&self, surface: Rgb, tau: f64) -> Rgb {
-        let t = self.transmittance(tau);
+        self.blend(self.transmittance(tau), surface)
+    }
+
+    /// The colour seen through per-channel transmittance `t` (from [`Haze::transmittance`]
+    /// or a [`CommonBase`] of this haze) in front of `surface`: t·surface + (1 − t)·color.
+    #[inline]
+    pub fn blend(&self, t: Rgb, surface: Rgb) -> Rgb {
         t * surface + (Rgb::ONE - t) * self.color
+    }
+
+    /// [`Haze::transmittance`] for [`LANES`] depths at once, channel by channel, by
+    /// [`lanes::exp`] (within 2 ulp of libm's).
+    #[inline(always)]
+    pub fn transmittance_lanes(&self, tau: [f64; LANES]) -> [[f64; LANES]; 3] {
+        let mut t = [[1.0; LANES]; 3];
+        for (t, k) in t.iter_mut().zip(self.extinction.to_array()) {
+            // A channel without extinction is not extinguished (not e^(−0·∞)).
+            if k != 0.0 {
+                let mut argument = [0.0; LANES];
+                for (a, &tau) in argument.iter_mut().zip(&tau) {
+                    *a = -(k * tau);
+                }
+                *t = lanes::exp(argument);
+            }
+        }
+        t
     }
 
     /// The three channels' transmittances as powers of one exponential, where the
@@ -236,7 +260,11 @@ impl CommonBase {
         let mut argument = [0.0; LANES];
         for (a, &t) in argument.iter_mut().zip(&tau) {
             // A deep lane's powers are taken of 1 (nothing subnormal), then replaced.
-            *a = if t > self.deep { 0.0 } else { -(self.base * t) };
+            *a = if self.is_deep(t) {
+                0.0
+            } else {
+                -(self.base * t)
+            };
         }
         let mut square = lanes::exp(argument);
         let mut powers = [[1.0; LANES]; 3];
@@ -257,21 +285,10 @@ impl CommonBase {
                 }
             }
         }
-        let deep = tau
-            .iter()
-            .fold(0u32, |bits, &t| bits << 1 | u32::from(t > self.deep));
-        if deep != 0 {
+        if tau.iter().any(|&t| self.is_deep(t)) {
             self.deep_lanes(&tau, &mut powers);
         }
         powers
-    }
-
-    /// The colour seen through optical depth `tau` in front of `surface`, in a haze of
-    /// colour `color` with these extinction ratios: as [`Haze::composite`].
-    #[inline]
-    pub fn composite(&self, color: Rgb, surface: Rgb, tau: f64) -> Rgb {
-        let t = self.transmittance(tau);
-        t * surface + (Rgb::ONE - t) * color
     }
 }
 
