@@ -488,6 +488,24 @@ pub struct ConeComposition<'c, 'a> {
 /// cone (cos θ − cos(θ + δ) ≥ δ²/2 = 5·10⁻¹³, far above the per-ray test's rounding).
 pub const CONE_MARGIN: f64 = 1e-6;
 
+/// The angle between `a` and `b` in [0, π], as atan2(|a × b|, a·b) (no loss near 0 and
+/// π, where acos of the cosine loses half the digits).
+fn angle_between(a: DVec3, b: DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+/// The circular cone around unit `directions`: axis their normalised sum, half-angle the
+/// largest angle from it to one of them. Below π/2 it is convex, so it holds every positive
+/// combination of them too (a tile's rays, from its corners': [`Composition::within_cone`]).
+pub fn cone_around(directions: &[DVec3]) -> (DVec3, f64) {
+    let axis = directions.iter().sum::<DVec3>().normalize_or_zero();
+    let half_angle = directions
+        .iter()
+        .map(|&d| angle_between(axis, d))
+        .fold(0.0, f64::max);
+    (axis, half_angle)
+}
+
 /// A closed-form τ that cannot fail.
 #[derive(Clone, Copy, Debug)]
 enum ClosedDepth {
@@ -584,7 +602,6 @@ impl<'a> Composition<'a> {
     /// culled iff (d·v_i)² < w_i, i.e. its line is more than θ_i from v_i's), plus
     /// [`CONE_MARGIN`]. A half-angle of π/2 or more leaves everything in.
     pub fn within_cone(&self, axis: DVec3, half_angle: f64) -> ConeComposition<'_, 'a> {
-        let angle_between = |a: DVec3, b: DVec3| a.cross(b).length().atan2(a.dot(b));
         let candidates = self
             .all
             .iter()
@@ -800,9 +817,7 @@ impl<'c> ConeComposition<'c, '_> {
         }
         Some(HazeLanes { air, runs })
     }
-}
 
-impl ConeComposition<'_, '_> {
     /// `color` seen through all the atmospheres, as [`composite_all`], for a ray whose
     /// direction lies in the cone (from elsewhere than the origin every atmosphere is
     /// tried).
@@ -1071,11 +1086,7 @@ mod tests {
                 let (x1, y1) = (x0 + 16.0, (y0 + 16.0).min(180.0));
                 let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
                     .map(|(x, y)| camera.ray(x, y).direction());
-                let axis = corners.iter().sum::<DVec3>().normalize();
-                let half = corners
-                    .iter()
-                    .map(|c| axis.cross(*c).length().atan2(axis.dot(*c)))
-                    .fold(0.0, f64::max);
+                let (axis, half) = cone_around(&corners);
                 let cone = air.within_cone(axis, half);
                 left_out += atmospheres.len() - cone.candidates().len();
                 tried += atmospheres.len();

@@ -2,7 +2,7 @@
 //! within each pixel, rendered in tiles on a rayon thread pool.
 
 use crate::Rgb;
-use crate::atmosphere::{Composition, ConeComposition, HazeLanes};
+use crate::atmosphere::{Composition, ConeComposition, HazeLanes, cone_around};
 use crate::camera::Camera;
 use crate::sampler::{PixelRng, sample_offset, strata};
 use crate::scene::Scene;
@@ -181,6 +181,19 @@ impl Scene {
         self.radiance_counted(ray, &air.everywhere(), &mut Counts::default())
     }
 
+    /// The shaded surface a camera ray meets and its distance (the background and +∞
+    /// when it meets none), counting the ray and its shadow rays.
+    ///
+    /// # Errors
+    /// An optical depth toward a light failed.
+    fn surface_counted(&self, ray: &Ray, counts: &mut Counts) -> Result<(Rgb, f64), DepthError> {
+        counts.camera += 1;
+        Ok(match self.nearest_hit(ray) {
+            Some(hit) => (self.shade(&hit, counts)?, hit.t),
+            None => (self.background, f64::INFINITY),
+        })
+    }
+
     /// [`Scene::radiance`] with the atmospheres prepared once per render.
     fn radiance_counted(
         &self,
@@ -188,11 +201,7 @@ impl Scene {
         air: &ConeComposition<'_, '_>,
         counts: &mut Counts,
     ) -> Result<Rgb, DepthError> {
-        counts.camera += 1;
-        let (surface, t_end) = match self.nearest_hit(ray) {
-            Some(hit) => (self.shade(&hit, counts)?, hit.t),
-            None => (self.background, f64::INFINITY),
-        };
+        let (surface, t_end) = self.surface_counted(ray, counts)?;
         let lights = |p: aerial::DVec3, visit: &mut dyn FnMut(aerial::DVec3, Rgb)| {
             for light in &self.lights {
                 // A point in the air: no surface normal, so the shadow ray starts at p.
@@ -325,11 +334,7 @@ impl Scene {
             Some(lanes) => {
                 let mut batch = Batch::new(camera);
                 self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
-                    counts.camera += 1;
-                    let (color, t) = match self.nearest_hit(&ray) {
-                        Some(hit) => (self.shade(&hit, &mut counts)?, hit.t),
-                        None => (self.background, f64::INFINITY),
-                    };
+                    let (color, t) = self.surface_counted(&ray, &mut counts)?;
                     if batch.push(ray, t, color, pixel) {
                         batch.flush(&lanes, &air, &mut sums)?;
                     }
@@ -450,11 +455,10 @@ impl Batch {
 
 /// The atmospheres for the camera rays through the film rectangle [x₀, x₀ + `width`] ×
 /// [y₀, y₀ + `height`] (a tile; jittered samples stay inside their pixels): those left out
-/// by [`Composition::within_cone`] for the cone around the corner rays. The camera's
-/// direction is affine in the film point before it is normalised, so every ray of the
-/// rectangle is a positive combination of the corner rays and lies in any convex cone
-/// that holds them — the circular cone of axis their normalised sum and half-angle the
-/// largest angle to a corner.
+/// by [`Composition::within_cone`] for the cone around the corner rays
+/// ([`cone_around`]). The camera's direction is affine in the film point before it is
+/// normalised, so every ray of the rectangle is a positive combination of the corner rays
+/// and lies in that cone.
 fn tile_air<'c, 'a>(
     camera: &Camera,
     air: &'c Composition<'a>,
@@ -466,11 +470,7 @@ fn tile_air<'c, 'a>(
     let (x0, y0) = (f64::from(x0), f64::from(y0));
     let corners = [(0.0, 0.0), (width, 0.0), (0.0, height), (width, height)]
         .map(|(dx, dy)| camera.ray(x0 + dx, y0 + dy).direction());
-    let axis = corners.iter().sum::<aerial::DVec3>().normalize_or_zero();
-    let half_angle = corners
-        .iter()
-        .map(|c| axis.cross(*c).length().atan2(axis.dot(*c)))
-        .fold(0.0, f64::max);
+    let (axis, half_angle) = cone_around(&corners);
     air.within_cone(axis, half_angle)
 }
 
