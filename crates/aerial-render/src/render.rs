@@ -480,6 +480,24 @@ mod tests {
     use crate::scene::builtin;
     use proptest::prelude::*;
 
+    /// Pixel (`x`, `y`) recomputed sample by sample by [`Scene::radiance`] (the ray-by-ray
+    /// composition, libm's `expm1` and `exp`), summed in the render's order and scaled.
+    fn ray_by_ray_pixel(scene: &Scene, camera: &Camera, x: u32, y: u32) -> [f32; 3] {
+        let samples = scene.image.samples.max(1);
+        let grid = strata(samples);
+        let mut rng = PixelRng::new(scene.image.seed, x, y, 0);
+        let mut sum = Rgb::ZERO;
+        for i in 0..samples {
+            let (u, v) = sample_offset(i, grid, &mut rng);
+            sum += scene
+                .radiance(&camera.ray(f64::from(x) + u, f64::from(y) + v))
+                .unwrap();
+        }
+        (sum * (scene.image.exposure / f64::from(samples)))
+            .as_vec3()
+            .to_array()
+    }
+
     /// The film of the lanes path ([`HazeLanes`], eight samples' air at once) against
     /// every sample recomputed alone by [`Scene::radiance`] (the ray-by-ray composition,
     /// libm's `expm1` and `exp`) and summed in the same order: every channel of every
@@ -504,19 +522,10 @@ mod tests {
             );
             let (film, _) = scene.render(&RenderOptions::default()).unwrap();
             let camera = scene.camera();
-            let grid = strata(samples);
-            let scale = scene.image.exposure / f64::from(samples);
             let mut changed = 0;
             for y in 0..29 {
                 for x in 0..53 {
-                    let mut rng = PixelRng::new(scene.image.seed, x, y, 0);
-                    let mut sum = Rgb::ZERO;
-                    for i in 0..samples {
-                        let (u, v) = sample_offset(i, grid, &mut rng);
-                        let ray = camera.ray(f64::from(x) + u, f64::from(y) + v);
-                        sum += scene.radiance(&ray).unwrap();
-                    }
-                    let want = (sum * scale).as_vec3().to_array();
+                    let want = ray_by_ray_pixel(&scene, &camera, x, y);
                     let got = film.get(x, y);
                     for c in 0..3 {
                         let tolerance = f32::EPSILON * want[c].abs().max(got[c].abs());
@@ -607,18 +616,9 @@ mod tests {
             scene.image.exposure = 1.0;
             let (film, _) = scene.render(&RenderOptions::default()).unwrap();
             let camera = scene.camera();
-            let samples = scene.image.samples;
-            let grid = strata(samples);
-            let scale = 1.0 / f64::from(samples);
             for y in 0..scene.image.height {
                 for x in 0..scene.image.width {
-                    let mut rng = PixelRng::new(scene.image.seed, x, y, 0);
-                    let mut sum = Rgb::ZERO;
-                    for i in 0..samples {
-                        let (u, v) = sample_offset(i, grid, &mut rng);
-                        sum += scene.radiance(&camera.ray(f64::from(x) + u, f64::from(y) + v)).unwrap();
-                    }
-                    let want = (sum * scale).as_vec3().to_array();
+                    let want = ray_by_ray_pixel(&scene, &camera, x, y);
                     let got = film.get(x, y);
                     for c in 0..3 {
                         let close = (got[c] - want[c]).abs()
