@@ -191,28 +191,33 @@ impl CommonBase {
         if self.is_deep(tau) {
             return self.deep_transmittance(tau);
         }
-        let x = transmittance(self.base * tau);
-        let [a, b, c] = self.exponents;
-        // Binary powering with the squarings shared: square = x^(2^j) at step j.
-        let (mut ta, mut tb, mut tc) = (1.0, 1.0, 1.0);
-        let mut square = x;
+        let [[a], [b], [c]] = self.powers([transmittance(self.base * tau)]);
+        Rgb::new(a, b, c)
+    }
+
+    /// x^(n_c) for each channel c and lane: binary powering with the squarings shared by
+    /// the channels (square = x^(2^j) at step j).
+    #[inline(always)]
+    fn powers<const N: usize>(&self, mut square: [f64; N]) -> [[f64; N]; 3] {
+        let mut powers = [[1.0; N]; 3];
+        let all = self.exponents[0] | self.exponents[1] | self.exponents[2];
         let mut bit = 1u32;
-        while bit <= (a | b | c) {
-            if a & bit != 0 {
-                ta *= square;
-            }
-            if b & bit != 0 {
-                tb *= square;
-            }
-            if c & bit != 0 {
-                tc *= square;
+        while bit <= all {
+            for (power, n) in powers.iter_mut().zip(self.exponents) {
+                if n & bit != 0 {
+                    for (p, s) in power.iter_mut().zip(&square) {
+                        *p *= s;
+                    }
+                }
             }
             bit <<= 1;
-            if bit <= (a | b | c) {
-                square *= square;
+            if bit <= all {
+                for s in &mut square {
+                    *s *= *s;
+                }
             }
         }
-        Rgb::new(ta, tb, tc)
+        powers
     }
 
     /// Whether some channel's T at depth `tau` may be below e^(−708), where the powers
@@ -266,25 +271,7 @@ impl CommonBase {
                 -(self.base * t)
             };
         }
-        let mut square = lanes::exp(argument);
-        let mut powers = [[1.0; LANES]; 3];
-        let all = self.exponents[0] | self.exponents[1] | self.exponents[2];
-        let mut bit = 1u32;
-        while bit <= all {
-            for (power, n) in powers.iter_mut().zip(self.exponents) {
-                if n & bit != 0 {
-                    for (p, s) in power.iter_mut().zip(&square) {
-                        *p *= s;
-                    }
-                }
-            }
-            bit <<= 1;
-            if bit <= all {
-                for s in &mut square {
-                    *s *= *s;
-                }
-            }
-        }
+        let mut powers = self.powers(lanes::exp(argument));
         if tau.iter().any(|&t| self.is_deep(t)) {
             self.deep_lanes(&tau, &mut powers);
         }
