@@ -175,7 +175,7 @@ fn render(args: RenderArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
     let (film, stats) = rendered.map_err(|e| match e {
         RenderError::Cancelled => Failure::Interrupted,
-        RenderError::Size { .. } => Failure::Input(e.to_string()),
+        RenderError::Size { .. } | RenderError::Memory { .. } => Failure::Input(e.to_string()),
         _ => Failure::Running(e.to_string()),
     })?;
     write_image_unless(&film, &output, Some(&INTERRUPTED)).map_err(output_failure)?;

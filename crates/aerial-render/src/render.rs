@@ -96,6 +96,35 @@ pub enum RenderError {
         /// Height asked for.
         height: u32,
     },
+    /// The frame's buffer could not be allocated.
+    #[error(
+        "not enough memory for a {width}×{height} frame ({} MiB of 32-bit float RGB)",
+        frame_bytes(*width, *height) >> 20
+    )]
+    Memory {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+    },
+}
+
+/// Bytes of a `width`×`height` film: three `f32` per pixel (exact in `u64` for sides up
+/// to 65536).
+fn frame_bytes(width: u32, height: u32) -> u64 {
+    u64::from(width) * u64::from(height) * std::mem::size_of::<[f32; 3]>() as u64
+}
+
+/// A zeroed frame of `pixels` pixels, or [`RenderError::Memory`] where the allocator
+/// refuses it: a fallible reservation is tried (and freed) first, because `vec!` would
+/// abort the process. The frame itself is then `vec!`'s zeroed allocation, whose pages the
+/// workers touch first (a fallible reservation followed by `resize` would zero them all
+/// on this thread).
+fn zeroed_frame(pixels: usize, width: u32, height: u32) -> Result<Vec<[f32; 3]>, RenderError> {
+    Vec::<[f32; 3]>::new()
+        .try_reserve_exact(pixels)
+        .map_err(|_| RenderError::Memory { width, height })?;
+    Ok(vec![[0.0; 3]; pixels])
 }
 
 /// Per-ray counters, summed over tiles.
@@ -279,7 +308,7 @@ impl Scene {
         let camera = self.camera_for(width, height);
         let air = Composition::new(&self.atmospheres, self.view.position);
         let tiles_across = width.div_ceil(TILE) as usize;
-        let mut pixels = vec![[0.0f32; 3]; width as usize * height as usize];
+        let mut pixels = zeroed_frame(width as usize * height as usize, width, height)?;
         let counts = pixels
             .par_chunks_mut((TILE * width) as usize)
             .enumerate()
@@ -496,6 +525,20 @@ mod tests {
         (sum * (scene.image.exposure / f64::from(samples)))
             .as_vec3()
             .to_array()
+    }
+
+    /// A frame the allocator cannot give is an error naming its size, not an abort: a
+    /// pixel count whose bytes exceed `isize::MAX` (no allocator can give it, whatever the
+    /// machine's memory) is refused, and the message gives the MiB a real size would take.
+    #[test]
+    fn a_frame_too_large_to_allocate_is_an_error_not_an_abort() {
+        let refused = zeroed_frame(usize::MAX / 8, 65536, 65536).unwrap_err();
+        assert!(matches!(refused, RenderError::Memory { .. }), "{refused:?}");
+        assert_eq!(
+            refused.to_string(),
+            "not enough memory for a 65536×65536 frame (49152 MiB of 32-bit float RGB)"
+        );
+        assert_eq!(zeroed_frame(6, 3, 2).unwrap(), vec![[0.0; 3]; 6]);
     }
 
     /// The film of the lanes path ([`HazeLanes`], eight samples' air at once) against
