@@ -10,6 +10,10 @@ pub struct GaussianRadial {
     density: f64,
     falloff: f64,
     center: DVec3,
+    /// √B, taken once for the closed form.
+    sqrt_falloff: f64,
+    /// The closed form's A·√π/(2√B), taken once (the same expression, so the same bits).
+    scale: f64,
 }
 
 const NAME: &str = "gaussian_radial";
@@ -20,10 +24,15 @@ impl GaussianRadial {
     /// # Errors
     /// `density` not finite or < 0; `falloff` not finite or ≤ 0; `center` not finite.
     pub fn new(density: f64, falloff: f64, center: DVec3) -> Result<Self, ModelError> {
+        let density = check::non_negative(NAME, "density", density)?;
+        let falloff = check::positive(NAME, "falloff", falloff)?;
+        let sqrt_falloff = falloff.sqrt();
         Ok(Self {
-            density: check::non_negative(NAME, "density", density)?,
-            falloff: check::positive(NAME, "falloff", falloff)?,
+            density,
+            falloff,
             center: check::finite_point(NAME, "center", center)?,
+            sqrt_falloff,
+            scale: density * (0.5 * core::f64::consts::PI.sqrt()) / sqrt_falloff,
         })
     }
 
@@ -38,6 +47,16 @@ impl GaussianRadial {
     /// The centre c.
     pub fn center(&self) -> DVec3 {
         self.center
+    }
+    /// √B.
+    #[inline]
+    pub(crate) fn sqrt_falloff(&self) -> f64 {
+        self.sqrt_falloff
+    }
+    /// A·√π/(2√B): the τ of a whole line through the centre is twice this.
+    #[inline]
+    pub(crate) fn scale(&self) -> f64 {
+        self.scale
     }
     /// σ as a function of the distance `r` from the centre.
     #[inline]

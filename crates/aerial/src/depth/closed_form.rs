@@ -174,6 +174,17 @@ fn length_phi(length: f64, slope: f64, u: f64) -> f64 {
     }
 }
 
+/// erf(x) rounds to 1 for x ≥ 5.93 (1 − erf(6) = 2.2·10⁻¹⁷ < u/4); from 6 on `libm::erf`
+/// returns exactly 1.0 (tested), which this returns without the call. Rays that cross a
+/// whole Gaussian (most of them in a scene such as `mandala`) have both ends there.
+#[inline]
+fn erf_saturated(x: f64) -> f64 {
+    if x >= ERF_IS_ONE { 1.0 } else { erf(x) }
+}
+
+/// From here on `libm::erf` is exactly 1.0.
+const ERF_IS_ONE: f64 = 6.0;
+
 impl ClosedForm for GaussianRadial {
     /// With v = o − c, β = d·v and r_c² = |v − β·d|² (the squared distance of closest
     /// approach, computed without the cancellation of |v|² − β²), r(t)² = (t + β)² + r_c²
@@ -200,14 +211,14 @@ impl ClosedForm for GaussianRadial {
             return 0.0;
         }
         let b = self.falloff();
-        let k = b.sqrt();
+        let k = self.sqrt_falloff();
         let v = ray.origin() - self.center();
         let d = ray.direction();
         let beta = d.dot(v);
         let rc2 = (v - beta * d).length_squared();
         let length = t_end - t_start;
         let (p_start, p_end) = (beta + t_start, beta + t_end);
-        let scale = a * (0.5 * core::f64::consts::PI.sqrt()) / k;
+        let scale = self.scale();
 
         if p_start < 0.0 && p_end > 0.0 {
             let lead = (-b * rc2).exp();
@@ -215,7 +226,7 @@ impl ClosedForm for GaussianRadial {
             if lead == 0.0 {
                 return 0.0;
             }
-            let tau = scale * lead * (erf(k * p_end) + erf(-k * p_start));
+            let tau = scale * lead * (erf_saturated(k * p_end) + erf_saturated(-k * p_start));
             if tau.is_nan() {
                 // ∞·0: A/√B overflowed while √B·L underflowed, so the integrand is
                 // constant over the segment and the 4-point rule is exact.
@@ -253,5 +264,33 @@ impl ClosedForm for GaussianRadial {
             0.0
         };
         scale * lead * (erfcx(x_near) - far)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut against the call it skips: `libm::erf` is exactly 1.0 from 6 on (a
+    /// sweep over every binade up to f64::MAX, and +∞), so skipping it changes no bit;
+    /// below 6 the call is made.
+    #[test]
+    fn erf_is_exactly_one_where_the_shortcut_skips_it() {
+        let mut x = ERF_IS_ONE;
+        while x.is_finite() {
+            for step in 0..64 {
+                let y = x * (1.0 + f64::from(step) / 64.0);
+                assert_eq!(erf(y), 1.0, "erf({y:e})");
+                assert_eq!(erf_saturated(y), erf(y));
+            }
+            x *= 2.0;
+        }
+        assert_eq!(erf(f64::INFINITY), 1.0);
+        // Below the threshold the value is the call's, and not yet 1 well below it.
+        for i in 0..1000 {
+            let y = 5.0 + f64::from(i) * 1e-3;
+            assert_eq!(erf_saturated(y).to_bits(), erf(y).to_bits());
+        }
+        assert!(erf(5.0) < 1.0);
     }
 }
