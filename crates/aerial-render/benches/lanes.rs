@@ -72,6 +72,12 @@ fn bench(c: &mut Criterion) {
                 })
             })
         });
+        if let Some((axis, half_angle)) = cone {
+            // The per-tile cull itself, once per tile of the frame.
+            group.bench_function("Composition::within_cone", |b| {
+                b.iter(|| air.within_cone(black_box(axis), black_box(half_angle)))
+            });
+        }
         group.finish();
     }
 }

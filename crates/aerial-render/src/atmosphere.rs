@@ -460,6 +460,9 @@ pub struct Composition<'a> {
     /// with w = |v|²·(1 − 16u) − r² (u = 2⁻⁵³): a ray from there is culled iff (d·v)² < w.
     origin: DVec3,
     from_origin: Vec<[f64; 4]>,
+    /// Per atmosphere: its cone cull for [`Composition::within_cone`], or `None` where a
+    /// cone never leaves it out.
+    cone_cull: Vec<Option<ConeCull>>,
     /// Per atmosphere: the index of the first atmosphere with an equal plain haze, or
     /// [`NOT_PLAIN`] when it also scatters light.
     haze_class: Vec<usize>,
@@ -487,6 +490,58 @@ pub struct ConeComposition<'c, 'a> {
 /// atmosphere is left out only where the per-ray cull would skip it on every ray of the
 /// cone (cos θ − cos(θ + δ) ≥ δ²/2 = 5·10⁻¹³, far above the per-ray test's rounding).
 pub const CONE_MARGIN: f64 = 1e-6;
+
+/// An atmosphere's part of [`Composition::within_cone`], taken once: v = origin − c, |v|,
+/// and the limit λ = θ + [`CONE_MARGIN`] (θ = acos(√w/|v|), the cull's own half-angle) with
+/// its cosine and sine, so that a tile costs a dot product and four products per
+/// atmosphere instead of two `atan2`s and three square roots.
+#[derive(Clone, Copy, Debug)]
+struct ConeCull {
+    offset: DVec3,
+    length: f64,
+    limit: f64,
+    cos_limit: f64,
+    sin_limit: f64,
+}
+
+impl ConeCull {
+    /// From v and w = |v|²·(1 − 16u) − r² of the per-ray test; `None` where the cone would
+    /// keep the atmosphere whatever its axis: no cull (w ≤ 0 or NaN), |v|² beyond f64
+    /// (w = +∞, a centre ~10¹⁵⁴ away: the angles would not be sound), or λ ≥ π/2.
+    fn new(offset: DVec3, w: f64) -> Option<Self> {
+        if !(w > 0.0 && w.is_finite()) {
+            return None;
+        }
+        let theta = (offset.length_squared() - w)
+            .max(0.0)
+            .sqrt()
+            .atan2(w.sqrt());
+        let limit = theta + CONE_MARGIN;
+        let (sin_limit, cos_limit) = limit.sin_cos();
+        (limit < std::f64::consts::FRAC_PI_2).then_some(Self {
+            offset,
+            length: offset.length(),
+            limit,
+            cos_limit,
+            sin_limit,
+        })
+    }
+
+    /// Whether every line within `half_angle` (< π/2, with sine and cosine `sin_h`,
+    /// `cos_h`) of the unit `axis` is more than λ from v's: with Θ = h + λ < π/2,
+    /// |axis·v| < cos Θ·|v|, cos Θ = cos h·cos λ − sin h·sin λ. The computed sides are
+    /// within ~13u·|v| of the exact ones; the margin δ in λ opens a gap of
+    /// cos(h + θ) − cos(h + θ + δ) ≥ δ²/2 = 5·10⁻¹³ between them, so this holds only where
+    /// the exact angle exceeds h + θ. NaN (a non-finite axis) is not clear.
+    #[inline]
+    fn clear_of(&self, axis: DVec3, half_angle: f64, sin_h: f64, cos_h: f64) -> bool {
+        if half_angle + self.limit >= std::f64::consts::FRAC_PI_2 {
+            return false;
+        }
+        let cos_sum = cos_h * self.cos_limit - sin_h * self.sin_limit;
+        axis.dot(self.offset).abs() < cos_sum * self.length
+    }
+}
 
 /// The angle between `a` and `b` in [0, π], as atan2(|a × b|, a·b) (no loss near 0 and
 /// π, where acos of the cosine loses half the digits).
@@ -556,7 +611,7 @@ impl<'a> Composition<'a> {
                 None => [0.0, 0.0, 0.0, f64::INFINITY],
             })
             .collect();
-        let from_origin = cull
+        let from_origin: Vec<[f64; 4]> = cull
             .iter()
             .map(|&[cx, cy, cz, r2]| {
                 let v = origin - DVec3::new(cx, cy, cz);
@@ -564,6 +619,10 @@ impl<'a> Composition<'a> {
                 // NaN (r² = +∞ with |v|² = +∞) or −∞: never culled.
                 [v.x, v.y, v.z, if w > 0.0 { w } else { f64::NEG_INFINITY }]
             })
+            .collect();
+        let cone_cull = from_origin
+            .iter()
+            .map(|&[vx, vy, vz, w]| ConeCull::new(DVec3::new(vx, vy, vz), w))
             .collect();
         let haze_class = atmospheres
             .iter()
@@ -588,6 +647,7 @@ impl<'a> Composition<'a> {
             cull,
             origin,
             from_origin,
+            cone_cull,
             haze_class,
             depth,
             common_base,
@@ -600,29 +660,21 @@ impl<'a> Composition<'a> {
     /// angle between the lines of `axis` and of v_i = origin − c_i exceeds the cone's
     /// half-angle plus the cull's own, θ_i = acos(√w_i/|v_i|) (a ray from the origin is
     /// culled iff (d·v_i)² < w_i, i.e. its line is more than θ_i from v_i's), plus
-    /// [`CONE_MARGIN`]. A half-angle of π/2 or more leaves everything in.
+    /// [`CONE_MARGIN`], compared as cosines with the cull's angle taken once
+    /// (`ConeCull::clear_of`). A half-angle of π/2 or more leaves everything in.
     pub fn within_cone(&self, axis: DVec3, half_angle: f64) -> ConeComposition<'_, 'a> {
+        // A wide or NaN cone keeps everything.
+        if half_angle.is_nan() || half_angle >= std::f64::consts::FRAC_PI_2 {
+            return self.everywhere();
+        }
+        let (sin_h, cos_h) = half_angle.sin_cos();
         let candidates = self
             .all
             .iter()
             .copied()
             .filter(|&i| {
-                let [vx, vy, vz, w] = self.from_origin[i as usize];
-                let v = DVec3::new(vx, vy, vz);
-                // w = −∞: no cull; w = +∞ (|v|² beyond f64, a centre ~10¹⁵⁴ away), or a
-                // wide or NaN cone: keep it, the angles would not be sound.
-                if !(w > 0.0 && w.is_finite())
-                    || half_angle.is_nan()
-                    || half_angle >= std::f64::consts::FRAC_PI_2
-                {
-                    return true;
-                }
-                let alpha = angle_between(axis, v);
-                let between_lines = alpha.min(std::f64::consts::PI - alpha);
-                let cull_angle = (v.length_squared() - w).max(0.0).sqrt().atan2(w.sqrt());
-                // NaN (a non-finite axis) keeps the atmosphere.
-                let clear_of_the_cone = between_lines - half_angle > cull_angle + CONE_MARGIN;
-                !clear_of_the_cone
+                self.cone_cull[i as usize]
+                    .is_none_or(|cull| !cull.clear_of(axis, half_angle, sin_h, cos_h))
             })
             .collect();
         ConeComposition {
@@ -1181,6 +1233,67 @@ mod tests {
             }
         }
         assert!(changed > 30_000, "changed {changed}");
+    }
+
+    /// The cosine form of the cone cull against the angles themselves (atan2 of the cross
+    /// and dot products, a different evaluation): on 200 000 random cones and centres, an
+    /// atmosphere the angles leave out with twice the margin is left out, and one they
+    /// keep with half the margin is kept, so the cosine form is the angle rule to within
+    /// rounding far below the margin.
+    #[test]
+    fn the_cone_cull_in_cosines_is_the_angle_rule_to_within_its_margin() {
+        let angles_clear = |v: DVec3, w: f64, axis: DVec3, half: f64, margin: f64| {
+            let alpha = angle_between(axis, v);
+            let between_lines = alpha.min(std::f64::consts::PI - alpha);
+            let theta = (v.length_squared() - w).max(0.0).sqrt().atan2(w.sqrt());
+            between_lines - half > theta + margin
+        };
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut clear, mut kept) = (0, 0);
+        for _ in 0..200_000 {
+            let mut unit = || {
+                let z = 2.0 * uniform() - 1.0;
+                let phi = std::f64::consts::TAU * uniform();
+                let s = (1.0 - z * z).sqrt();
+                DVec3::new(s * phi.cos(), s * phi.sin(), z)
+            };
+            let (axis, direction) = (unit(), unit());
+            let distance = 10f64.powf(6.0 * uniform() - 2.0);
+            let v = direction * distance;
+            // Reaches from far inside to just outside the distance, and cones from a
+            // pixel's width to nearly a right angle.
+            let r2 = (distance * uniform() * 1.2).powi(2);
+            let w = v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2;
+            let half = 10f64.powf(-5.0 * uniform()) * 1.5;
+            let got =
+                ConeCull::new(v, if w > 0.0 { w } else { f64::NEG_INFINITY }).is_some_and(|c| {
+                    let (sin_h, cos_h) = half.sin_cos();
+                    c.clear_of(axis, half, sin_h, cos_h)
+                });
+            if angles_clear(v, w, axis, half, 2.0 * CONE_MARGIN) {
+                assert!(
+                    got,
+                    "left out by the angles with 2δ: v {v}, w {w}, {axis}, {half}"
+                );
+            }
+            if !angles_clear(v, w, axis, half, 0.5 * CONE_MARGIN) {
+                assert!(
+                    !got,
+                    "kept by the angles with δ/2: v {v}, w {w}, {axis}, {half}"
+                );
+            }
+            if got { clear += 1 } else { kept += 1 }
+        }
+        assert!(
+            clear > 20_000 && kept > 20_000,
+            "clear {clear}, kept {kept}"
+        );
     }
 
     /// A Gaussian ~10¹⁶⁰ away: |v|² overflows, its stored w is +∞ and the per-ray test
