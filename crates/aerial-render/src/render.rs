@@ -145,16 +145,10 @@ impl std::ops::Add for Counts {
 }
 
 impl Scene {
-    /// The nearest hit along `ray` over all objects.
+    /// The nearest hit along `ray` over all objects ([`Aggregate::nearest_hit`](crate::shapes::Aggregate::nearest_hit)).
+    #[inline]
     pub fn nearest_hit(&self, ray: &Ray) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        for object in &self.objects {
-            let t_max = best.map_or(f64::INFINITY, |h| h.t);
-            if let Some(h) = object.intersect(ray, 0.0, t_max) {
-                best = Some(h);
-            }
-        }
-        best
+        self.objects.nearest_hit(ray)
     }
 
     /// Whether the light in unit direction `toward` is blocked from `point` on a surface
@@ -169,9 +163,7 @@ impl Scene {
         let Ok(ray) = Ray::new(point + normal * eps, toward) else {
             return false;
         };
-        self.objects
-            .iter()
-            .any(|o| o.occludes(&ray, eps, f64::INFINITY))
+        self.objects.occludes(&ray, eps, f64::INFINITY)
     }
 
     /// Surface colour at a hit: albedo × (ambient + Σ lights·max(0, n·l)·visible·T_sun),

@@ -13,7 +13,7 @@ use crate::atmosphere::{Atmosphere, Transmittance};
 use crate::camera::{Camera, CameraError};
 use crate::light::DistantLight;
 use crate::shapes::terrain::{Terrain, TerrainSpec};
-use crate::shapes::{Continents, Plane, Planet, PlanetSpec, Shape, Sphere, Wall};
+use crate::shapes::{Aggregate, Continents, Plane, Planet, PlanetSpec, Shape, Sphere, Wall};
 use aerial::DVec3;
 use aerial::density::DensityModel;
 use aerial::depth::{DepthError, Method};
@@ -751,7 +751,7 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         background: Rgb::from(doc.background.color.0),
         ambient: Rgb::from(doc.ambient.color.0),
         lights: lights_read,
-        objects: scene_objects,
+        objects: Aggregate::new(scene_objects),
         atmospheres: scene_atmospheres,
     })
 }

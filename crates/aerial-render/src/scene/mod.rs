@@ -11,7 +11,7 @@ pub use file::SceneError;
 use crate::Rgb;
 use crate::atmosphere::Atmosphere;
 use crate::light::DistantLight;
-use crate::shapes::Shape;
+use crate::shapes::Aggregate;
 use aerial::DVec3;
 use std::path::{Path, PathBuf};
 
@@ -72,8 +72,8 @@ pub struct Scene {
     pub ambient: Rgb,
     /// Distant lights.
     pub lights: Vec<DistantLight>,
-    /// Surfaces.
-    pub objects: Vec<Box<dyn Shape>>,
+    /// Surfaces, with their bounding-volume hierarchy.
+    pub objects: Aggregate,
     /// Atmospheres, applied in order (the first nearest the surface).
     pub atmospheres: Vec<Atmosphere>,
 }

@@ -1,5 +1,6 @@
 //! Shapes: what camera and shadow rays hit.
 
+mod aggregate;
 mod plane;
 pub mod planet;
 mod snow;
@@ -7,6 +8,7 @@ mod sphere;
 pub mod terrain;
 mod wall;
 
+pub use aggregate::Aggregate;
 pub use plane::Plane;
 pub use planet::{Planet, PlanetError, PlanetSpec};
 pub use sphere::{Continents, Sphere};

@@ -13,6 +13,8 @@ pub struct Wall {
     /// Dual basis: a = (p − corner)·dual_u, b = (p − corner)·dual_v.
     dual_u: DVec3,
     dual_v: DVec3,
+    /// The box of the four corners.
+    bounds: (DVec3, DVec3),
     albedo: Rgb,
 }
 
@@ -33,12 +35,29 @@ impl Wall {
             normal: n / nn.sqrt(),
             dual_u: edge_v.cross(n) / nn,
             dual_v: n.cross(edge_u) / nn,
+            bounds: {
+                let corners = [
+                    corner,
+                    corner + edge_u,
+                    corner + edge_v,
+                    corner + edge_u + edge_v,
+                ];
+                corners
+                    .iter()
+                    .fold((corner, corner), |(lo, hi), &c| (lo.min(c), hi.max(c)))
+            },
             albedo,
         })
     }
 }
 
 impl Shape for Wall {
+    /// The box of the four corners (a hit point may be a few ulp outside it: the
+    /// [`Aggregate`](super::Aggregate) pads boxes).
+    fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
+        Some(self.bounds)
+    }
+
     fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
         let t = plane_t(ray, self.corner, self.normal)?;
         if !(t > t_min && t < t_max) {

@@ -1,0 +1,560 @@
+//! All of a scene's shapes behind one query: a bounding-volume hierarchy over those with a
+//! [`Shape::bounding_box`], the unbounded ones (planes) tried one by one.
+//!
+//! The answers are those of trying every shape in order (the scene's order): the nearest
+//! hit, and among hits at the same distance the one of the first shape. So a picture does
+//! not depend on how the tree was cut. Written here rather than taken from a crate: the
+//! Rust BVH crates are built on `nalgebra` points or `f32`, where the shapes here are
+//! `glam` `f64` trait objects with their own nearest-hit contract.
+//!
+//! The tree is cut by the surface-area heuristic over the boxes' centres, sorted along
+//! each axis (cost 1 per node visited, as a box test costs about what a sphere does, and
+//! 1 per shape tried); where the tree would be one leaf the shapes are tried in order. Boxes are padded by 10⁻⁹ of
+//! their size plus 10⁻³⁰⁰ (so that flat walls have volume and a hit point rounded a few
+//! ulp outside its shape's box is still inside), and the slab test widens its interval by
+//! 4 ulp: a node is skipped only where no hit can be.
+
+use super::{Hit, Shape};
+use aerial::{DVec3, Ray};
+
+/// Shapes in a leaf at most (a leaf is also made where cutting would not pay).
+const MAX_LEAF: usize = 8;
+/// Shapes always kept in one leaf: trying four spheres or walls costs about what the box
+/// tests of a cut would (`planes`' two walls were 4.4 ms slower per frame cut in two).
+const MIN_CUT: usize = 5;
+/// From this depth on the cuts are at the median, so that the tree is at most
+/// `MEDIAN_DEPTH` + 32 deep (≤ 2³² shapes) and the traversal stack is bounded.
+const MEDIAN_DEPTH: usize = 40;
+/// Entries of the traversal stack: one more than the deepest tree.
+const STACK: usize = MEDIAN_DEPTH + 34;
+/// Cost of visiting a node (a box test), against 1 for trying a shape: about what a
+/// sphere or a wall costs, so that a few flat shapes (`planes`' two walls) stay one leaf.
+const TRAVERSAL_COST: f64 = 1.0;
+
+/// A scene's shapes with their hierarchy.
+pub struct Aggregate {
+    shapes: Vec<Box<dyn Shape>>,
+    /// Shapes without a box, in order.
+    unbounded: Vec<u32>,
+    /// The tree, depth first: a node's first child follows it.
+    nodes: Vec<Node>,
+    /// Shape indices, leaf by leaf.
+    leaf_shapes: Vec<u32>,
+}
+
+/// A node: its padded box, and either a leaf's run of `leaf_shapes` (`count` > 0) or the
+/// index of its second child (`count` = 0, the first child being the next node).
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    lo: DVec3,
+    hi: DVec3,
+    start: u32,
+    count: u32,
+    /// The axis the children were cut along: the nearer child along the ray is visited
+    /// first.
+    axis: u8,
+}
+
+/// A bounded shape while the tree is built.
+#[derive(Clone, Copy)]
+struct Item {
+    index: u32,
+    lo: DVec3,
+    hi: DVec3,
+    centre: DVec3,
+}
+
+impl Aggregate {
+    /// The hierarchy over `shapes` (kept in their order for ties).
+    pub fn new(shapes: Vec<Box<dyn Shape>>) -> Self {
+        let mut unbounded = Vec::new();
+        let mut items = Vec::new();
+        for (index, shape) in shapes.iter().enumerate() {
+            let index = index as u32;
+            match shape.bounding_box().and_then(|(lo, hi)| padded(lo, hi)) {
+                Some((lo, hi)) => items.push(Item {
+                    index,
+                    lo,
+                    hi,
+                    centre: 0.5 * lo + 0.5 * hi,
+                }),
+                None => unbounded.push(index),
+            }
+        }
+        let mut aggregate = Self {
+            shapes,
+            unbounded,
+            nodes: Vec::new(),
+            leaf_shapes: Vec::new(),
+        };
+        if !items.is_empty() {
+            aggregate.build(&mut items, 0);
+        }
+        aggregate
+    }
+
+    /// The shapes, in the scene's order.
+    pub fn shapes(&self) -> &[Box<dyn Shape>] {
+        &self.shapes
+    }
+
+    /// How many shapes.
+    pub fn len(&self) -> usize {
+        self.shapes.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.shapes.is_empty()
+    }
+
+    /// The nodes of the tree (for tests and statistics).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Appends the subtree over `items` (non-empty) at `depth`; returns its node index.
+    fn build(&mut self, items: &mut [Item], depth: usize) -> usize {
+        let (lo, hi) = items
+            .iter()
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), item| {
+                (lo.min(item.lo), hi.max(item.hi))
+            });
+        let node = self.nodes.len();
+        self.nodes.push(Node {
+            lo,
+            hi,
+            start: 0,
+            count: 0,
+            axis: 0,
+        });
+        let cut = if depth >= MEDIAN_DEPTH && items.len() > MAX_LEAF {
+            Some((largest_axis(items), items.len() / 2))
+        } else {
+            best_cut(items, surface_area(lo, hi))
+        };
+        match cut {
+            Some((axis, at)) => {
+                sort_along(items, axis);
+                let (first, second) = items.split_at_mut(at);
+                self.build(first, depth + 1);
+                let second = self.build(second, depth + 1) as u32;
+                self.nodes[node].start = second;
+                self.nodes[node].axis = axis as u8;
+            }
+            None => {
+                self.nodes[node].start = self.leaf_shapes.len() as u32;
+                self.nodes[node].count = items.len() as u32;
+                // In scene order within the leaf (any order gives the same answers).
+                let mut indices: Vec<u32> = items.iter().map(|i| i.index).collect();
+                indices.sort_unstable();
+                self.leaf_shapes.extend(indices);
+            }
+        }
+        node
+    }
+
+    /// The nearest hit with 0 < t < +∞ over every shape, the first shape's among equal
+    /// distances: the same hit as trying the shapes in order with
+    /// [`Shape::intersect`]`(ray, 0, t of the best so far)`.
+    #[inline]
+    pub fn nearest_hit(&self, ray: &Ray) -> Option<Hit> {
+        if self.nodes.len() <= 1 {
+            // No tree worth its boxes: the shapes in order, as the contract says.
+            return one_by_one(&self.shapes, ray);
+        }
+        let mut best: Option<(Hit, u32)> = None;
+        let consider = |index: u32, best: &mut Option<(Hit, u32)>| {
+            // A later shape must be strictly nearer; an earlier one may tie.
+            let limit = match best {
+                None => f64::INFINITY,
+                Some((hit, first)) if index < *first => hit.t.next_up(),
+                Some((hit, _)) => hit.t,
+            };
+            if let Some(hit) = self.shapes[index as usize].intersect(ray, 0.0, limit) {
+                let better = match best {
+                    None => true,
+                    Some((b, first)) => hit.t < b.t || (hit.t == b.t && index < *first),
+                };
+                if better {
+                    *best = Some((hit, index));
+                }
+            }
+        };
+        for &index in &self.unbounded {
+            consider(index, &mut best);
+        }
+        {
+            let slabs = Slabs::new(ray);
+            let mut stack = [0u32; STACK];
+            let mut depth = 1;
+            while depth > 0 {
+                depth -= 1;
+                let node = self.nodes[stack[depth] as usize];
+                let reach = best.map_or(f64::INFINITY, |(hit, _)| hit.t);
+                if !slabs.meets(node.lo, node.hi, reach) {
+                    continue;
+                }
+                if node.count > 0 {
+                    let run = node.start as usize..(node.start + node.count) as usize;
+                    for &index in &self.leaf_shapes[run] {
+                        consider(index, &mut best);
+                    }
+                } else {
+                    let first = stack[depth] + 1;
+                    // The nearer child is popped first.
+                    let (near, far) = if slabs.negative[node.axis as usize] {
+                        (node.start, first)
+                    } else {
+                        (first, node.start)
+                    };
+                    stack[depth] = far;
+                    stack[depth + 1] = near;
+                    depth += 2;
+                }
+            }
+        }
+        best.map(|(hit, _)| hit)
+    }
+
+    /// Whether some shape has a hit with `t_min` < t < `t_max` (a shadow ray).
+    pub fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        if self.nodes.len() <= 1 {
+            return self.shapes.iter().any(|s| s.occludes(ray, t_min, t_max));
+        }
+        if self
+            .unbounded
+            .iter()
+            .any(|&i| self.shapes[i as usize].occludes(ray, t_min, t_max))
+        {
+            return true;
+        }
+        let slabs = Slabs::new(ray);
+        let mut stack = [0u32; STACK];
+        let mut depth = 1;
+        while depth > 0 {
+            depth -= 1;
+            let index = stack[depth];
+            let node = self.nodes[index as usize];
+            if !slabs.meets_between(node.lo, node.hi, t_min, t_max) {
+                continue;
+            }
+            if node.count > 0 {
+                let run = node.start as usize..(node.start + node.count) as usize;
+                if self.leaf_shapes[run]
+                    .iter()
+                    .any(|&i| self.shapes[i as usize].occludes(ray, t_min, t_max))
+                {
+                    return true;
+                }
+            } else {
+                stack[depth] = node.start;
+                stack[depth + 1] = index + 1;
+                depth += 2;
+            }
+        }
+        false
+    }
+}
+
+impl std::fmt::Debug for Aggregate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Aggregate")
+            .field("shapes", &self.shapes.len())
+            .field("unbounded", &self.unbounded.len())
+            .field("nodes", &self.nodes.len())
+            .finish()
+    }
+}
+
+/// The nearest hit over `shapes` tried in order, each bounded by the best so far.
+#[inline]
+fn one_by_one(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit> {
+    let mut best: Option<Hit> = None;
+    for shape in shapes {
+        let t_max = best.map_or(f64::INFINITY, |h| h.t);
+        if let Some(h) = shape.intersect(ray, 0.0, t_max) {
+            best = Some(h);
+        }
+    }
+    best
+}
+
+/// The box grown by 10⁻⁹ of its largest extent or coordinate plus 10⁻³⁰⁰; `None` if it
+/// is not finite or empty (then the shape is tried on every ray).
+fn padded(lo: DVec3, hi: DVec3) -> Option<(DVec3, DVec3)> {
+    if !(lo.is_finite() && hi.is_finite() && lo.cmple(hi).all()) {
+        return None;
+    }
+    let size = (hi - lo)
+        .max_element()
+        .max(lo.abs().max(hi.abs()).max_element());
+    let pad = DVec3::splat(1e-9 * size + 1e-300);
+    Some((lo - pad, hi + pad))
+}
+
+/// Half the surface area of a box (the heuristic needs only ratios).
+fn surface_area(lo: DVec3, hi: DVec3) -> f64 {
+    let e = (hi - lo).max(DVec3::ZERO);
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+/// The axis along which the boxes' centres spread most.
+fn largest_axis(items: &[Item]) -> usize {
+    let (lo, hi) = items
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), item| {
+            (lo.min(item.centre), hi.max(item.centre))
+        });
+    let e = hi - lo;
+    if e.x >= e.y && e.x >= e.z {
+        0
+    } else if e.y >= e.z {
+        1
+    } else {
+        2
+    }
+}
+
+/// Sorts by centre along `axis`, ties by scene order (so the tree is deterministic).
+fn sort_along(items: &mut [Item], axis: usize) {
+    items.sort_by(|a, b| {
+        a.centre[axis]
+            .total_cmp(&b.centre[axis])
+            .then(a.index.cmp(&b.index))
+    });
+}
+
+/// The cheapest cut of `items` (axis, count in the first part) by the surface-area
+/// heuristic, or `None` where a leaf is as cheap (and `items` fit in one).
+fn best_cut(items: &mut [Item], area: f64) -> Option<(usize, usize)> {
+    let n = items.len();
+    if n < MIN_CUT {
+        return None;
+    }
+    let mut best: Option<(f64, usize, usize)> = None;
+    let mut suffix = vec![0.0; n];
+    for axis in 0..3 {
+        sort_along(items, axis);
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for i in (0..n).rev() {
+            (lo, hi) = (lo.min(items[i].lo), hi.max(items[i].hi));
+            suffix[i] = surface_area(lo, hi);
+        }
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for at in 1..n {
+            (lo, hi) = (lo.min(items[at - 1].lo), hi.max(items[at - 1].hi));
+            let cost = TRAVERSAL_COST
+                + (surface_area(lo, hi) * at as f64 + suffix[at] * (n - at) as f64)
+                    / area.max(f64::MIN_POSITIVE);
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, at));
+            }
+        }
+    }
+    let (cost, axis, at) = best?;
+    (cost < n as f64 || n > MAX_LEAF).then_some((axis, at))
+}
+
+/// A ray prepared for box tests: origin, reciprocal direction (±∞ on a zero component)
+/// and the direction's signs.
+struct Slabs {
+    origin: DVec3,
+    inverse: DVec3,
+    negative: [bool; 3],
+}
+
+/// Widening of the slab interval: the products (b − o)·(1/d) carry at most 3 roundings
+/// (~1.5 ulp relative), so 4 ulp on each side keeps every t the ray is in the box.
+const WIDEN: f64 = 4.0 * f64::EPSILON;
+
+impl Slabs {
+    fn new(ray: &Ray) -> Self {
+        let d = ray.direction();
+        Self {
+            origin: ray.origin(),
+            inverse: DVec3::ONE / d,
+            negative: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
+        }
+    }
+
+    /// The ray's parameters [t_near, t_far] inside the box, widened; NaN from 0·∞ (the
+    /// ray in the plane of a face, parallel to it) leaves that axis unbounded.
+    #[inline]
+    fn interval(&self, lo: DVec3, hi: DVec3) -> (f64, f64) {
+        let a = (lo - self.origin) * self.inverse;
+        let b = (hi - self.origin) * self.inverse;
+        let (near, far) = (a.min(b), a.max(b));
+        // f64::max/min ignore NaN: an axis with NaN bounds nothing.
+        let t_near = near.x.max(near.y).max(near.z);
+        let t_far = far.x.min(far.y).min(far.z);
+        (t_near - WIDEN * t_near.abs(), t_far + WIDEN * t_far.abs())
+    }
+
+    /// Whether the ray can meet the box at some 0 < t ≤ `reach`.
+    #[inline]
+    fn meets(&self, lo: DVec3, hi: DVec3, reach: f64) -> bool {
+        let (near, far) = self.interval(lo, hi);
+        near <= far && far > 0.0 && near <= reach
+    }
+
+    /// Whether the ray can meet the box at some `t_min` < t < `t_max`.
+    #[inline]
+    fn meets_between(&self, lo: DVec3, hi: DVec3, t_min: f64, t_max: f64) -> bool {
+        let (near, far) = self.interval(lo, hi);
+        near <= far && far > t_min && near < t_max
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Plane, Sphere, Wall};
+    use super::*;
+    use crate::Rgb;
+
+    /// The reference: every shape in order, each bounded by the best so far (a loop of
+    /// its own, not the module's, so that the tests do not check the code by itself).
+    fn in_order(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for shape in shapes {
+            let t_max = best.map_or(f64::INFINITY, |h| h.t);
+            if let Some(h) = shape.intersect(ray, 0.0, t_max) {
+                best = Some(h);
+            }
+        }
+        best
+    }
+
+    struct Random(u64);
+    impl Random {
+        fn uniform(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn in_cube(&mut self, half: f64) -> DVec3 {
+            DVec3::new(self.uniform(), self.uniform(), self.uniform()) * (2.0 * half)
+                - DVec3::splat(half)
+        }
+        fn unit(&mut self) -> DVec3 {
+            let z = 2.0 * self.uniform() - 1.0;
+            let phi = std::f64::consts::TAU * self.uniform();
+            let s = (1.0 - z * z).sqrt();
+            DVec3::new(s * phi.cos(), s * phi.sin(), z)
+        }
+    }
+
+    /// Random spheres (some repeated exactly, so that hits tie), axis-aligned and oblique
+    /// walls, and now and then a plane.
+    fn random_shapes(random: &mut Random, count: usize) -> Vec<Box<dyn Shape>> {
+        let mut shapes: Vec<Box<dyn Shape>> = Vec::new();
+        let mut spheres: Vec<(DVec3, f64)> = Vec::new();
+        let colour = |i: usize| Rgb::splat(i as f64 / 1000.0);
+        for i in 0..count {
+            let shape: Box<dyn Shape> = match i % 7 {
+                0..=3 => {
+                    let (centre, radius) = (random.in_cube(10.0), 0.05 + random.uniform());
+                    spheres.push((centre, radius));
+                    Box::new(Sphere::new(centre, radius, colour(i)).unwrap())
+                }
+                4 => {
+                    // An axis-aligned wall: its box is flat.
+                    let corner = random.in_cube(10.0);
+                    let (u, v) = match i % 3 {
+                        0 => (DVec3::X, DVec3::Y),
+                        1 => (DVec3::Y, DVec3::Z),
+                        _ => (DVec3::Z, DVec3::X),
+                    };
+                    let (a, b) = (1.0 + 3.0 * random.uniform(), 1.0 + 3.0 * random.uniform());
+                    Box::new(Wall::new(corner, u * a, v * b, colour(i)).unwrap())
+                }
+                5 => {
+                    let corner = random.in_cube(10.0);
+                    let (u, v) = (random.unit() * 3.0, random.unit() * 2.0);
+                    Box::new(Wall::new(corner, u, v, colour(i)).unwrap())
+                }
+                _ if i % 21 == 6 => {
+                    Box::new(Plane::new(random.in_cube(10.0), random.unit(), colour(i)).unwrap())
+                }
+                _ => {
+                    // The same sphere as an earlier one, another colour: its hits tie.
+                    let pick = (random.uniform() * spheres.len() as f64) as usize;
+                    let (centre, radius) = spheres[pick.min(spheres.len() - 1)];
+                    Box::new(Sphere::new(centre, radius, colour(i)).unwrap())
+                }
+            };
+            shapes.push(shape);
+        }
+        shapes
+    }
+
+    /// Against the shapes one by one in order (an independent loop with no tree): the same
+    /// nearest hit, to the bit, and the same shadow answers, on random scenes of 1 to 300
+    /// shapes and rays from inside and outside, axis-aligned ones among them.
+    #[test]
+    fn the_tree_answers_as_the_shapes_one_by_one() {
+        let mut random = Random(0x1234_5678_9abc_def1);
+        let (mut hits, mut rays) = (0, 0);
+        for scene in 0..60 {
+            let count = 1 + (scene * 37) % 300;
+            let shapes = random_shapes(&mut random, count);
+            let aggregate = Aggregate::new(shapes);
+            for k in 0..400 {
+                let origin = random.in_cube(14.0);
+                let direction = match k % 10 {
+                    0 => DVec3::X,
+                    1 => -DVec3::Y,
+                    2 => DVec3::Z,
+                    _ => random.unit(),
+                };
+                let ray = Ray::new(origin, direction).unwrap();
+                rays += 1;
+                let want = in_order(aggregate.shapes(), &ray);
+                assert_eq!(aggregate.nearest_hit(&ray), want, "scene {scene} ray {k}");
+                hits += usize::from(want.is_some());
+                let t_max = 1.0 + 20.0 * random.uniform();
+                let shadow = aggregate
+                    .shapes()
+                    .iter()
+                    .any(|s| s.occludes(&ray, 1e-6, t_max));
+                assert_eq!(aggregate.occludes(&ray, 1e-6, t_max), shadow);
+            }
+        }
+        assert!(hits > rays / 4 && hits < rays, "{hits} hits of {rays} rays");
+    }
+
+    /// Twenty copies of one sphere, the first red: every ray that hits them gets the red
+    /// one, as trying the shapes in order gives, though the tree puts the first copy in a
+    /// leaf of its own that rays along −x, −y or −z reach last.
+    #[test]
+    fn a_tie_goes_to_the_first_shape() {
+        let first = Rgb::new(1.0, 0.0, 0.0);
+        let mut shapes: Vec<Box<dyn Shape>> = Vec::new();
+        for i in 0..20 {
+            let albedo = if i == 0 {
+                first
+            } else {
+                Rgb::splat(f64::from(i) / 20.0)
+            };
+            shapes.push(Box::new(Sphere::new(DVec3::ZERO, 1.0, albedo).unwrap()));
+        }
+        let aggregate = Aggregate::new(shapes);
+        assert!(aggregate.node_count() > 2, "{aggregate:?}");
+        for d in [
+            DVec3::X,
+            DVec3::Y,
+            DVec3::Z,
+            -DVec3::X,
+            -DVec3::Y,
+            -DVec3::Z,
+        ] {
+            let ray = Ray::new(DVec3::splat(0.1) - 5.0 * d, d).unwrap();
+            assert_eq!(
+                aggregate.nearest_hit(&ray).unwrap().albedo,
+                first,
+                "along {d}"
+            );
+        }
+    }
+}
