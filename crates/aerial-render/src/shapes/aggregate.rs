@@ -356,38 +356,57 @@ fn best_cut(items: &mut [Item], area: f64) -> Option<(usize, usize)> {
     (cost < n as f64 || n > MAX_LEAF).then_some((axis, at))
 }
 
-/// A ray prepared for box tests: origin, reciprocal direction (±∞ on a zero component)
-/// and the direction's signs.
+/// A ray prepared for box tests: origin, reciprocal direction and the direction's
+/// signs. A zero component is taken as the least positive normal number, so that the
+/// reciprocal is finite and no 0·∞ = NaN arises: the ray then moves along that axis by
+/// less than 10⁻²⁹⁰ over any distance, and its slab is all of t or none of it as for the
+/// parallel ray (a ray on a face counts as inside: the conservative side).
 struct Slabs {
     origin: DVec3,
     inverse: DVec3,
     negative: [bool; 3],
 }
 
-/// Widening of the slab interval: the products (b − o)·(1/d) carry at most 3 roundings
+/// Widening of the slab interval: the quotients (b − o)·(1/d) carry at most 3 roundings
 /// (~1.5 ulp relative), so 4 ulp on each side keeps every t the ray is in the box.
 const WIDEN: f64 = 4.0 * f64::EPSILON;
+
+/// min and max of two numbers known not to be NaN, as single instructions.
+#[inline(always)]
+fn smaller(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
 
 impl Slabs {
     fn new(ray: &Ray) -> Self {
         let d = ray.direction();
+        let nonzero = |x: f64| if x == 0.0 { f64::MIN_POSITIVE } else { x };
         Self {
             origin: ray.origin(),
-            inverse: DVec3::ONE / d,
+            inverse: DVec3::new(1.0 / nonzero(d.x), 1.0 / nonzero(d.y), 1.0 / nonzero(d.z)),
             negative: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
         }
     }
 
-    /// The ray's parameters [t_near, t_far] inside the box, widened; NaN from 0·∞ (the
-    /// ray in the plane of a face, parallel to it) leaves that axis unbounded.
+    /// The ray's parameters [t_near, t_far] inside the box, widened (±∞ where a
+    /// quotient overflows, never NaN: the box and the ray are finite and the reciprocal
+    /// is).
     #[inline]
     fn interval(&self, lo: DVec3, hi: DVec3) -> (f64, f64) {
         let a = (lo - self.origin) * self.inverse;
         let b = (hi - self.origin) * self.inverse;
-        let (near, far) = (a.min(b), a.max(b));
-        // f64::max/min ignore NaN: an axis with NaN bounds nothing.
-        let t_near = near.x.max(near.y).max(near.z);
-        let t_far = far.x.min(far.y).min(far.z);
+        let t_near = larger(
+            larger(smaller(a.x, b.x), smaller(a.y, b.y)),
+            smaller(a.z, b.z),
+        );
+        let t_far = smaller(
+            smaller(larger(a.x, b.x), larger(a.y, b.y)),
+            larger(a.z, b.z),
+        );
         (t_near - WIDEN * t_near.abs(), t_far + WIDEN * t_far.abs())
     }
 
