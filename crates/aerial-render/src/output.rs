@@ -4,7 +4,6 @@
 
 use crate::render::Film;
 use crate::sampler::PixelRng;
-use rayon::prelude::*;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -103,28 +102,23 @@ pub fn srgb_decode(encoded: f32) -> f32 {
 /// value seeded per pixel, so that smooth haze gradients do not band and the result is the
 /// same on every run.
 pub fn to_srgb8(film: &Film) -> Vec<u8> {
-    let row_bytes = film.width as usize * 3;
-    let mut out = vec![0u8; row_bytes * film.height as usize];
-    // Rows in parallel: each pixel's dither has its own seed, so the bytes do not depend
-    // on the threads.
-    out.par_chunks_mut(row_bytes.max(1))
-        .zip(0..film.height)
-        .for_each(|(row, y)| {
-            for (x, bytes) in (0..film.width).zip(row.chunks_exact_mut(3)) {
-                let mut rng = PixelRng::new(0x5EED_D17E, x, y, 1);
-                for (byte, c) in bytes.iter_mut().zip(film.get(x, y)) {
-                    let v = srgb_encode(c) * 255.0;
-                    let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
-                    // Exact black and white stay exact: no dither at the ends of the range.
-                    let q = if v <= 0.0 || v >= 255.0 {
-                        v
-                    } else {
-                        v + dither
-                    };
-                    *byte = q.round().clamp(0.0, 255.0) as u8;
-                }
+    let mut out = Vec::with_capacity(film.pixels.len() * 3);
+    for y in 0..film.height {
+        for x in 0..film.width {
+            let mut rng = PixelRng::new(0x5EED_D17E, x, y, 1);
+            for c in film.get(x, y) {
+                let v = srgb_encode(c) * 255.0;
+                let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
+                // Exact black and white stay exact: no dither at the ends of the range.
+                let q = if v <= 0.0 || v >= 255.0 {
+                    v
+                } else {
+                    v + dither
+                };
+                out.push(q.round().clamp(0.0, 255.0) as u8);
             }
-        });
+        }
+    }
     out
 }
 
