@@ -6,37 +6,17 @@
 
 use aerial::{DVec3, Ray};
 use aerial_render::Rgb;
-use aerial_render::shapes::{Aggregate, Hit, Shape, Sphere};
+use aerial_render::sampler::PixelRng;
+use aerial_render::shapes::{Aggregate, Shape, Sphere, in_order_nearest_hit};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-
-/// A fixed xorshift sequence in [0, 1).
-fn sequence(seed: u64) -> impl FnMut() -> f64 {
-    let mut state = seed;
-    move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-fn in_order(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit> {
-    let mut best: Option<Hit> = None;
-    for shape in shapes {
-        let t_max = best.map_or(f64::INFINITY, |h| h.t);
-        if let Some(h) = shape.intersect(ray, 0.0, t_max) {
-            best = Some(h);
-        }
-    }
-    best
-}
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("nearest hit, 1024 rays");
     group.throughput(Throughput::Elements(1024));
     for count in [25, 500] {
-        let mut uniform = sequence(0x5eed_0000 + count as u64);
+        let mut rng = PixelRng::new(0x5eed_0000 + count as u64, 0, 0, 0);
+        let mut uniform = move || rng.next_f64();
         let spheres: Vec<Box<dyn Shape>> = (0..count)
             .map(|_| {
                 let centre = DVec3::new(uniform(), uniform(), uniform()) * 20.0 - 10.0;
@@ -62,7 +42,7 @@ fn bench(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("in order", count), &rays, |b, rays| {
             b.iter(|| {
                 rays.iter()
-                    .filter_map(|r| in_order(aggregate.shapes(), black_box(r)))
+                    .filter_map(|r| in_order_nearest_hit(aggregate.shapes(), black_box(r)))
                     .count()
             })
         });

@@ -1125,13 +1125,8 @@ mod tests {
         let camera = crate::camera::Camera::new(eye, DVec3::ZERO, DVec3::Y, 45.0, 320, 180)
             .expect("a camera");
         let (mut left_out, mut tried, mut rays) = (0usize, 0usize, 0usize);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut jitter = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::sampler::PixelRng::new(0x2545_f491_4f6c_dd1d, 0, 0, 0);
+        let mut jitter = move || rng.next_f64();
         for ty in 0..180 / 16 + 1 {
             for tx in 0..320 / 16 {
                 let (x0, y0) = (f64::from(tx * 16), f64::from(ty * 16));
@@ -1248,13 +1243,8 @@ mod tests {
             let theta = (v.length_squared() - w).max(0.0).sqrt().atan2(w.sqrt());
             between_lines - half > theta + margin
         };
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::sampler::PixelRng::new(0x9e37_79b9_7f4a_7c15, 0, 0, 0);
+        let mut uniform = move || rng.next_f64();
         let (mut clear, mut kept) = (0, 0);
         for _ in 0..200_000 {
             let mut unit = || {

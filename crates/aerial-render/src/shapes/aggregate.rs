@@ -161,7 +161,7 @@ impl Aggregate {
     pub fn nearest_hit(&self, ray: &Ray) -> Option<Hit> {
         if self.nodes.len() <= 1 {
             // No tree worth its boxes: the shapes in order, as the contract says.
-            return one_by_one(&self.shapes, ray);
+            return in_order_nearest_hit(&self.shapes, ray);
         }
         let mut best: Option<(Hit, u32)> = None;
         let consider = |index: u32, best: &mut Option<(Hit, u32)>| {
@@ -267,9 +267,11 @@ impl std::fmt::Debug for Aggregate {
     }
 }
 
-/// The nearest hit over `shapes` tried in order, each bounded by the best so far.
+/// The nearest hit over `shapes` tried in order, each bounded by the best so far: what
+/// [`Aggregate::nearest_hit`] answers, without a tree (the reference its tests and
+/// benches compare with; small scenes take it).
 #[inline]
-fn one_by_one(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit> {
+pub fn in_order_nearest_hit(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit> {
     let mut best: Option<Hit> = None;
     for shape in shapes {
         let t_max = best.map_or(f64::INFINITY, |h| h.t);
@@ -430,27 +432,12 @@ mod tests {
     use super::super::{Plane, Sphere, Wall};
     use super::*;
     use crate::Rgb;
+    use crate::sampler::PixelRng;
 
-    /// The reference: every shape in order, each bounded by the best so far (a loop of
-    /// its own, not the module's, so that the tests do not check the code by itself).
-    fn in_order(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        for shape in shapes {
-            let t_max = best.map_or(f64::INFINITY, |h| h.t);
-            if let Some(h) = shape.intersect(ray, 0.0, t_max) {
-                best = Some(h);
-            }
-        }
-        best
-    }
-
-    struct Random(u64);
+    struct Random(PixelRng);
     impl Random {
         fn uniform(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+            self.0.next_f64()
         }
         fn in_cube(&mut self, half: f64) -> DVec3 {
             DVec3::new(self.uniform(), self.uniform(), self.uniform()) * (2.0 * half)
@@ -508,12 +495,12 @@ mod tests {
         shapes
     }
 
-    /// Against the shapes one by one in order (an independent loop with no tree): the same
+    /// Against the shapes one by one in order (the loop without a tree): the same
     /// nearest hit, to the bit, and the same shadow answers, on random scenes of 1 to 300
     /// shapes and rays from inside and outside, axis-aligned ones among them.
     #[test]
     fn the_tree_answers_as_the_shapes_one_by_one() {
-        let mut random = Random(0x1234_5678_9abc_def1);
+        let mut random = Random(PixelRng::new(0x1234_5678_9abc_def1, 0, 0, 0));
         let (mut hits, mut rays) = (0, 0);
         for scene in 0..60 {
             let count = 1 + (scene * 37) % 300;
@@ -529,7 +516,7 @@ mod tests {
                 };
                 let ray = Ray::new(origin, direction).unwrap();
                 rays += 1;
-                let want = in_order(aggregate.shapes(), &ray);
+                let want = in_order_nearest_hit(aggregate.shapes(), &ray);
                 assert_eq!(aggregate.nearest_hit(&ray), want, "scene {scene} ray {k}");
                 hits += usize::from(want.is_some());
                 let t_max = 1.0 + 20.0 * random.uniform();

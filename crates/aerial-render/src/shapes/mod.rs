@@ -8,7 +8,7 @@ mod sphere;
 pub mod terrain;
 mod wall;
 
-pub use aggregate::Aggregate;
+pub use aggregate::{Aggregate, in_order_nearest_hit};
 pub use plane::Plane;
 pub use planet::{Planet, PlanetError, PlanetSpec};
 pub use sphere::{Continents, Sphere};
