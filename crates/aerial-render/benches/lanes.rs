@@ -9,19 +9,25 @@ use aerial::lanes::LANES;
 use aerial_render::Rgb;
 use aerial_render::atmosphere::{Composition, cone_around};
 use aerial_render::camera::Camera;
+use aerial_render::render::TILE;
 use aerial_render::scene::builtin;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
 use std::hint::black_box;
 
-/// Eight rays of the 16×16-pixel tile whose top-left pixel is (`x0`, `y0`), spread over
-/// it, with the tile's atmospheres as the renderer culls them (the cone of its corners).
+/// Eight rays of the tile ([`TILE`] pixels square) whose top-left pixel is (`x0`, `y0`),
+/// spread over it, with the tile's atmospheres as the renderer culls them (the cone of
+/// its corners).
 fn tile_rays(camera: &Camera, x0: f64, y0: f64) -> ([Ray; LANES], (DVec3, f64)) {
-    let corners = [(0.0, 0.0), (16.0, 0.0), (0.0, 16.0), (16.0, 16.0)]
+    let side = f64::from(TILE);
+    let corners = [(0.0, 0.0), (side, 0.0), (0.0, side), (side, side)]
         .map(|(dx, dy)| camera.ray(x0 + dx, y0 + dy).direction());
     let rays = std::array::from_fn(|i| {
         let i = i as f64;
-        camera.ray(x0 + 0.5 + 1.9 * i, y0 + 0.5 + (5.3 * i) % 16.0)
+        camera.ray(
+            x0 + 0.5 + side / 8.4 * i,
+            y0 + 0.5 + (side / 3.0 * i) % side,
+        )
     });
     (rays, cone_around(&corners))
 }

@@ -530,9 +530,12 @@ impl ConeCull {
     /// Whether every line within `half_angle` (< π/2, with sine and cosine `sin_h`,
     /// `cos_h`) of the unit `axis` is more than λ from v's: with Θ = h + λ < π/2,
     /// |axis·v| < cos Θ·|v|, cos Θ = cos h·cos λ − sin h·sin λ. The computed sides are
-    /// within ~13u·|v| of the exact ones; the margin δ in λ opens a gap of
-    /// cos(h + θ) − cos(h + θ + δ) ≥ δ²/2 = 5·10⁻¹³ between them, so this holds only where
-    /// the exact angle exceeds h + θ. NaN (a non-finite axis) is not clear.
+    /// within ~13u·|v| of the exact ones, and λ within a few ulp of θ + δ; the margin δ
+    /// opens a gap of cos(h + θ) − cos(h + θ + δ) ≥ δ²/2 = 5·10⁻¹³ between them, so this
+    /// holds only where the exact angle ψ between the lines exceeds h + θ + δ − 10⁻¹⁴. That
+    /// leaves the per-ray test (d·v)² < w, whose own rounding is ~10⁻¹⁵ in cosine, a gap of
+    /// ≥ 4.9·10⁻¹³ in cosine: every ray of the cone is culled by it. NaN (a non-finite
+    /// axis) is not clear.
     #[inline]
     fn clear_of(&self, axis: DVec3, half_angle: f64, sin_h: f64, cos_h: f64) -> bool {
         if half_angle + self.limit >= std::f64::consts::FRAC_PI_2 {
@@ -663,7 +666,11 @@ impl<'a> Composition<'a> {
     /// [`CONE_MARGIN`], compared as cosines with the cull's angle taken once
     /// (`ConeCull::clear_of`). A half-angle of π/2 or more leaves everything in.
     pub fn within_cone(&self, axis: DVec3, half_angle: f64) -> ConeComposition<'_, 'a> {
-        // A wide or NaN cone keeps everything.
+        // A wide or NaN cone, or an axis without a direction, keeps everything; the test
+        // below wants a unit axis.
+        let Some(axis) = axis.try_normalize() else {
+            return self.everywhere();
+        };
         if half_angle.is_nan() || half_angle >= std::f64::consts::FRAC_PI_2 {
             return self.everywhere();
         }
@@ -1284,6 +1291,66 @@ mod tests {
             clear > 20_000 && kept > 20_000,
             "clear {clear}, kept {kept}"
         );
+    }
+
+    /// The cone cull right at its margin, built on purpose (random samples seldom come
+    /// within δ of the boundary): for random v, w and half-angle h, an axis at angle
+    /// h + θ + k·δ from v's line (θ the cull's own angle, δ = [`CONE_MARGIN`]) is left out
+    /// for k = 1.5 and 3 and kept for k = −0.25, 0.25 and 0.5, the angles taken by atan2.
+    /// A cone whose directions sum to zero (no axis) keeps everything.
+    #[test]
+    fn the_cone_cull_leaves_out_beyond_its_margin_and_keeps_within_it() {
+        let mut rng = crate::sampler::PixelRng::new(0x5eed_c0de, 0, 0, 0);
+        let mut uniform = move || rng.next_f64();
+        for _ in 0..20_000 {
+            let mut unit = || {
+                let z = 2.0 * uniform() - 1.0;
+                let phi = std::f64::consts::TAU * uniform();
+                let s = (1.0 - z * z).sqrt();
+                DVec3::new(s * phi.cos(), s * phi.sin(), z)
+            };
+            let (v_hat, other) = (unit(), unit());
+            let distance = 10f64.powf(4.0 * uniform() - 1.0);
+            let v = v_hat * distance;
+            let r2 = (distance * (0.01 + 0.9 * uniform())).powi(2);
+            let w = v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2;
+            let theta = (v.length_squared() - w).sqrt().atan2(w.sqrt());
+            let half = 10f64.powf(-4.0 * uniform()) * 0.3;
+            let Some(cull) = ConeCull::new(v, w) else {
+                continue;
+            };
+            // A unit vector perpendicular to v̂, to turn the axis away from it.
+            let across = (other - other.dot(v_hat) * v_hat).normalize();
+            let (sin_h, cos_h) = half.sin_cos();
+            for (k, clear) in [
+                (-0.25, false),
+                (0.25, false),
+                (0.5, false),
+                (1.5, true),
+                (3.0, true),
+            ] {
+                let psi = half + theta + k * CONE_MARGIN;
+                if psi >= std::f64::consts::FRAC_PI_2 - 1e-3 {
+                    continue;
+                }
+                let axis = v_hat * psi.cos() + across * psi.sin();
+                assert_eq!(
+                    cull.clear_of(axis, half, sin_h, cos_h),
+                    clear,
+                    "k = {k}: v {v}, w {w}, h {half}, θ {theta}"
+                );
+            }
+        }
+        let atmospheres: Vec<Atmosphere> = (0..3)
+            .map(|i| {
+                let c = DVec3::new(5.0 * f64::from(i), 20.0, 0.0);
+                let model = GaussianRadial::new(0.5, 6.0, c).unwrap();
+                Atmosphere::new(model.into(), Method::ClosedForm, Haze::default()).unwrap()
+            })
+            .collect();
+        let air = Composition::new(&atmospheres, DVec3::ZERO);
+        let (axis, half) = cone_around(&[DVec3::X, -DVec3::X]);
+        assert_eq!(air.within_cone(axis, half).candidates().len(), 3);
     }
 
     /// A Gaussian ~10¹⁶⁰ away: |v|² overflows, its stored w is +∞ and the per-ray test

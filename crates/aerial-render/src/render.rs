@@ -109,10 +109,9 @@ pub enum RenderError {
     },
 }
 
-/// Bytes of a `width`×`height` film: three `f32` per pixel (exact in `u64` for sides up
-/// to 65536).
-fn frame_bytes(width: u32, height: u32) -> u64 {
-    u64::from(width) * u64::from(height) * std::mem::size_of::<[f32; 3]>() as u64
+/// Bytes of a `width`×`height` film: three `f32` per pixel (exact: u32² × 12 < 2¹²⁸).
+fn frame_bytes(width: u32, height: u32) -> u128 {
+    u128::from(width) * u128::from(height) * std::mem::size_of::<[f32; 3]>() as u128
 }
 
 /// A zeroed frame of `pixels` pixels, or [`RenderError::Memory`] where the allocator

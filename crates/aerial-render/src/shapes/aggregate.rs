@@ -9,26 +9,34 @@
 //!
 //! The tree is cut by the surface-area heuristic over the boxes' centres, sorted along
 //! each axis (cost 1 per node visited, as a box test costs about what a sphere does, and
-//! 1 per shape tried); where the tree would be one leaf the shapes are tried in order. Boxes are padded by 10⁻⁹ of
-//! their size plus 10⁻³⁰⁰ (so that flat walls have volume and a hit point rounded a few
-//! ulp outside its shape's box is still inside), and the slab test widens its interval by
-//! 4 ulp: a node is skipped only where no hit can be.
+//! 1 per shape tried); where the tree would be one leaf the shapes are tried in order.
+//!
+//! A node is skipped only where no hit can be. A shape's hit at t has its exact point
+//! o + t·d within a few ulp of |o| + |t| + the shape's coordinates of the exact surface
+//! (the rounding of t, of o + t·d and of the shape's own tests), so: boxes are padded by
+//! 10⁻⁹ of their size and coordinates plus 10⁻³⁰⁰ (flat walls get volume), each ray grows
+//! them by a further 10⁻⁹·max|o| + 10⁻²⁹⁰ (origins far from small shapes), and the slab
+//! interval is widened by 4 ulp of its ends (the rounding of the quotients). This holds
+//! for hits nearer than 4·10¹⁷ (see `Slabs`: directions parallel to an axis).
 
 use super::{Hit, Shape};
 use aerial::{DVec3, Ray};
 
 /// Shapes in a leaf at most (a leaf is also made where cutting would not pay).
 const MAX_LEAF: usize = 8;
-/// Shapes always kept in one leaf: trying four spheres or walls costs about what the box
-/// tests of a cut would (`planes`' two walls were 4.4 ms slower per frame cut in two).
-const MIN_CUT: usize = 5;
-/// From this depth on the cuts are at the median, so that the tree is at most
-/// `MEDIAN_DEPTH` + 32 deep (≤ 2³² shapes) and the traversal stack is bounded.
+/// Groups of at most this many shapes are never cut: trying four spheres or walls costs
+/// about what the box tests of a cut would (`planes`' two walls were 4.4 ms slower per
+/// frame cut in two).
+const ALWAYS_LEAF: usize = 4;
+/// From this depth on the cuts are at the median. Below it a group of n ≤ 2³² shapes
+/// takes at most 32 median levels down to ≤ `MAX_LEAF` and then at most `MAX_LEAF` −
+/// `ALWAYS_LEAF` surface-area cuts, so the deepest node is at `MEDIAN_DEPTH` + 36.
 const MEDIAN_DEPTH: usize = 40;
-/// Entries of the traversal stack: one more than the deepest tree.
-const STACK: usize = MEDIAN_DEPTH + 34;
+/// Entries of the traversal stack: the deepest node's depth plus two (a popped interior
+/// node's slot and its second child), with room to spare; `build` checks the depth.
+const STACK: usize = MEDIAN_DEPTH + 32 + MAX_LEAF - ALWAYS_LEAF + 8;
 /// Cost of visiting a node (a box test), against 1 for trying a shape: about what a
-/// sphere or a wall costs, so that a few flat shapes (`planes`' two walls) stay one leaf.
+/// sphere or a wall costs.
 const TRAVERSAL_COST: f64 = 1.0;
 
 /// A scene's shapes with their hierarchy.
@@ -113,8 +121,24 @@ impl Aggregate {
         self.nodes.len()
     }
 
+    /// The depth of the deepest node (0: the root alone, or no tree).
+    pub fn depth(&self) -> usize {
+        let mut deepest = 0;
+        let mut stack = vec![(0usize, 0usize)];
+        while let Some((node, depth)) = stack.pop() {
+            let Some(n) = self.nodes.get(node) else { break };
+            deepest = deepest.max(depth);
+            if n.count == 0 {
+                stack.push((node + 1, depth + 1));
+                stack.push((n.start as usize, depth + 1));
+            }
+        }
+        deepest
+    }
+
     /// Appends the subtree over `items` (non-empty) at `depth`; returns its node index.
     fn build(&mut self, items: &mut [Item], depth: usize) -> usize {
+        debug_assert!(depth + 2 < STACK, "tree deeper than the traversal stack");
         let (lo, hi) = items
             .iter()
             .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), item| {
@@ -283,7 +307,8 @@ pub fn in_order_nearest_hit(shapes: &[Box<dyn Shape>], ray: &Ray) -> Option<Hit>
 }
 
 /// The box grown by 10⁻⁹ of its largest extent or coordinate plus 10⁻³⁰⁰; `None` if it
-/// is not finite or empty (then the shape is tried on every ray).
+/// is not finite, empty or too large for the heuristic's areas (then the shape is tried
+/// on every ray).
 fn padded(lo: DVec3, hi: DVec3) -> Option<(DVec3, DVec3)> {
     if !(lo.is_finite() && hi.is_finite() && lo.cmple(hi).all()) {
         return None;
@@ -292,7 +317,10 @@ fn padded(lo: DVec3, hi: DVec3) -> Option<(DVec3, DVec3)> {
         .max_element()
         .max(lo.abs().max(hi.abs()).max_element());
     let pad = DVec3::splat(1e-9 * size + 1e-300);
-    Some((lo - pad, hi + pad))
+    let (lo, hi) = (lo - pad, hi + pad);
+    // Extents beyond ~10¹⁵⁴ would overflow the surface areas: such a shape is tried on
+    // every ray instead of spoiling every cut's cost.
+    (lo.is_finite() && hi.is_finite() && surface_area(lo, hi).is_finite()).then_some((lo, hi))
 }
 
 /// Half the surface area of a box (the heuristic needs only ratios).
@@ -331,7 +359,7 @@ fn sort_along(items: &mut [Item], axis: usize) {
 /// heuristic, or `None` where a leaf is as cheap (and `items` fit in one).
 fn best_cut(items: &mut [Item], area: f64) -> Option<(usize, usize)> {
     let n = items.len();
-    if n < MIN_CUT {
+    if n <= ALWAYS_LEAF {
         return None;
     }
     let mut best: Option<(f64, usize, usize)> = None;
@@ -349,24 +377,30 @@ fn best_cut(items: &mut [Item], area: f64) -> Option<(usize, usize)> {
             let cost = TRAVERSAL_COST
                 + (surface_area(lo, hi) * at as f64 + suffix[at] * (n - at) as f64)
                     / area.max(f64::MIN_POSITIVE);
-            if best.is_none_or(|(c, _, _)| cost < c) {
+            if cost.is_finite() && best.is_none_or(|(c, _, _)| cost < c) {
                 best = Some((cost, axis, at));
             }
         }
     }
-    let (cost, axis, at) = best?;
-    (cost < n as f64 || n > MAX_LEAF).then_some((axis, at))
+    match best {
+        Some((cost, axis, at)) => (cost < n as f64 || n > MAX_LEAF).then_some((axis, at)),
+        // No finite cost (areas too large or too small to compare): the median.
+        None => (n > MAX_LEAF).then(|| (largest_axis(items), n / 2)),
+    }
 }
 
-/// A ray prepared for box tests: origin, reciprocal direction and the direction's
-/// signs. A zero component is taken as the least positive normal number, so that the
-/// reciprocal is finite and no 0·∞ = NaN arises: the ray then moves along that axis by
-/// less than 10⁻²⁹⁰ over any distance, and its slab is all of t or none of it as for the
-/// parallel ray (a ray on a face counts as inside: the conservative side).
+/// A ray prepared for box tests: origin, reciprocal direction, the direction's signs and
+/// its growth of the boxes. A direction component below the least normal number in
+/// magnitude (zero or subnormal) is taken as that number with its sign, so that the
+/// reciprocal is finite and no 0·∞ = NaN arises. The ray then moves along that axis by
+/// less than 2.3·10⁻³⁰⁸·t, below the growth of the boxes (≥ 10⁻²⁹⁰) for every
+/// t < 4·10¹⁷, so up to there its slab is all of t or none of it, as the parallel ray's.
 struct Slabs {
     origin: DVec3,
     inverse: DVec3,
     negative: [bool; 3],
+    /// 10⁻⁹·max|o| + 10⁻²⁹⁰: how far each box is grown for this ray.
+    grow: DVec3,
 }
 
 /// Widening of the slab interval: the quotients (b − o)·(1/d) carry at most 3 roundings
@@ -386,21 +420,29 @@ fn larger(a: f64, b: f64) -> f64 {
 impl Slabs {
     fn new(ray: &Ray) -> Self {
         let d = ray.direction();
-        let nonzero = |x: f64| if x == 0.0 { f64::MIN_POSITIVE } else { x };
+        let normal = |x: f64| {
+            if x.abs() < f64::MIN_POSITIVE {
+                f64::MIN_POSITIVE.copysign(x)
+            } else {
+                x
+            }
+        };
+        let origin = ray.origin();
         Self {
-            origin: ray.origin(),
-            inverse: DVec3::new(1.0 / nonzero(d.x), 1.0 / nonzero(d.y), 1.0 / nonzero(d.z)),
+            origin,
+            inverse: DVec3::new(1.0 / normal(d.x), 1.0 / normal(d.y), 1.0 / normal(d.z)),
             negative: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
+            grow: DVec3::splat(1e-9 * origin.abs().max_element() + 1e-290),
         }
     }
 
-    /// The ray's parameters [t_near, t_far] inside the box, widened (±∞ where a
-    /// quotient overflows, never NaN: the box and the ray are finite and the reciprocal
-    /// is).
+    /// The ray's parameters [t_near, t_far] inside the grown box, widened (±∞ where a
+    /// difference or quotient overflows; NaN only for a face exactly at the origin, which
+    /// the growth keeps away for finite rays).
     #[inline]
     fn interval(&self, lo: DVec3, hi: DVec3) -> (f64, f64) {
-        let a = (lo - self.origin) * self.inverse;
-        let b = (hi - self.origin) * self.inverse;
+        let a = (lo - self.grow - self.origin) * self.inverse;
+        let b = (hi + self.grow - self.origin) * self.inverse;
         let t_near = larger(
             larger(smaller(a.x, b.x), smaller(a.y, b.y)),
             smaller(a.z, b.z),
@@ -416,14 +458,14 @@ impl Slabs {
     #[inline]
     fn meets(&self, lo: DVec3, hi: DVec3, reach: f64) -> bool {
         let (near, far) = self.interval(lo, hi);
-        near <= far && far > 0.0 && near <= reach
+        near <= far && far >= 0.0 && near <= reach
     }
 
     /// Whether the ray can meet the box at some `t_min` < t < `t_max`.
     #[inline]
     fn meets_between(&self, lo: DVec3, hi: DVec3, t_min: f64, t_max: f64) -> bool {
         let (near, far) = self.interval(lo, hi);
-        near <= far && far > t_min && near < t_max
+        near <= far && far >= t_min && near <= t_max
     }
 }
 
@@ -433,6 +475,16 @@ mod tests {
     use super::*;
     use crate::Rgb;
     use crate::sampler::PixelRng;
+
+    /// A hit's every number as bits (so that −0 against 0, or NaN, would count).
+    fn bits(hit: Option<Hit>) -> Option<[u64; 10]> {
+        hit.map(|h| {
+            let [a, b, c] = h.point.to_array();
+            let [d, e, f] = h.normal.to_array();
+            let [g, i, j] = h.albedo.to_array();
+            [h.t, a, b, c, d, e, f, g, i, j].map(f64::to_bits)
+        })
+    }
 
     struct Random(PixelRng);
     impl Random {
@@ -517,7 +569,11 @@ mod tests {
                 let ray = Ray::new(origin, direction).unwrap();
                 rays += 1;
                 let want = in_order_nearest_hit(aggregate.shapes(), &ray);
-                assert_eq!(aggregate.nearest_hit(&ray), want, "scene {scene} ray {k}");
+                assert_eq!(
+                    bits(aggregate.nearest_hit(&ray)),
+                    bits(want),
+                    "scene {scene} ray {k}"
+                );
                 hits += usize::from(want.is_some());
                 let t_max = 1.0 + 20.0 * random.uniform();
                 let shadow = aggregate
@@ -531,8 +587,8 @@ mod tests {
     }
 
     /// Twenty copies of one sphere, the first red: every ray that hits them gets the red
-    /// one, as trying the shapes in order gives, though the tree puts the first copy in a
-    /// leaf of its own that rays along −x, −y or −z reach last.
+    /// one, as trying the shapes in order gives. Equal boxes make every cut along x with
+    /// the first copy in the first part, so the ray along −x reaches it last.
     #[test]
     fn a_tie_goes_to_the_first_shape() {
         let first = Rgb::new(1.0, 0.0, 0.0);
@@ -561,6 +617,101 @@ mod tests {
                 first,
                 "along {d}"
             );
+        }
+    }
+
+    /// The margins where they matter, against the shapes in order: origins 10⁶ to 10⁹ away
+    /// from shapes a few units across (rays aimed at points of them), rays along an axis
+    /// from origins exactly on a box's face or a wall's plane, and a cluster of spheres of
+    /// sizes 2⁻ᵏ that makes a deep tree (the median cuts past `MEDIAN_DEPTH`).
+    #[test]
+    fn the_tree_answers_as_the_shapes_in_order_at_the_margins() {
+        let mut random = Random(PixelRng::new(0x0dd_ba11, 0, 0, 0));
+        // Far origins.
+        for scene in 0..20 {
+            let shapes = random_shapes(&mut random, 40 + scene * 7);
+            let aggregate = Aggregate::new(shapes);
+            for _ in 0..300 {
+                let distance = 10f64.powf(6.0 + 3.0 * random.uniform());
+                let origin = random.unit() * distance;
+                let target = random.in_cube(10.0);
+                let ray = Ray::new(origin, (target - origin).normalize()).unwrap();
+                let want = in_order_nearest_hit(aggregate.shapes(), &ray);
+                assert_eq!(
+                    bits(aggregate.nearest_hit(&ray)),
+                    bits(want),
+                    "from {origin}"
+                );
+            }
+        }
+        // Origins on faces: spheres' box faces and axis-aligned walls' planes.
+        let mut shapes: Vec<Box<dyn Shape>> = Vec::new();
+        let mut faces = Vec::new();
+        for i in 0..30 {
+            let c = random.in_cube(10.0);
+            let r = 0.3 + random.uniform();
+            shapes.push(Box::new(Sphere::new(c, r, Rgb::splat(0.5)).unwrap()));
+            faces.push((c, r));
+            let corner = random.in_cube(10.0);
+            let wall = Wall::new(
+                corner,
+                DVec3::Y * 2.0,
+                DVec3::Z * 3.0,
+                Rgb::splat(f64::from(i)),
+            );
+            shapes.push(Box::new(wall.unwrap()));
+            faces.push((corner, 0.0));
+        }
+        let aggregate = Aggregate::new(shapes);
+        let mut hits = 0;
+        for &(c, r) in &faces {
+            for axis in [DVec3::X, DVec3::Y, DVec3::Z] {
+                for sign in [1.0, -1.0] {
+                    // On the face x = c.x ± r (the sphere's box face, the wall's plane),
+                    // moving along another axis: through the face's centre (for a sphere,
+                    // tangent at its extreme point) or off it.
+                    let along = if axis == DVec3::X { DVec3::Y } else { DVec3::X };
+                    let off =
+                        0.3 * random.in_cube(1.0) * f64::from(u8::from(random.uniform() < 0.5));
+                    let origin = c + sign * r * axis - 12.0 * along + off;
+                    let origin = origin - (origin - c).dot(axis) * axis + sign * r * axis;
+                    for d in [along, -along] {
+                        let ray = Ray::new(origin, d).unwrap();
+                        let want = in_order_nearest_hit(aggregate.shapes(), &ray);
+                        hits += usize::from(want.is_some());
+                        assert_eq!(bits(aggregate.nearest_hit(&ray)), bits(want), "{ray:?}");
+                        let shadow = aggregate
+                            .shapes()
+                            .iter()
+                            .any(|s| s.occludes(&ray, 0.0, 30.0));
+                        assert_eq!(aggregate.occludes(&ray, 0.0, 30.0), shadow, "{ray:?}");
+                    }
+                }
+            }
+        }
+        assert!(hits > 20, "{hits} hits");
+        // A deep tree: each sphere's box dwarfs the rest, so the surface-area cuts peel one
+        // at a time until the median takes over.
+        let shapes: Vec<Box<dyn Shape>> = (0..300)
+            .map(|k| {
+                let size = 0.5f64.powi(k);
+                let sphere = Sphere::new(DVec3::splat(size), 0.4 * size, Rgb::splat(0.5));
+                Box::new(sphere.unwrap()) as Box<dyn Shape>
+            })
+            .collect();
+        let aggregate = Aggregate::new(shapes);
+        assert!(
+            aggregate.depth() > MEDIAN_DEPTH,
+            "depth {}",
+            aggregate.depth()
+        );
+        assert!(aggregate.depth() + 2 < STACK, "depth {}", aggregate.depth());
+        for _ in 0..2000 {
+            let target = DVec3::splat(0.5f64.powf(40.0 * random.uniform()) * 1.2);
+            let origin = target + random.unit() * 3.0;
+            let ray = Ray::new(origin, (target - origin).normalize()).unwrap();
+            let want = in_order_nearest_hit(aggregate.shapes(), &ray);
+            assert_eq!(bits(aggregate.nearest_hit(&ray)), bits(want), "{ray:?}");
         }
     }
 }

@@ -33,7 +33,10 @@ pub struct Hit {
 
 /// A surface that rays can hit.
 pub trait Shape: Send + Sync {
-    /// The nearest hit with `t_min < t < t_max` (`t_max` may be `f64::INFINITY`).
+    /// The nearest hit with `t_min < t < t_max` (`t_max` may be `f64::INFINITY`). The hit
+    /// must not depend on `t_max` beyond the cut: with a larger `t_max` the same hit, to
+    /// the bit, wherever it was below the smaller one ([`Aggregate`] calls shapes with
+    /// other bounds than a loop over them in order would, and answers as that loop).
     fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit>;
 
     /// Whether any hit exists with `t_min < t < t_max` (shadow rays). Shapes override
