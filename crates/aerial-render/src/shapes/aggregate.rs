@@ -396,11 +396,13 @@ fn best_cut(items: &mut [Item], area: f64) -> Option<(usize, usize)> {
 /// less than 2.3·10⁻³⁰⁸·t, below the growth of the boxes (≥ 10⁻²⁹⁰) for every
 /// t < 4·10¹⁷, so up to there its slab is all of t or none of it, as the parallel ray's.
 struct Slabs {
-    origin: DVec3,
+    /// −o − g and −o + g, g = 10⁻⁹·max|o| + 10⁻²⁹⁰ how far each box is grown for this
+    /// ray: the near face's offset is lo + (−o − g), the far face's hi + (−o + g) (their
+    /// roundings, ~u·(|o| + |lo|), far inside g and the boxes' own pad).
+    shift_lo: DVec3,
+    shift_hi: DVec3,
     inverse: DVec3,
     negative: [bool; 3],
-    /// 10⁻⁹·max|o| + 10⁻²⁹⁰: how far each box is grown for this ray.
-    grow: DVec3,
 }
 
 /// Widening of the slab interval: the quotients (b − o)·(1/d) carry at most 3 roundings
@@ -428,11 +430,12 @@ impl Slabs {
             }
         };
         let origin = ray.origin();
+        let grow = DVec3::splat(1e-9 * origin.abs().max_element() + 1e-290);
         Self {
-            origin,
+            shift_lo: -origin - grow,
+            shift_hi: grow - origin,
             inverse: DVec3::new(1.0 / normal(d.x), 1.0 / normal(d.y), 1.0 / normal(d.z)),
             negative: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
-            grow: DVec3::splat(1e-9 * origin.abs().max_element() + 1e-290),
         }
     }
 
@@ -441,8 +444,8 @@ impl Slabs {
     /// the growth keeps away for finite rays).
     #[inline]
     fn interval(&self, lo: DVec3, hi: DVec3) -> (f64, f64) {
-        let a = (lo - self.grow - self.origin) * self.inverse;
-        let b = (hi + self.grow - self.origin) * self.inverse;
+        let a = (lo + self.shift_lo) * self.inverse;
+        let b = (hi + self.shift_hi) * self.inverse;
         let t_near = larger(
             larger(smaller(a.x, b.x), smaller(a.y, b.y)),
             smaller(a.z, b.z),
