@@ -172,7 +172,11 @@ impl Scene {
     ///
     /// # Errors
     /// An optical depth toward the light failed.
+    #[inline]
     fn shade(&self, hit: &Hit, counts: &mut Counts) -> Result<Rgb, DepthError> {
+        if self.lights.is_empty() {
+            return Ok(hit.albedo * self.ambient);
+        }
         let mut irradiance = self.ambient;
         for light in &self.lights {
             let cos = hit.normal.dot(light.direction());
@@ -206,6 +210,7 @@ impl Scene {
     ///
     /// # Errors
     /// An optical depth toward a light failed.
+    #[inline]
     fn surface_counted(&self, ray: &Ray, counts: &mut Counts) -> Result<(Rgb, f64), DepthError> {
         counts.camera += 1;
         Ok(match self.nearest_hit(ray) {

@@ -26,6 +26,7 @@ impl Ray {
     ///
     /// # Errors
     /// [`RayError`] when a component is not finite or the direction is zero.
+    #[inline]
     pub fn new(origin: DVec3, direction: DVec3) -> Result<Self, RayError> {
         if !origin.is_finite() {
             return Err(RayError::NonFiniteOrigin(origin.to_array()));
