@@ -281,6 +281,25 @@ impl Aggregate {
     }
 }
 
+impl From<Vec<Box<dyn Shape>>> for Aggregate {
+    fn from(shapes: Vec<Box<dyn Shape>>) -> Self {
+        Self::new(shapes)
+    }
+}
+
+impl FromIterator<Box<dyn Shape>> for Aggregate {
+    fn from_iter<I: IntoIterator<Item = Box<dyn Shape>>>(shapes: I) -> Self {
+        Self::new(shapes.into_iter().collect())
+    }
+}
+
+impl Default for Aggregate {
+    /// No shapes.
+    fn default() -> Self {
+        Self::new(Vec::new())
+    }
+}
+
 impl std::fmt::Debug for Aggregate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Aggregate")
@@ -587,6 +606,20 @@ mod tests {
             }
         }
         assert!(hits > rays / 4 && hits < rays, "{hits} hits of {rays} rays");
+    }
+
+    /// No shapes: no hit and no shadow, whatever the ray (against nothing to try).
+    #[test]
+    fn an_empty_aggregate_has_no_hits() {
+        let empty = Aggregate::default();
+        let ray = Ray::new(DVec3::ZERO, DVec3::Z).unwrap();
+        assert!(empty.is_empty() && empty.nearest_hit(&ray).is_none());
+        assert!(!empty.occludes(&ray, 0.0, f64::INFINITY));
+        let one: Aggregate =
+            [Box::new(Sphere::new(DVec3::Z * 3.0, 1.0, Rgb::ONE).unwrap()) as Box<dyn Shape>]
+                .into_iter()
+                .collect();
+        assert_eq!(one.nearest_hit(&ray).map(|h| h.t), Some(2.0));
     }
 
     /// Twenty copies of one sphere, the first red: every ray that hits them gets the red
