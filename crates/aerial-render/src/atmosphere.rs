@@ -598,6 +598,13 @@ impl ClosedDepth {
 
 const NOT_PLAIN: usize = usize::MAX;
 
+/// w = |v|²·(1 − 16u) − r² (u = 2⁻⁵³) of [`Composition::new`]'s cull from the origin, v
+/// = origin − c and r² the squared reach: a ray from the origin is culled iff
+/// (d·v)² < w (see there for the margin).
+fn origin_cull(v: DVec3, r2: f64) -> f64 {
+    v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2
+}
+
 impl<'a> Composition<'a> {
     /// Prepares `atmospheres` (in the order [`composite_all`] applies them) for rays from
     /// anywhere, the quickest from `origin`.
@@ -618,7 +625,7 @@ impl<'a> Composition<'a> {
             .iter()
             .map(|&[cx, cy, cz, r2]| {
                 let v = origin - DVec3::new(cx, cy, cz);
-                let w = v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2;
+                let w = origin_cull(v, r2);
                 // NaN (r² = +∞ with |v|² = +∞) or −∞: never culled.
                 [v.x, v.y, v.z, if w > 0.0 { w } else { f64::NEG_INFINITY }]
             })
@@ -909,6 +916,7 @@ impl<'c> ConeComposition<'c, '_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sampler::{PixelRng, random_unit};
 
     /// Whether the ray from `p` toward `l` meets the box [lo, hi], by the slab test: an
     /// independent check of [`swept_span`].
@@ -1250,24 +1258,17 @@ mod tests {
             let theta = (v.length_squared() - w).max(0.0).sqrt().atan2(w.sqrt());
             between_lines - half > theta + margin
         };
-        let mut rng = crate::sampler::PixelRng::new(0x9e37_79b9_7f4a_7c15, 0, 0, 0);
-        let mut uniform = move || rng.next_f64();
+        let mut rng = PixelRng::new(0x9e37_79b9_7f4a_7c15, 0, 0, 0);
         let (mut clear, mut kept) = (0, 0);
         for _ in 0..200_000 {
-            let mut unit = || {
-                let z = 2.0 * uniform() - 1.0;
-                let phi = std::f64::consts::TAU * uniform();
-                let s = (1.0 - z * z).sqrt();
-                DVec3::new(s * phi.cos(), s * phi.sin(), z)
-            };
-            let (axis, direction) = (unit(), unit());
-            let distance = 10f64.powf(6.0 * uniform() - 2.0);
+            let (axis, direction) = (random_unit(&mut rng), random_unit(&mut rng));
+            let distance = 10f64.powf(6.0 * rng.next_f64() - 2.0);
             let v = direction * distance;
             // Reaches from far inside to just outside the distance, and cones from a
             // pixel's width to nearly a right angle.
-            let r2 = (distance * uniform() * 1.2).powi(2);
-            let w = v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2;
-            let half = 10f64.powf(-5.0 * uniform()) * 1.5;
+            let r2 = (distance * rng.next_f64() * 1.2).powi(2);
+            let w = origin_cull(v, r2);
+            let half = 10f64.powf(-5.0 * rng.next_f64()) * 1.5;
             let got =
                 ConeCull::new(v, if w > 0.0 { w } else { f64::NEG_INFINITY }).is_some_and(|c| {
                     let (sin_h, cos_h) = half.sin_cos();
@@ -1300,22 +1301,15 @@ mod tests {
     /// A cone whose directions sum to zero (no axis) keeps everything.
     #[test]
     fn the_cone_cull_leaves_out_beyond_its_margin_and_keeps_within_it() {
-        let mut rng = crate::sampler::PixelRng::new(0x5eed_c0de, 0, 0, 0);
-        let mut uniform = move || rng.next_f64();
+        let mut rng = PixelRng::new(0x5eed_c0de, 0, 0, 0);
         for _ in 0..20_000 {
-            let mut unit = || {
-                let z = 2.0 * uniform() - 1.0;
-                let phi = std::f64::consts::TAU * uniform();
-                let s = (1.0 - z * z).sqrt();
-                DVec3::new(s * phi.cos(), s * phi.sin(), z)
-            };
-            let (v_hat, other) = (unit(), unit());
-            let distance = 10f64.powf(4.0 * uniform() - 1.0);
+            let (v_hat, other) = (random_unit(&mut rng), random_unit(&mut rng));
+            let distance = 10f64.powf(4.0 * rng.next_f64() - 1.0);
             let v = v_hat * distance;
-            let r2 = (distance * (0.01 + 0.9 * uniform())).powi(2);
-            let w = v.length_squared() * (1.0 - 16.0 * f64::EPSILON / 2.0) - r2;
+            let r2 = (distance * (0.01 + 0.9 * rng.next_f64())).powi(2);
+            let w = origin_cull(v, r2);
             let theta = (v.length_squared() - w).sqrt().atan2(w.sqrt());
-            let half = 10f64.powf(-4.0 * uniform()) * 0.3;
+            let half = 10f64.powf(-4.0 * rng.next_f64()) * 0.3;
             let Some(cull) = ConeCull::new(v, w) else {
                 continue;
             };

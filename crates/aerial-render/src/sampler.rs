@@ -69,6 +69,16 @@ pub fn sample_offset(i: u32, (cols, rows): (u32, u32), rng: &mut PixelRng) -> (f
     )
 }
 
+/// A direction drawn uniformly over the unit sphere (z uniform in [−1, 1], the azimuth
+/// uniform): for tests.
+#[cfg(test)]
+pub(crate) fn random_unit(rng: &mut PixelRng) -> aerial::DVec3 {
+    let z = 2.0 * rng.next_f64() - 1.0;
+    let phi = std::f64::consts::TAU * rng.next_f64();
+    let s = (1.0 - z * z).sqrt();
+    aerial::DVec3::new(s * phi.cos(), s * phi.sin(), z)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -518,10 +518,7 @@ mod tests {
                 - DVec3::splat(half)
         }
         fn unit(&mut self) -> DVec3 {
-            let z = 2.0 * self.uniform() - 1.0;
-            let phi = std::f64::consts::TAU * self.uniform();
-            let s = (1.0 - z * z).sqrt();
-            DVec3::new(s * phi.cos(), s * phi.sin(), z)
+            crate::sampler::random_unit(&mut self.0)
         }
     }
 
