@@ -1347,6 +1347,39 @@ mod tests {
         assert_eq!(air.within_cone(axis, half).candidates().len(), 3);
     }
 
+    /// Walls have boxes now, so a scene of walls shadows the air only inside its swept
+    /// box (a plane still makes it anywhere): the region holds every corner of the walls,
+    /// and a ray far from them misses it.
+    #[test]
+    fn walls_bound_the_shadow_region_and_a_plane_unbounds_it() {
+        use crate::shapes::{Plane, Shape, Wall};
+        let corner = DVec3::new(-6.0, 20.0, 0.0);
+        let (u, v) = (DVec3::new(4.0, 0.0, 1.0), DVec3::new(0.0, 0.5, 6.0));
+        let wall = Wall::new(corner, u, v, Rgb::ONE).unwrap();
+        let toward = [DVec3::new(0.3, 1.0, 0.2).normalize()];
+        let walls: Vec<Box<dyn Shape>> = vec![Box::new(wall)];
+        let ShadowRegion::Swept { lo, hi, .. } = ShadowRegion::of(&walls, &toward) else {
+            panic!("walls give a swept box");
+        };
+        for p in [corner, corner + u, corner + v, corner + u + v] {
+            assert!(
+                p.cmpge(lo).all() && p.cmple(hi).all(),
+                "{p} outside {lo}..{hi}"
+            );
+        }
+        let region = ShadowRegion::of(&walls, &toward);
+        let away = Ray::new(DVec3::new(0.0, 0.0, 50.0), DVec3::Z).unwrap();
+        assert_eq!(region.span(&away).0, f64::INFINITY);
+        let mut with_plane = walls;
+        with_plane.push(Box::new(
+            Plane::new(DVec3::ZERO, DVec3::Z, Rgb::ONE).unwrap(),
+        ));
+        assert_eq!(
+            ShadowRegion::of(&with_plane, &toward),
+            ShadowRegion::Anywhere
+        );
+    }
+
     /// A Gaussian ~10¹⁶⁰ away: |v|² overflows, its stored w is +∞ and the per-ray test
     /// (d·v)² ≥ w sees it on every ray with |d·v| > 1.3·10¹⁵⁴. The cone must keep it
     /// (it left it out before: the cull angle came out 0 from ∞ − ∞).
