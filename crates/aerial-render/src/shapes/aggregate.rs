@@ -19,7 +19,7 @@
 //! interval is widened by 4 ulp of its ends (the rounding of the quotients). This holds
 //! for hits nearer than 4·10¹⁷ (see `Slabs`: directions parallel to an axis).
 
-use super::{Hit, Shape};
+use super::{Hit, Shape, larger, smaller};
 use aerial::{DVec3, Ray};
 
 /// Shapes in a leaf at most (a leaf is also made where cutting would not pay).
@@ -427,16 +427,6 @@ struct Slabs {
 /// Widening of the slab interval: the quotients (b − o)·(1/d) carry at most 3 roundings
 /// (~1.5 ulp relative), so 4 ulp on each side keeps every t the ray is in the box.
 const WIDEN: f64 = 4.0 * f64::EPSILON;
-
-/// min and max of two numbers known not to be NaN, as single instructions.
-#[inline(always)]
-fn smaller(a: f64, b: f64) -> f64 {
-    if a < b { a } else { b }
-}
-#[inline(always)]
-fn larger(a: f64, b: f64) -> f64 {
-    if a > b { a } else { b }
-}
 
 impl Slabs {
     fn new(ray: &Ray) -> Self {

@@ -52,3 +52,16 @@ pub trait Shape: Send + Sync {
         None
     }
 }
+
+/// The lesser of two numbers known not to be NaN, as one instruction (`f64::min` also
+/// orders NaN, which costs the slab tests of the hierarchy and the terrain a fix-up each).
+#[inline(always)]
+pub(crate) fn smaller(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// The greater of two numbers known not to be NaN (see [`smaller`]).
+#[inline(always)]
+pub(crate) fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}

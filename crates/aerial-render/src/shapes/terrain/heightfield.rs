@@ -7,6 +7,7 @@
 //! the *lower* triangle (b ≤ a: vertices (i, j), (i+1, j), (i+1, j+1)) and the *upper*
 //! triangle (a ≤ b: vertices (i, j), (i+1, j+1), (i, j+1)).
 
+use crate::shapes::{larger, smaller};
 use aerial::{DVec3, Ray};
 
 /// Tolerance on a cell's local coordinates (in cells) when accepting a triangle hit, so
@@ -114,7 +115,9 @@ impl GridRay {
     }
 
     /// The parameter interval the ray spends between lines `k` and `k + 1` of `planes`
-    /// (coordinates `lines`), or `None` when it never does.
+    /// (coordinates `lines`), or `None` when it never does. (No NaN reaches the slab
+    /// tests: `inv` is finite and nonzero where the ray moves, the lines and heights are
+    /// finite or ±∞ for an empty range, and `t_min`, `t_max` were checked.)
     #[inline]
     fn span(
         &self,
@@ -125,7 +128,7 @@ impl GridRay {
     ) -> Option<(f64, f64)> {
         if self.moves[axis] {
             let (a, b) = (planes[k], planes[k + 1]);
-            Some((a.min(b), a.max(b)))
+            Some((smaller(a, b), larger(a, b)))
         } else {
             let o = self.o[axis];
             (lines[k] as f64 <= o && o <= lines[k + 1] as f64)
@@ -140,7 +143,7 @@ impl GridRay {
         if self.moves[2] {
             let a = (lo - self.o[2]) * self.inv[2];
             let b = (hi - self.o[2]) * self.inv[2];
-            Some((a.min(b), a.max(b)))
+            Some((smaller(a, b), larger(a, b)))
         } else {
             (lo <= self.o[2] && self.o[2] <= hi).then_some((f64::NEG_INFINITY, f64::INFINITY))
         }
@@ -347,8 +350,8 @@ impl Heightfield {
             r.z_span(padded(self.range)),
         ] {
             let (a, b) = span?;
-            t0 = t0.max(a);
-            t1 = t1.min(b);
+            t0 = larger(t0, a);
+            t1 = smaller(t1, b);
         }
         if !entered(t0, t1) {
             return None;
@@ -396,8 +399,8 @@ impl Heightfield {
                 ) else {
                     continue;
                 };
-                let t0 = t_min.max(sx.0).max(sy.0).max(sz.0);
-                let t1 = best.min(sx.1).min(sy.1).min(sz.1);
+                let t0 = larger(larger(t_min, sx.0), larger(sy.0, sz.0));
+                let t1 = smaller(smaller(best, sx.1), smaller(sy.1, sz.1));
                 if !entered(t0, t1) {
                     continue;
                 }
