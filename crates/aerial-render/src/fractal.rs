@@ -7,7 +7,9 @@
 //! offset/gain weighting, a rescaled output), so a scene written with Musgrave's published
 //! parameters would not reproduce his terrains through them. Only the basis function,
 //! seeded 3-D Perlin gradient noise ([`noise::Perlin`], values in [−1, 1]), comes from the
-//! crate.
+//! crate: its permutation table and its arithmetic, evaluated to the same bits by a
+//! leaner hand-written `Lattice` (tested against the crate; a terrain's build went from
+//! 0.39 to 0.12 s).
 //!
 //! With n(p) the basis, L the lacunarity and H the fractal increment, octave i samples
 //! n(Lⁱ·p) and is weighted by the precomputed spectral exponent ωᵢ = L^(−i·H):
@@ -29,7 +31,7 @@
 //! Everything is deterministic for a given [`FractalSpec`] (including its `seed`).
 
 use aerial::DVec3;
-use noise::{NoiseFn, Perlin};
+use noise::permutationtable::{NoiseHasher, PermutationTable};
 use serde::{Deserialize, Serialize};
 
 /// The largest number of octaves accepted.
@@ -251,7 +253,7 @@ enum Construction {
 pub struct Fractal {
     spec: FractalSpec,
     construction: Construction,
-    basis: Perlin,
+    basis: Lattice,
     lacunarity: f64,
     /// ωᵢ = lacunarity^(−i·H), one per octave evaluated (full octaves, then the remainder
     /// octave if any).
@@ -316,7 +318,7 @@ impl Fractal {
         let mut fractal = Self {
             spec: *spec,
             construction,
-            basis: Perlin::new(seed),
+            basis: Lattice::new(seed),
             lacunarity,
             weights,
             full_octaves,
@@ -370,7 +372,7 @@ impl Fractal {
             // NaN for ±∞ and NaN input.
             if r.is_finite() && r < 256.0 { r } else { 0.0 }
         };
-        self.basis.get([wrap(p.x), wrap(p.y), wrap(p.z)])
+        self.basis.perlin([wrap(p.x), wrap(p.y), wrap(p.z)])
     }
 
     /// The fractal at `p` (noise-space coordinates, dimensionless). Finite for every
@@ -452,9 +454,180 @@ impl Fractal {
     }
 }
 
+/// The `noise` crate's 3-D Perlin noise (`noise::Perlin::get`, `noise::core::perlin::
+/// perlin_3d`) evaluated to the same bits without its generic plumbing: the permutation
+/// table is the crate's own (`PermutationTable::new(seed)`, read out once), and the
+/// arithmetic is the crate's, operation for operation (its lattice corner — ⌊x⌋ from
+/// truncation, one less for x ≤ 0 —, its twelve gradients, its quintic fade and
+/// interpolation `b·t + a·(1 − t)`, its scale 2/√3 and clamp). Written here because the
+/// crate's version, hashing each corner through a slice iterator and converting through
+/// `NumCast`, took ~80 ns a call, most of a terrain's build; tested against the crate on
+/// millions of points for several seeds (`lattice_noise_is_the_noise_crates_perlin`).
+///
+/// It is also a `noise` basis (`NoiseFn`, `Seedable`, `Default` as `noise::Perlin`), so the
+/// crate's own fractals run on it unchanged: `noise::Fbm::<Lattice>` is `Fbm::<Perlin>`
+/// to the bit (the sphere's continents).
+#[derive(Clone, Debug)]
+pub(crate) struct Lattice {
+    seed: u32,
+    values: [u8; 256],
+}
+
+impl Default for Lattice {
+    /// Seed 0, as `noise::Perlin::default()`.
+    fn default() -> Self {
+        Self::new(0)
+    }
+}
+
+impl noise::Seedable for Lattice {
+    fn set_seed(self, seed: u32) -> Self {
+        if self.seed == seed {
+            self
+        } else {
+            Self::new(seed)
+        }
+    }
+
+    fn seed(&self) -> u32 {
+        self.seed
+    }
+}
+
+impl noise::NoiseFn<f64, 3> for Lattice {
+    /// As `noise::Perlin::get`, for |coordinates| < 2⁶² (where the crate's own conversion
+    /// would panic instead, this stays finite).
+    #[inline]
+    fn get(&self, point: [f64; 3]) -> f64 {
+        self.perlin(point)
+    }
+}
+
+impl Lattice {
+    pub(crate) fn new(seed: u32) -> Self {
+        let table = PermutationTable::new(seed);
+        let mut values = [0u8; 256];
+        for (i, v) in values.iter_mut().enumerate() {
+            // The table's hash of a single coordinate is its entry.
+            *v = table.hash(&[i as isize]) as u8;
+        }
+        Self { seed, values }
+    }
+
+    /// The crate's hash of corner (x, y, z): values[values[values[x] ^ y] ^ z], each
+    /// coordinate taken mod 256.
+    #[inline(always)]
+    fn hash(&self, x: isize, y: isize, z: isize) -> usize {
+        let a = self.values[(x & 0xff) as usize] as usize ^ (y & 0xff) as usize;
+        let b = self.values[a] as usize ^ (z & 0xff) as usize;
+        self.values[b] as usize
+    }
+
+    /// Perlin noise at `p`, |coordinates| < 2⁶² (the integer corner and its neighbours then
+    /// fit in `isize`; [`Fractal::basis`] keeps them below 2⁴⁰).
+    #[inline]
+    fn perlin(&self, p: [f64; 3]) -> f64 {
+        const SCALE_FACTOR: f64 = 1.154_700_538_379_251_5;
+        let corner = p.map(|x| {
+            let t = x as isize;
+            if x <= 0.0 { t - 1 } else { t }
+        });
+        let d = [
+            p[0] - corner[0] as f64,
+            p[1] - corner[1] as f64,
+            p[2] - corner[2] as f64,
+        ];
+        // The crate's twelve gradients (its hash & 15 → ±u ± v, u, v two of x, y, z), as a
+        // table instead of its 16-way match, whose branches the hash makes unpredictable:
+        // ±1·u is exactly ±u and u + (−v) exactly u − v, so the bits are the match's.
+        const U: [usize; 16] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 1, 1];
+        const V: [usize; 16] = [1, 1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 1, 1, 2, 2];
+        const SU: [f64; 16] = [
+            1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0, -1.0,
+        ];
+        const SV: [f64; 16] = [
+            1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0, 1.0, -1.0,
+        ];
+        let gradient = |ox: isize, oy: isize, oz: isize| {
+            let xyz = [d[0] - ox as f64, d[1] - oy as f64, d[2] - oz as f64];
+            let h = self.hash(corner[0] + ox, corner[1] + oy, corner[2] + oz) & 0b1111;
+            SU[h] * xyz[U[h]] + SV[h] * xyz[V[h]]
+        };
+        let (g000, g100, g010, g110) = (
+            gradient(0, 0, 0),
+            gradient(1, 0, 0),
+            gradient(0, 1, 0),
+            gradient(1, 1, 0),
+        );
+        let (g001, g101, g011, g111) = (
+            gradient(0, 0, 1),
+            gradient(1, 0, 1),
+            gradient(0, 1, 1),
+            gradient(1, 1, 1),
+        );
+        let quintic = |t: f64| {
+            let x = t.clamp(0.0, 1.0);
+            x * x * x * (x * (x * 6.0 - 15.0) + 10.0)
+        };
+        let curve = d.map(quintic);
+        let linear = |a: f64, b: f64, t: f64| b * t + a * (1.0 - t);
+        let result = linear(
+            linear(
+                linear(g000, g001, curve[2]),
+                linear(g010, g011, curve[2]),
+                curve[1],
+            ),
+            linear(
+                linear(g100, g101, curve[2]),
+                linear(g110, g111, curve[2]),
+                curve[1],
+            ),
+            curve[0],
+        ) * SCALE_FACTOR;
+        result.clamp(-1.0, 1.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lattice noise against the `noise` crate's `Perlin::get` (the implementation it
+    /// replaces), to the bit: 4 seeds × 500 000 points — uniform in ±4, in ±2⁴⁰, integers
+    /// and half-integers (the lattice itself, where the corner rule matters), ±0.
+    #[test]
+    fn lattice_noise_is_the_noise_crates_perlin() {
+        use noise::NoiseFn;
+        let mut rng = crate::sampler::PixelRng::new(0xfeed_beef, 0, 0, 0);
+        for seed in [0u32, 3, 11, 0xdead_beef] {
+            let (ours, theirs) = (Lattice::new(seed), noise::Perlin::new(seed));
+            for k in 0..500_000 {
+                let mut draw = || match k % 5 {
+                    0 => 8.0 * rng.next_f64() - 4.0,
+                    1 => (rng.next_f64() - 0.5) * 2f64.powi(41),
+                    2 => (200.0 * rng.next_f64() - 100.0).round(),
+                    3 => (200.0 * rng.next_f64() - 100.0).round() + 0.5,
+                    _ => [0.0, -0.0, 1e-300, -1e-300][(4.0 * rng.next_f64()) as usize],
+                };
+                let p = [draw(), draw(), draw()];
+                assert_eq!(
+                    ours.perlin(p).to_bits(),
+                    theirs.get(p).to_bits(),
+                    "seed {seed}, {p:?}"
+                );
+            }
+            // The crate's fBm on either basis (the sphere's continents: 1 to 16 octaves).
+            use noise::MultiFractal;
+            for octaves in [1, 6, 16] {
+                let ours = noise::Fbm::<Lattice>::new(seed).set_octaves(octaves);
+                let theirs = noise::Fbm::<noise::Perlin>::new(seed).set_octaves(octaves);
+                for _ in 0..20_000 {
+                    let p = [0, 1, 2].map(|_| 12.0 * rng.next_f64() - 6.0);
+                    assert_eq!(ours.get(p).to_bits(), theirs.get(p).to_bits(), "{p:?}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn fractional_octaves_are_continuous() {

@@ -3,8 +3,9 @@
 use super::snow::smoothstep;
 use super::{Hit, Shape};
 use crate::Rgb;
+use crate::fractal::Lattice;
 use aerial::{DVec3, Ray};
-use noise::{Fbm, MultiFractal, NoiseFn, Perlin};
+use noise::{Fbm, MultiFractal, NoiseFn};
 
 /// The sphere |x − center| = radius; its normal points outward.
 #[derive(Clone, Debug)]
@@ -19,7 +20,9 @@ pub struct Sphere {
 /// poles are ice.
 #[derive(Clone, Debug)]
 pub struct Continents {
-    noise: Fbm<Perlin>,
+    /// The `noise` crate's fBm over its Perlin basis, evaluated by [`Lattice`] (the same
+    /// bits, several times faster).
+    noise: Fbm<Lattice>,
     /// Albedo of the land.
     pub land: Rgb,
     /// Albedo of the sea.
@@ -38,7 +41,7 @@ impl Continents {
     /// A pattern with `octaves` octaves of Perlin fBm seeded by `seed`.
     pub fn new(seed: u32, octaves: usize, land: Rgb, sea: Rgb, ice: Rgb) -> Self {
         Self {
-            noise: Fbm::<Perlin>::new(seed).set_octaves(octaves.clamp(1, 16)),
+            noise: Fbm::<Lattice>::new(seed).set_octaves(octaves.clamp(1, 16)),
             land,
             sea,
             ice,
