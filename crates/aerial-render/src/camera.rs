@@ -88,6 +88,7 @@ impl Camera {
 
     /// The primary ray through film point (`x`, `y`) in pixels (pixel (i, j) covers
     /// [i, i+1) × [j, j+1); its centre is (i + ½, j + ½)).
+    #[inline(always)]
     pub fn ray(&self, x: f64, y: f64) -> Ray {
         let u = 2.0 * x / self.width - 1.0;
         let v = 1.0 - 2.0 * y / self.height;

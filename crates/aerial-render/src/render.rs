@@ -210,7 +210,10 @@ impl Scene {
     ///
     /// # Errors
     /// An optical depth toward a light failed.
-    #[inline]
+    // Always inlined: returned through memory, its colour was read back wider than it was
+    // written (a store-forwarding stall per sample; the bare frames' time moved by up to
+    // 40 % with unrelated changes elsewhere).
+    #[inline(always)]
     fn surface_counted(&self, ray: &Ray, counts: &mut Counts) -> Result<(Rgb, f64), DepthError> {
         counts.camera += 1;
         Ok(match self.nearest_hit(ray) {
