@@ -126,6 +126,34 @@ fn zeroed_frame(pixels: usize, width: u32, height: u32) -> Result<Vec<[f32; 3]>,
     Ok(vec![[0.0; 3]; pixels])
 }
 
+/// A pool of `threads` rayon threads for renders started from this thread, kept for the
+/// next render (a pool's threads cost ~0.1 ms to start, ~2 % of a two-thread `planes`
+/// frame). Per calling thread, so that renders started at once from different threads
+/// never share one pool's threads.
+fn thread_pool(threads: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, RenderError> {
+    thread_local! {
+        static POOLS: std::cell::RefCell<Vec<std::sync::Arc<rayon::ThreadPool>>> =
+            const { std::cell::RefCell::new(Vec::new()) };
+    }
+    POOLS.with(|pools| {
+        let mut pools = pools.borrow_mut();
+        if let Some(pool) = pools.iter().find(|p| p.current_num_threads() == threads) {
+            return Ok(pool.clone());
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|source| RenderError::Threads { threads, source })?;
+        let pool = std::sync::Arc::new(pool);
+        // A few sizes at most: the oldest goes (its threads end when its last user does).
+        if pools.len() == 4 {
+            pools.remove(0);
+        }
+        pools.push(pool.clone());
+        Ok(pool)
+    })
+}
+
 /// Per-ray counters, summed over tiles.
 #[derive(Clone, Copy, Default)]
 struct Counts {
@@ -273,11 +301,7 @@ impl Scene {
         let run = || self.render_tiles(width, height, options);
         let (pixels, counts) = match options.threads {
             None => run()?,
-            Some(threads) => rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .map_err(|source| RenderError::Threads { threads, source })?
-                .install(run)?,
+            Some(threads) => thread_pool(threads)?.install(run)?,
         };
         let stats = RenderStats {
             camera_rays: counts.camera,
