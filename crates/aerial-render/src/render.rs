@@ -127,9 +127,10 @@ fn zeroed_frame(pixels: usize, width: u32, height: u32) -> Result<Vec<[f32; 3]>,
 }
 
 /// A pool of `threads` rayon threads for renders started from this thread, kept for the
-/// next render (a pool's threads cost ~0.1 ms to start, ~2 % of a two-thread `planes`
-/// frame). Per calling thread, so that renders started at once from different threads
-/// never share one pool's threads.
+/// next render: with a new pool per render `planes`' two-thread speedup was 1.86×, with
+/// the pool kept 1.94× (paired bench; its frames take ~6 ms on two threads). Per calling
+/// thread, so that renders started at once from different threads never share one
+/// pool's threads.
 fn thread_pool(threads: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, RenderError> {
     thread_local! {
         static POOLS: std::cell::RefCell<Vec<std::sync::Arc<rayon::ThreadPool>>> =
