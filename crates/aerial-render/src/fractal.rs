@@ -356,12 +356,12 @@ impl Fractal {
         }
     }
 
-    /// The basis noise n(p) ∈ [−1, 1]: seeded 3-D Perlin noise, [`noise::Perlin`]`::get`
-    /// itself for coordinates of magnitude below 2⁴⁰. Larger coordinates are first reduced
-    /// modulo 256 (exact in floating point), which leaves the value unchanged because the
-    /// noise's lattice hash has period 256 and keeps the `noise` crate's float→integer
-    /// conversion (which panics out of range) safe for any finite input. Non-finite
-    /// coordinates (for instance from a scaled coordinate overflowing) count as 0.
+    /// The basis noise n(p) ∈ [−1, 1]: seeded 3-D Perlin noise, [`noise::Perlin`]`::get` to
+    /// the bit (evaluated by `Lattice`) for coordinates of magnitude below 2⁴⁰. Larger
+    /// coordinates are first reduced modulo 256 (exact in floating point), which leaves the
+    /// value unchanged because the noise's lattice hash has period 256 and keeps the
+    /// float→integer conversion in range for any finite input. Non-finite coordinates (for
+    /// instance from a scaled coordinate overflowing) count as 0.
     pub fn basis(&self, p: DVec3) -> f64 {
         const SAFE: f64 = (1u64 << 40) as f64;
         let wrap = |x: f64| {
@@ -467,10 +467,16 @@ impl Fractal {
 /// It is also a `noise` basis (`NoiseFn`, `Seedable`, `Default` as `noise::Perlin`), so the
 /// crate's own fractals run on it unchanged: `noise::Fbm::<Lattice>` is `Fbm::<Perlin>`
 /// to the bit (the sphere's continents).
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub(crate) struct Lattice {
     seed: u32,
     values: [u8; 256],
+}
+
+impl std::fmt::Debug for Lattice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Lattice").field("seed", &self.seed).finish()
+    }
 }
 
 impl Default for Lattice {
@@ -495,8 +501,8 @@ impl noise::Seedable for Lattice {
 }
 
 impl noise::NoiseFn<f64, 3> for Lattice {
-    /// As `noise::Perlin::get`, for |coordinates| < 2⁶² (where the crate's own conversion
-    /// would panic instead, this stays finite).
+    /// As `noise::Perlin::get` for finite coordinates below 2⁶³ in magnitude (beyond, where
+    /// the crate's conversion panics, this wraps the lattice index; NaN gives NaN).
     #[inline]
     fn get(&self, point: [f64; 3]) -> f64 {
         self.perlin(point)
@@ -523,14 +529,15 @@ impl Lattice {
         self.values[b] as usize
     }
 
-    /// Perlin noise at `p`, |coordinates| < 2⁶² (the integer corner and its neighbours then
-    /// fit in `isize`; [`Fractal::basis`] keeps them below 2⁴⁰).
+    /// Perlin noise at `p`: the crate's to the bit for finite |coordinates| < 2⁶³ (the
+    /// integer corner fits in `isize`; its neighbours wrap, without a panic, only beyond);
+    /// [`Fractal::basis`] keeps them below 2⁴⁰.
     #[inline]
     fn perlin(&self, p: [f64; 3]) -> f64 {
         const SCALE_FACTOR: f64 = 1.154_700_538_379_251_5;
         let corner = p.map(|x| {
             let t = x as isize;
-            if x <= 0.0 { t - 1 } else { t }
+            if x <= 0.0 { t.wrapping_sub(1) } else { t }
         });
         let d = [
             p[0] - corner[0] as f64,
@@ -550,7 +557,11 @@ impl Lattice {
         ];
         let gradient = |ox: isize, oy: isize, oz: isize| {
             let xyz = [d[0] - ox as f64, d[1] - oy as f64, d[2] - oz as f64];
-            let h = self.hash(corner[0] + ox, corner[1] + oy, corner[2] + oz) & 0b1111;
+            let h = self.hash(
+                corner[0].wrapping_add(ox),
+                corner[1].wrapping_add(oy),
+                corner[2].wrapping_add(oz),
+            ) & 0b1111;
             SU[h] * xyz[U[h]] + SV[h] * xyz[V[h]]
         };
         let (g000, g100, g010, g110) = (

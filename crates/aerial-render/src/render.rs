@@ -62,7 +62,10 @@ impl RenderStats {
 /// How to run a render (not what to render: that is the [`Scene`]).
 #[derive(Clone, Copy, Default)]
 pub struct RenderOptions<'a> {
-    /// Worker threads; `None`: rayon's default (one per core).
+    /// Worker threads; `None`: rayon's default (one per core). A pool of that many threads
+    /// is built on the first render from a calling thread and kept, idle, for the next
+    /// render from that thread with the same count (the last two counts asked for are
+    /// kept), so that a sequence of frames does not start threads for each.
     pub threads: Option<usize>,
     /// Called with the number of pixels just finished, from worker threads.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
@@ -126,33 +129,39 @@ fn zeroed_frame(pixels: usize, width: u32, height: u32) -> Result<Vec<[f32; 3]>,
     Ok(vec![[0.0; 3]; pixels])
 }
 
-/// A pool of `threads` rayon threads for renders started from this thread, kept for the
-/// next render: with a new pool per render `planes`' two-thread speedup was 1.86×, with
-/// the pool kept 1.94× (paired bench; its frames take ~6 ms on two threads). Per calling
-/// thread, so that renders started at once from different threads never share one
-/// pool's threads.
+/// A pool for `threads` (as asked: 0 is rayon's default size) for renders started from
+/// this thread, kept for the next render: with a new pool per render `planes`'
+/// two-thread speedup was 1.86×, with the pool kept 1.94× (paired bench; its frames take
+/// ~6 ms on two threads). Kept per calling thread, so that renders started at once from
+/// different threads get pools of their own (a render started from inside another's
+/// pool, while that one waits, may share it: still correct, only slower). The last two
+/// counts asked for are kept; an older pool's threads end with its last user.
 fn thread_pool(threads: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, RenderError> {
+    type Pools = Vec<(usize, std::sync::Arc<rayon::ThreadPool>)>;
     thread_local! {
-        static POOLS: std::cell::RefCell<Vec<std::sync::Arc<rayon::ThreadPool>>> =
-            const { std::cell::RefCell::new(Vec::new()) };
+        static POOLS: std::cell::RefCell<Pools> = const { std::cell::RefCell::new(Vec::new()) };
     }
-    POOLS.with(|pools| {
-        let mut pools = pools.borrow_mut();
-        if let Some(pool) = pools.iter().find(|p| p.current_num_threads() == threads) {
-            return Ok(pool.clone());
-        }
-        let pool = rayon::ThreadPoolBuilder::new()
+    let build = || {
+        rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .map_err(|source| RenderError::Threads { threads, source })?;
-        let pool = std::sync::Arc::new(pool);
-        // A few sizes at most: the oldest goes (its threads end when its last user does).
-        if pools.len() == 4 {
+            .map(std::sync::Arc::new)
+            .map_err(|source| RenderError::Threads { threads, source })
+    };
+    // While the thread's locals are torn down: a pool for this render only.
+    let cached = POOLS.try_with(|pools| {
+        let mut pools = pools.borrow_mut();
+        if let Some((_, pool)) = pools.iter().find(|(asked, _)| *asked == threads) {
+            return Ok(pool.clone());
+        }
+        let pool = build()?;
+        if pools.len() == 2 {
             pools.remove(0);
         }
-        pools.push(pool.clone());
+        pools.push((threads, pool.clone()));
         Ok(pool)
-    })
+    });
+    cached.unwrap_or_else(|_| build())
 }
 
 /// Per-ray counters, summed over tiles.

@@ -117,7 +117,8 @@ impl GridRay {
     /// The parameter interval the ray spends between lines `k` and `k + 1` of `planes`
     /// (coordinates `lines`), or `None` when it never does. (No NaN reaches the slab
     /// tests: `inv` is finite and nonzero where the ray moves, the lines and heights are
-    /// finite or ±∞ for an empty range, and `t_min`, `t_max` were checked.)
+    /// finite (the heights are: `Terrain::new` checks them) or ±∞ for an empty range, and
+    /// `t_min`, `t_max` were checked, `best` being only ever a hit's t between them.)
     #[inline]
     fn span(
         &self,
@@ -172,6 +173,8 @@ impl Heightfield {
     /// Builds the pyramid over `heights` (row-major, `n * n`, finite, `n ≥ 2`).
     pub fn new(n: usize, frame: Frame, heights: Vec<f32>) -> Self {
         debug_assert!(n >= 2 && heights.len() == n * n);
+        // The slab tests' plain min/max need finite heights (`Terrain::new` checks them).
+        debug_assert!(heights.iter().all(|h| h.is_finite()));
         let cells = n - 1;
         let mut levels: Vec<Level> = Vec::new();
         for side in level_sides(cells) {
