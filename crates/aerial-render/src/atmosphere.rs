@@ -1140,7 +1140,7 @@ mod tests {
         let camera = crate::camera::Camera::new(eye, DVec3::ZERO, DVec3::Y, 45.0, 320, 180)
             .expect("a camera");
         let (mut left_out, mut tried, mut rays) = (0usize, 0usize, 0usize);
-        let mut rng = crate::sampler::PixelRng::new(0x2545_f491_4f6c_dd1d, 0, 0, 0);
+        let mut rng = PixelRng::new(0x2545_f491_4f6c_dd1d, 0, 0, 0);
         let mut jitter = move || rng.next_f64();
         for ty in 0..180 / 16 + 1 {
             for tx in 0..320 / 16 {
@@ -1207,13 +1207,8 @@ mod tests {
             .everywhere()
             .haze_lanes()
             .expect("three closed-form mists");
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = PixelRng::new(0x2545_f491_4f6c_dd1d, 0, 0, 0);
+        let mut next = move || rng.next_f64() * 2.0 - 1.0;
         let mut changed = 0;
         for batch in 0..5000 {
             let rays: [Ray; LANES] = std::array::from_fn(|_| {
@@ -1358,16 +1353,16 @@ mod tests {
         let wall = Wall::new(corner, u, v, Rgb::ONE).unwrap();
         let toward = [DVec3::new(0.3, 1.0, 0.2).normalize()];
         let walls: Vec<Box<dyn Shape>> = vec![Box::new(wall)];
-        let ShadowRegion::Swept { lo, hi, .. } = ShadowRegion::of(&walls, &toward) else {
+        let region = ShadowRegion::of(&walls, &toward);
+        let ShadowRegion::Swept { lo, hi, .. } = &region else {
             panic!("walls give a swept box");
         };
         for p in [corner, corner + u, corner + v, corner + u + v] {
             assert!(
-                p.cmpge(lo).all() && p.cmple(hi).all(),
+                p.cmpge(*lo).all() && p.cmple(*hi).all(),
                 "{p} outside {lo}..{hi}"
             );
         }
-        let region = ShadowRegion::of(&walls, &toward);
         let away = Ray::new(DVec3::new(0.0, 0.0, 50.0), DVec3::Z).unwrap();
         assert_eq!(region.span(&away).0, f64::INFINITY);
         let mut with_plane = walls;
