@@ -7,9 +7,9 @@
 use aerial::Ray;
 use aerial::lanes::LANES;
 use aerial_render::Rgb;
-use aerial_render::atmosphere::{Composition, cone_around};
+use aerial_render::atmosphere::Composition;
 use aerial_render::camera::Camera;
-use aerial_render::render::TILE;
+use aerial_render::render::{TILE, film_cone};
 use aerial_render::scene::builtin;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
@@ -20,8 +20,6 @@ use std::hint::black_box;
 /// its corners).
 fn tile_rays(camera: &Camera, x0: f64, y0: f64) -> ([Ray; LANES], (DVec3, f64)) {
     let side = f64::from(TILE);
-    let corners = [(0.0, 0.0), (side, 0.0), (0.0, side), (side, side)]
-        .map(|(dx, dy)| camera.ray(x0 + dx, y0 + dy).direction());
     let rays = std::array::from_fn(|i| {
         let i = i as f64;
         camera.ray(
@@ -29,7 +27,7 @@ fn tile_rays(camera: &Camera, x0: f64, y0: f64) -> ([Ray; LANES], (DVec3, f64)) 
             y0 + 0.5 + (side / 3.0 * i) % side,
         )
     });
-    (rays, cone_around(&corners))
+    (rays, film_cone(camera, x0, y0, x0 + side, y0 + side))
 }
 
 fn bench(c: &mut Criterion) {

@@ -1146,9 +1146,7 @@ mod tests {
             for tx in 0..320 / 16 {
                 let (x0, y0) = (f64::from(tx * 16), f64::from(ty * 16));
                 let (x1, y1) = (x0 + 16.0, (y0 + 16.0).min(180.0));
-                let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
-                    .map(|(x, y)| camera.ray(x, y).direction());
-                let (axis, half) = cone_around(&corners);
+                let (axis, half) = crate::render::film_cone(&camera, x0, y0, x1, y1);
                 let cone = air.within_cone(axis, half);
                 left_out += atmospheres.len() - cone.candidates().len();
                 tried += atmospheres.len();

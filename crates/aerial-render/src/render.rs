@@ -515,12 +515,19 @@ impl Batch {
     }
 }
 
+/// The cone (axis, half-angle) around `camera`'s rays through the corners of the film
+/// rectangle [`x0`, `x1`] × [`y0`, `y1`] ([`cone_around`]). The camera's direction is
+/// affine in the film point before it is normalised, so every ray through the rectangle
+/// is a positive combination of the corner rays and lies in that cone.
+pub fn film_cone(camera: &Camera, x0: f64, y0: f64, x1: f64, y1: f64) -> (aerial::DVec3, f64) {
+    let corners =
+        [(x0, y0), (x1, y0), (x0, y1), (x1, y1)].map(|(x, y)| camera.ray(x, y).direction());
+    cone_around(&corners)
+}
+
 /// The atmospheres for the camera rays through the film rectangle [x₀, x₀ + `width`] ×
 /// [y₀, y₀ + `height`] (a tile; jittered samples stay inside their pixels): those left out
-/// by [`Composition::within_cone`] for the cone around the corner rays
-/// ([`cone_around`]). The camera's direction is affine in the film point before it is
-/// normalised, so every ray of the rectangle is a positive combination of the corner rays
-/// and lies in that cone.
+/// by [`Composition::within_cone`] for the rectangle's [`film_cone`].
 fn tile_air<'c, 'a>(
     camera: &Camera,
     air: &'c Composition<'a>,
@@ -530,9 +537,7 @@ fn tile_air<'c, 'a>(
     height: f64,
 ) -> ConeComposition<'c, 'a> {
     let (x0, y0) = (f64::from(x0), f64::from(y0));
-    let corners = [(0.0, 0.0), (width, 0.0), (0.0, height), (width, height)]
-        .map(|(dx, dy)| camera.ray(x0 + dx, y0 + dy).direction());
-    let (axis, half_angle) = cone_around(&corners);
+    let (axis, half_angle) = film_cone(camera, x0, y0, x0 + width, y0 + height);
     air.within_cone(axis, half_angle)
 }
 
