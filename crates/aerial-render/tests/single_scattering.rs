@@ -164,3 +164,49 @@ fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march()
         );
     }
 }
+
+/// The terrain's horizons answer shadow rays from the air without changing one: `godrays`
+/// (a small frame) renders to the same bits as with a terrain built without them, whose
+/// every shadow ray is traced through the quadtree.
+#[test]
+fn the_terrains_horizon_leaves_the_godrays_film_bit_identical() {
+    use aerial_render::render::RenderOptions;
+    use aerial_render::shapes::terrain::{Terrain, TerrainSpec};
+    use aerial_render::shapes::{Aggregate, Shape};
+    let builtin = builtin::find("godrays").unwrap();
+    let mut prepared = builtin.scene().unwrap();
+    (
+        prepared.image.width,
+        prepared.image.height,
+        prepared.image.samples,
+    ) = (48, 27, 1);
+    // The same terrain, built from the scene's own table, not prepared for the light.
+    let doc: toml::Table = toml::from_str(builtin.toml).unwrap();
+    let mut table = doc["object"].as_array().unwrap()[0]
+        .as_table()
+        .unwrap()
+        .clone();
+    assert_eq!(table.remove("kind").unwrap().as_str(), Some("terrain"));
+    let spec: TerrainSpec = table.try_into().unwrap();
+    let mut traced = builtin.scene().unwrap();
+    traced.image = prepared.image.clone();
+    traced.objects = Aggregate::new(vec![
+        Box::new(Terrain::new(&spec).unwrap()) as Box<dyn Shape>
+    ]);
+    let options = RenderOptions {
+        threads: Some(2),
+        progress: None,
+        cancel: None,
+    };
+    let (a, _) = prepared.render(&options).unwrap();
+    let (b, _) = traced.render(&options).unwrap();
+    let mut lit = 0;
+    for y in 0..27 {
+        for x in 0..48 {
+            let (p, q) = (a.get(x, y), b.get(x, y));
+            assert_eq!(p.map(f32::to_bits), q.map(f32::to_bits), "pixel ({x}, {y})");
+            lit += usize::from(p[0] > 0.0);
+        }
+    }
+    assert!(lit > 48 * 27 / 2, "only {lit} pixels lit");
+}

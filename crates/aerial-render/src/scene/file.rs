@@ -740,6 +740,15 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
     }
 
     let toward: Vec<_> = lights_read.iter().map(|l| l.direction()).collect();
+    // Air that marches casts many shadow rays from each camera ray.
+    if scene_atmospheres
+        .iter()
+        .any(|a| a.single.is_some() || a.physical.is_some())
+    {
+        for object in &mut scene_objects {
+            object.prepare_for_lights(&toward);
+        }
+    }
     let shadows = crate::atmosphere::ShadowRegion::of(&scene_objects, &toward);
     for a in &mut scene_atmospheres {
         a.shadows = shadows.clone();

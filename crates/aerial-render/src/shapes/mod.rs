@@ -51,6 +51,13 @@ pub trait Shape: Send + Sync {
     fn bounding_box(&self) -> Option<(DVec3, DVec3)> {
         None
     }
+
+    /// Prepares quicker answers to [`Shape::occludes`] for shadow rays toward distant
+    /// lights in the unit directions `toward`, where the shape has them (the terrain's
+    /// horizons); the answers must stay exactly those without. Worth it where many shadow
+    /// rays leave the air (single scattering); the scene reader calls it then. Default:
+    /// nothing.
+    fn prepare_for_lights(&mut self, _toward: &[DVec3]) {}
 }
 
 /// The lesser of two numbers known not to be NaN, as one instruction (`f64::min` also

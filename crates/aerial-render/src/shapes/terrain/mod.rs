@@ -23,6 +23,7 @@
 //! The terrain covers its extent only: rays that pass outside the rectangle miss it.
 
 mod heightfield;
+mod horizon;
 
 use super::snow::SnowCover;
 use super::{Hit, Shape};
@@ -30,6 +31,7 @@ use crate::Rgb;
 use crate::fractal::{Fractal, FractalError, FractalSpec};
 use aerial::{DVec3, Ray};
 use heightfield::{CellHit, Frame, Heightfield};
+use horizon::Horizon;
 use serde::{Deserialize, Serialize};
 
 /// The fewest grid samples per side.
@@ -146,6 +148,8 @@ pub struct Terrain {
     spec: TerrainSpec,
     field: Heightfield,
     cover: SnowCover,
+    /// Horizons toward the lights given to [`Shape::prepare_for_lights`].
+    horizons: Vec<Horizon>,
 }
 
 impl std::fmt::Debug for Terrain {
@@ -257,6 +261,7 @@ impl Terrain {
             spec: spec.clone(),
             field: Heightfield::new(n, frame, heights),
             cover,
+            horizons: Vec::new(),
         })
     }
 
@@ -330,8 +335,31 @@ impl Shape for Terrain {
         self.shade(ray, &hit)
     }
 
+    /// A shadow ray toward a prepared light is answered by its horizon where that is
+    /// sure (the same answer as the trace, in a few nanoseconds), traced otherwise.
     fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        if t_min >= 0.0
+            && self
+                .horizons
+                .iter()
+                .any(|h| h.toward() == ray.direction() && h.lit(ray.origin()))
+        {
+            return false;
+        }
         self.field.trace(ray, t_min, t_max, true).is_some()
+    }
+
+    /// Builds the horizon toward each light above the horizon (a conservative height
+    /// per strip and bin of a light-aligned grid, at most ~4·10⁶ bins, ~16 MiB, each;
+    /// for a 1024² terrain ~35 ms on two cores).
+    fn prepare_for_lights(&mut self, toward: &[DVec3]) {
+        for &l in toward {
+            if let Some(h) = Horizon::new(&self.field, l)
+                && !self.horizons.iter().any(|o| o.toward() == h.toward())
+            {
+                self.horizons.push(h);
+            }
+        }
     }
 }
 
