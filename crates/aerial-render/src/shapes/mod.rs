@@ -54,9 +54,10 @@ pub trait Shape: Send + Sync {
 
     /// Prepares quicker answers to [`Shape::occludes`] for shadow rays toward distant
     /// lights in the unit directions `toward`, where the shape has them (the terrain's
-    /// horizons); the answers must stay exactly those without. Worth it where many shadow
-    /// rays leave the air (single scattering); the scene reader calls it then. Default:
-    /// nothing.
+    /// horizons); the answers must stay exactly those without (rays in other directions,
+    /// as toward lights changed later, are answered the slow way). Worth it where many
+    /// shadow rays leave the air: the scene reader calls it when an atmosphere marches
+    /// (single scattering, the physical sky). Default: nothing.
     fn prepare_for_lights(&mut self, _toward: &[DVec3]) {}
 }
 

@@ -23,12 +23,14 @@
 //! every strip, are lit (their rays never pass over the grid).
 //!
 //! **Margins.** δ = 10⁻⁶ cells covers the rounding of s and q (below 10⁻¹¹ cells for the
-//! points this answers: within 2N cells of the grid); E is raised by 10⁻⁶ of the heights'
-//! range plus 10⁻⁷ of their magnitude and rounded up to `f32`, which covers the triangles'
-//! acceptance tolerance (10⁻¹⁰ cells, under 2·10⁻¹⁰ of the range in height) and puts any
-//! meeting of the ray with a triangle's plane at least ~10⁻⁷ cells outside the triangle,
-//! far beyond that tolerance: where this says lit, [`Heightfield::trace`] finds no hit
-//! (tested against it on random points, directions and terrains).
+//! points this answers: within 2N cells of the grid); a cell first met in bin b + j ≥ b + 2
+//! is passed over only beyond that bin's widened start, a rise of r·δ more than d counts.
+//! E is raised by 10⁻⁶ of the heights' range plus 10⁻⁷ of their magnitude and rounded up
+//! to `f32`. In height, that covers what lets the trace accept a hit a little above its
+//! triangles: their acceptance tolerance (10⁻¹⁰ cells, at most 2.2·10⁻¹⁰ of the range)
+//! and the rounding of its plane test (~10⁻¹⁵ of the heights' magnitude plus ~2·10⁻¹¹ of
+//! the range). So where this says lit, [`Heightfield::trace`] finds no hit (tested
+//! against it on random points, directions and terrains).
 
 use super::heightfield::Heightfield;
 use aerial::{DVec3, Ray};
@@ -71,6 +73,11 @@ impl Horizon {
     /// the light is not above the horizon (l_z ≤ 0) or `toward` is not finite and
     /// non-zero (every shadow ray is then traced).
     pub fn new(field: &Heightfield, toward: DVec3) -> Option<Self> {
+        Self::with_most_bins(field, toward, MAX_BINS)
+    }
+
+    /// [`Horizon::new`] storing at most about `most` bins (coarser strips beyond).
+    fn with_most_bins(field: &Heightfield, toward: DVec3, most: f64) -> Option<Self> {
         let toward = Ray::new(DVec3::ZERO, toward).ok()?.direction();
         // (A NaN component was refused by `Ray::new`.)
         if toward.z <= 0.0 {
@@ -100,23 +107,15 @@ impl Horizon {
             (lo - DELTA, hi + DELTA)
         };
         let ((s_lo, s_hi), (q_lo, q_hi)) = (project(along), project(across));
-        let size = ((s_hi - s_lo) * (q_hi - q_lo) / MAX_BINS)
+        let size = ((s_hi - s_lo) * (q_hi - q_lo) / most)
             .sqrt()
             .ceil()
             .max(1.0);
         let bins = ((s_hi - s_lo) / size).ceil() as usize;
         let strips = ((q_hi - q_lo) / size).ceil() as usize;
 
-        // Each cell's greatest vertex height.
+        // The last cell's index along each axis.
         let last = n - 2;
-        let cell_max: Vec<f32> = (0..=last)
-            .flat_map(|j| {
-                (0..=last).map(move |i| {
-                    let h = [field.h(i, j), field.h(i + 1, j), field.h(i, j + 1)];
-                    h.into_iter().fold(field.h(i + 1, j + 1), f64::max) as f32
-                })
-            })
-            .collect();
         let [lo, hi] = field.range();
         let pad = 1e-6 * (hi - lo) + 1e-7 * lo.abs().max(hi.abs());
         let drop = rise * size * (1.0 - 2.0 * DELTA);
@@ -133,7 +132,7 @@ impl Horizon {
                     s_lo + b as f64 * size - DELTA,
                     s_lo + (b + 1) as f64 * size + DELTA,
                 ];
-                let highest = region_max(&cell_max, last, along, across, s, q);
+                let highest = region_max(field, last, along, across, s, q);
                 let bound = highest.max(ahead);
                 *e = if bound == f64::NEG_INFINITY {
                     f32::NEG_INFINITY
@@ -192,11 +191,11 @@ impl Horizon {
     }
 }
 
-/// The greatest `cell_max` over the cells (i, j ∈ [0, `last`]) that meet the bounding box
-/// of the region s ∈ `s`, q ∈ `q` (grid coordinates s = (u, v)·`along`, q = (u, v)·
+/// The greatest vertex height of the cells (i, j ∈ [0, `last`]) that meet the bounding
+/// box of the region s ∈ `s`, q ∈ `q` (grid coordinates s = (u, v)·`along`, q = (u, v)·
 /// `across`); −∞ where none does.
 fn region_max(
-    cell_max: &[f32],
+    field: &Heightfield,
     last: usize,
     along: [f64; 2],
     across: [f64; 2],
@@ -227,14 +226,10 @@ fn region_max(
     let (Some((i0, i1)), Some((j0, j1))) = (range(0), range(1)) else {
         return f64::NEG_INFINITY;
     };
-    let row = last + 1;
-    let mut highest = f32::NEG_INFINITY;
-    for j in j0..=j1 {
-        for &h in &cell_max[j * row + i0..=j * row + i1] {
-            highest = highest.max(h);
-        }
-    }
-    f64::from(highest)
+    // The cells' vertices: columns i0 ..= i1 + 1, rows j0 ..= j1 + 1.
+    (j0..=j1 + 1)
+        .flat_map(|j| (i0..=i1 + 1).map(move |i| field.h(i, j)))
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 #[cfg(test)]
@@ -279,7 +274,8 @@ mod tests {
     fn random_light(rng: &mut PixelRng) -> DVec3 {
         let azimuth = std::f64::consts::TAU * rng.next_f64();
         let elevation = match rng.next_u64() % 8 {
-            0 => std::f64::consts::FRAC_PI_2,
+            // Exactly straight up (cos(π/2) is not 0).
+            0 => return DVec3::Z,
             1 => 1.2,
             _ => 0.01 + 0.3 * rng.next_f64(),
         };
@@ -298,7 +294,7 @@ mod tests {
         field.trace(&ray, 0.0, f64::INFINITY, true).is_some()
     }
 
-    /// Soundness against the quadtree trace, an independent exact intersector: wherever
+    /// Soundness against the quadtree trace, an independent intersector: wherever
     /// the horizon says lit, the trace finds no triangle toward the light. The points are
     /// spread over and around the grid, just above and below the surface, and on rays that
     /// graze a vertex from just above and just below (shadow edges at their sharpest).
@@ -313,7 +309,11 @@ mod tests {
             let relief = [0.01, 1.0, 20.0][case % 3];
             let field = random_field(&mut rng, n, relief);
             let toward = random_light(&mut rng);
-            let horizon = Horizon::new(&field, toward).expect("the light is above the horizon");
+            // Every other case with coarse strips (several cells per strip and bin), as
+            // terrains finer than ~1400² samples have.
+            let most = if case % 2 == 0 { MAX_BINS } else { 60.0 };
+            let horizon = Horizon::with_most_bins(&field, toward, most)
+                .expect("the light is above the horizon");
             let frame = *field.frame();
             let cells = (n - 1) as f64;
             let [lo, hi] = field.range();
@@ -335,9 +335,10 @@ mod tests {
             };
             for _ in 0..400 {
                 // Anywhere over and around the grid, from below its lowest to above its top.
+                // (Out to the 2N-cell limit of what the horizon answers, and past it.)
                 let (u, v) = (
-                    cells * (2.0 * rng.next_f64() - 0.5),
-                    cells * (2.0 * rng.next_f64() - 0.5),
+                    cells * (5.4 * rng.next_f64() - 2.2),
+                    cells * (5.4 * rng.next_f64() - 2.2),
                 );
                 let w = lo - 1.0 + (hi - lo + 2.0) * 1.5 * rng.next_f64();
                 let p = world(u, v) + DVec3::Z * (frame.base + w);

@@ -157,6 +157,7 @@ impl std::fmt::Debug for Terrain {
         f.debug_struct("Terrain")
             .field("spec", &self.spec)
             .field("height_range", &self.field.range())
+            .field("horizons", &self.horizons.len())
             .finish_non_exhaustive()
     }
 }
@@ -165,7 +166,8 @@ impl Terrain {
     /// Validates `spec`, samples the fractal on the grid (on all available cores) and
     /// builds the quadtree. Deterministic: the same spec gives the same terrain.
     /// A 2048² terrain takes about 2 s on two cores (see the `terrain` bench); memory is
-    /// about 7 bytes per sample (4 for the `f32` height, under 3 for the pyramid).
+    /// about 7 bytes per sample (4 for the `f32` height, under 3 for the pyramid), and up
+    /// to ~16 MiB per light once [`Shape::prepare_for_lights`] builds its horizon.
     ///
     /// # Errors
     /// [`TerrainError::BadParameter`] naming the first bad field: a non-finite value
@@ -354,9 +356,13 @@ impl Shape for Terrain {
     /// for a 1024² terrain ~35 ms on two cores).
     fn prepare_for_lights(&mut self, toward: &[DVec3]) {
         for &l in toward {
-            if let Some(h) = Horizon::new(&self.field, l)
-                && !self.horizons.iter().any(|o| o.toward() == h.toward())
-            {
+            let Ok(ray) = Ray::new(DVec3::ZERO, l) else {
+                continue;
+            };
+            if self.horizons.iter().any(|h| h.toward() == ray.direction()) {
+                continue;
+            }
+            if let Some(h) = Horizon::new(&self.field, l) {
                 self.horizons.push(h);
             }
         }
@@ -415,5 +421,49 @@ mod tests {
         // 60° slope: above the snow line, still rock.
         let steep = DVec3::new(60f64.to_radians().sin(), 0.0, 60f64.to_radians().cos());
         assert_eq!(t.albedo(100.0, steep), rock);
+    }
+
+    /// A terrain prepared for its lights answers every shadow ray as the same terrain
+    /// unprepared (the quadtree trace alone), on points spread through the air over it;
+    /// one horizon per distinct light above the horizon.
+    #[test]
+    fn prepared_shadow_rays_answer_as_the_trace_alone() {
+        let spec = TerrainSpec {
+            resolution: 65,
+            ..TerrainSpec::default()
+        };
+        let traced = Terrain::new(&spec).unwrap();
+        let mut prepared = Terrain::new(&spec).unwrap();
+        let low_sun = DVec3::new(0.3, 1.0, 0.12);
+        let below = DVec3::new(0.0, 1.0, -0.1);
+        prepared.prepare_for_lights(&[low_sun, below, low_sun * 2.0]);
+        assert!(format!("{prepared:?}").contains("horizons: 1"));
+        let mut rng = crate::sampler::PixelRng::new(3, 1, 4, 1);
+        let (mut shadowed, mut lit) = (0, 0);
+        for _ in 0..20_000 {
+            let p = DVec3::new(
+                -60.0 + 120.0 * rng.next_f64(),
+                -60.0 + 120.0 * rng.next_f64(),
+                25.0 * rng.next_f64(),
+            );
+            for toward in [low_sun, below] {
+                let ray = Ray::new(p, toward).unwrap();
+                let occluded = traced.occludes(&ray, 1e-9, f64::INFINITY);
+                assert_eq!(
+                    prepared.occludes(&ray, 1e-9, f64::INFINITY),
+                    occluded,
+                    "{p:?}"
+                );
+                (shadowed, lit) = if occluded {
+                    (shadowed + 1, lit)
+                } else {
+                    (shadowed, lit + 1)
+                };
+            }
+        }
+        assert!(
+            shadowed > 1000 && lit > 1000,
+            "{shadowed} shadowed, {lit} lit"
+        );
     }
 }
