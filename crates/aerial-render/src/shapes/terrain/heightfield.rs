@@ -238,6 +238,12 @@ impl Heightfield {
         f64::from(self.heights[j * self.n + i])
     }
 
+    /// Heights above `base` of row j's vertices (i = 0 … N − 1).
+    #[inline]
+    pub fn row(&self, j: usize) -> &[f32] {
+        &self.heights[j * self.n..(j + 1) * self.n]
+    }
+
     /// [min, max] height above `base` over the whole grid.
     pub fn range(&self) -> [f64; 2] {
         self.range.map(f64::from)

@@ -227,9 +227,10 @@ fn region_max(
         return f64::NEG_INFINITY;
     };
     // The cells' vertices: columns i0 ..= i1 + 1, rows j0 ..= j1 + 1.
-    (j0..=j1 + 1)
-        .flat_map(|j| (i0..=i1 + 1).map(move |i| field.h(i, j)))
-        .fold(f64::NEG_INFINITY, f64::max)
+    let highest = (j0..=j1 + 1)
+        .flat_map(|j| &field.row(j)[i0..=i1 + 1])
+        .fold(f32::NEG_INFINITY, |m, &h| m.max(h));
+    f64::from(highest)
 }
 
 #[cfg(test)]

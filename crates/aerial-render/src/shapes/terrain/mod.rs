@@ -353,7 +353,7 @@ impl Shape for Terrain {
 
     /// Builds the horizon toward each light above the horizon (a conservative height
     /// per strip and bin of a light-aligned grid, at most ~4·10⁶ bins, ~16 MiB, each;
-    /// for a 1024² terrain ~35 ms on two cores).
+    /// for a 1024² terrain ~45 ms on two cores).
     fn prepare_for_lights(&mut self, toward: &[DVec3]) {
         for &l in toward {
             let Ok(ray) = Ray::new(DVec3::ZERO, l) else {
