@@ -54,7 +54,20 @@ pub struct Atmosphere {
     /// lights ([`ShadowRegion::of`]); a caller that changes them should set it again (a
     /// stale region changes only where steps may be long, never which points are lit).
     pub shadows: ShadowRegion,
+    /// Σ over the scene's lights of colour·intensity, per channel: no point of the air
+    /// receives more light (+∞, the default, where not known). With it, single
+    /// scattering in an exponential mist stops an unbounded upward ray where the rest of
+    /// it can add at most [`NEGLIGIBLE_TAIL`] to any channel of the pixel, k_c·(exposure·
+    /// I_c + S_c)·τ_rest with S the surface behind (the rest's light and the surface's
+    /// dimming by it), instead of marching on to where the mist has fallen by e^(−40).
+    /// The scene reader sets it from the lights; a caller that brightens them should set
+    /// it again.
+    pub light_bound: Rgb,
 }
+
+/// What the far end of an unbounded single-scattering march may leave out of a pixel's
+/// channel, as the march's own stop at opacity 1 − 10⁻⁹ does.
+pub const NEGLIGIBLE_TAIL: f64 = 1e-9;
 
 /// Where objects can shadow the air: the points p whose ray toward some light,
 /// p + s·toward for s ≥ 0, meets the box around every object.
@@ -201,6 +214,7 @@ impl Atmosphere {
             light_path: None,
             reach,
             shadows: ShadowRegion::Anywhere,
+            light_bound: Rgb::splat(f64::INFINITY),
         })
     }
 
@@ -219,7 +233,33 @@ impl Atmosphere {
             light_path: None,
             reach: None,
             shadows: ShadowRegion::Anywhere,
+            light_bound: Rgb::splat(f64::INFINITY),
         }
+    }
+
+    /// Where single scattering by `shader` along `ray` to `t_end` may stop in front of
+    /// `surface`: `t_end`, except for an upward ray to infinity through an exponential
+    /// mist with a finite [`Atmosphere::light_bound`] I. Stopping at t leaves out of
+    /// channel c at most T_c·(exposure·I_c + S_c)·(1 − e^(−k_c·τ_rest)) ≤
+    /// k_c·(exposure·I_c + S_c)·τ_rest, τ_rest = τ(t, ∞) = σ(o + t·d)/(B·z_d) (the rest's
+    /// in-scattered light and the surface's dimming by it); t is where that is half of
+    /// [`NEGLIGIBLE_TAIL`] (the half covers the rounding of the logarithm):
+    /// B·(h_o + z_d·t) = ln(A/(B·z_d·τ_cut)). 0 where the whole ray is that thin.
+    fn march_end(&self, ray: &Ray, t_end: f64, shader: &SingleScattering, surface: Rgb) -> f64 {
+        let DensityModel::ExponentialMist(mist) = &self.model else {
+            return t_end;
+        };
+        let z_d = mist.up().dot(ray.direction());
+        let weight =
+            (shader.extinction * (shader.exposure * self.light_bound + surface)).max_element();
+        if t_end != f64::INFINITY || z_d <= 0.0 || !(weight > 0.0 && weight.is_finite()) {
+            return t_end;
+        }
+        let tau_cut = 0.5 * NEGLIGIBLE_TAIL / weight;
+        let b = mist.falloff();
+        let altitude = (mist.density_value() / (b * z_d * tau_cut)).ln() / b;
+        let t = (altitude - mist.altitude(ray.origin())) / z_d;
+        if t.is_finite() { t.max(0.0) } else { t_end }
     }
 
     /// The same atmosphere lit by shadowed single scattering (`shader`) instead of the
@@ -367,6 +407,7 @@ impl Atmosphere {
         let Some(shader) = &self.single else {
             return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
         };
+        let t_end = self.march_end(ray, t_end, shader, color);
         let shadows = match shader.step {
             StepRule::Adaptive {
                 clear_step: Some(_),

@@ -210,3 +210,51 @@ fn the_terrains_horizon_leaves_the_godrays_film_bit_identical() {
     }
     assert!(lit > 48 * 27 / 2, "only {lit} pixels lit");
 }
+
+/// An upward ray to infinity stops where the rest of the mist can add at most 10⁻⁹
+/// (`Atmosphere::march_end`, from the scene's light bound): on a grid of `godrays`' pixel
+/// rays the pixels are within 10⁻⁹ of the march to the mist's e^(−40) altitude (no
+/// light bound), with far fewer samples.
+#[test]
+fn the_march_stops_where_the_rest_of_the_sky_is_negligible() {
+    use aerial_render::Rgb;
+    use std::cell::Cell;
+    let scene = builtin::find("godrays").unwrap().scene().unwrap();
+    let cut = &scene.atmospheres[0];
+    assert_eq!(cut.light_bound, scene.lights[0].radiance());
+    let mut full = cut.clone();
+    full.light_bound = Rgb::splat(f64::INFINITY);
+    let camera = scene.camera_for(16, 9);
+    let run = |a: &aerial_render::atmosphere::Atmosphere| {
+        let samples = Cell::new(0u64);
+        let mut pixels = Vec::new();
+        for j in 0..9 {
+            for i in 0..16 {
+                let ray = camera.ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+                let t_end = scene.nearest_hit(&ray).map_or(f64::INFINITY, |h| h.t);
+                let surface = scene.radiance(&ray).unwrap();
+                let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| {
+                    for light in &scene.lights {
+                        samples.set(samples.get() + 1);
+                        if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
+                            visit(light.direction(), light.radiance());
+                        }
+                    }
+                };
+                pixels.push(a.composite(&ray, t_end, surface, &lights).unwrap());
+            }
+        }
+        (pixels, samples.get())
+    };
+    let ((got, cut_samples), (want, full_samples)) = (run(cut), run(&full));
+    let worst = got
+        .iter()
+        .zip(&want)
+        .map(|(g, w)| (*g - *w).abs().max_element())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-9, "error {worst:e}");
+    assert!(
+        cut_samples * 4 < full_samples * 3,
+        "{cut_samples} vs {full_samples} samples"
+    );
+}

@@ -750,8 +750,10 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         }
     }
     let shadows = crate::atmosphere::ShadowRegion::of(&scene_objects, &toward);
+    let light_bound = lights_read.iter().map(|l| l.radiance()).sum();
     for a in &mut scene_atmospheres {
         a.shadows = shadows.clone();
+        a.light_bound = light_bound;
     }
     Ok(Scene {
         name: file.to_owned(),
