@@ -981,7 +981,30 @@ impl Shape for Planet {
         self.shade(ray, hit.t)
     }
 
+    /// A ray to infinity that passes inside the ground's inner sphere is answered without
+    /// the quadtree ([`Planet::crosses_core`]); the others are traced.
     fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
-        self.trace(ray, t_min, t_max, true).is_some()
+        (t_max == f64::INFINITY && self.crosses_core(ray, t_min))
+            || self.trace(ray, t_min, t_max, true).is_some()
+    }
+}
+
+impl Planet {
+    /// Whether `ray`, unbounded, certainly meets the ground after `t_min`: at its closest
+    /// approach to the centre, after `t_min`, it is inside the sphere of radius R + ρ_lo
+    /// (the least of the quadtree roots' certified shells, below the ground everywhere by
+    /// at least its padding of 10⁻⁸·R), so inside the solid planet; going on to infinity
+    /// it leaves it, and the watertight mesh has a hit where it does, wherever it began.
+    /// (The margin 10⁻¹²·R on both tests is far above the rounding of the closest
+    /// approach and far below the shell's padding.) A shadow ray from the air on the
+    /// planet's night side, most of them in a scene such as `planet-shadowed`, costs a
+    /// dot product instead of a descent to the first triangle.
+    pub fn crosses_core(&self, ray: &Ray, t_min: f64) -> bool {
+        let o = ray.origin() - self.center;
+        let d = ray.direction();
+        let tc = -d.dot(o);
+        let margin = 1e-12 * self.radius;
+        let core = self.radius + self.top[0] - margin;
+        tc > t_min + margin && core > 0.0 && (o + tc * d).length() < core
     }
 }
