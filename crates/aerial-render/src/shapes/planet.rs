@@ -59,6 +59,7 @@ use super::{Hit, Shape};
 use crate::Rgb;
 use crate::fractal::{Fractal, FractalError, FractalSpec};
 use aerial::{DVec3, Ray};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The fewest cells per cube-face edge.
@@ -598,7 +599,9 @@ impl Planet {
         let mut level = 0;
         loop {
             let side = self.side(level);
+            // (In parallel: the finest level has 6·N² shells; order kept.)
             let shells: Vec<[f32; 2]> = (0..6 * side * side)
+                .into_par_iter()
                 .map(|idx| {
                     let face = idx / (side * side);
                     let (y, x) = ((idx % (side * side)) / side, idx % side);
