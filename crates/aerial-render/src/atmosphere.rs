@@ -244,7 +244,10 @@ impl Atmosphere {
     /// k_c·(exposure·I_c + S_c)·τ_rest, τ_rest = τ(t, ∞) = σ(o + t·d)/(B·z_d) (the rest's
     /// in-scattered light and the surface's dimming by it); t is where that is half of
     /// [`NEGLIGIBLE_TAIL`] (the half covers the rounding of the logarithm):
-    /// B·(h_o + z_d·t) = ln(A/(B·z_d·τ_cut)). 0 where the whole ray is that thin.
+    /// B·(h_o + z_d·t) = ln(A/(B·z_d·τ_cut)), or where the mist has fallen by e^(−40), the
+    /// march's own end for such rays, if that is nearer (a very grazing ray through dense
+    /// mist). 0 where the whole ray is that thin. (This bounds what is left out of the
+    /// exact integral; the march's last step, cut to end there, errs within its rule.)
     fn march_end(&self, ray: &Ray, t_end: f64, shader: &SingleScattering, surface: Rgb) -> f64 {
         let DensityModel::ExponentialMist(mist) = &self.model else {
             return t_end;
@@ -258,8 +261,14 @@ impl Atmosphere {
         let tau_cut = 0.5 * NEGLIGIBLE_TAIL / weight;
         let b = mist.falloff();
         let altitude = (mist.density_value() / (b * z_d * tau_cut)).ln() / b;
-        let t = (altitude - mist.altitude(ray.origin())) / z_d;
-        if t.is_finite() { t.max(0.0) } else { t_end }
+        let h_o = mist.altitude(ray.origin());
+        let t = (altitude - h_o) / z_d;
+        let support_end = (40.0 / b - h_o) / z_d;
+        if t.is_finite() && t < support_end {
+            t.max(0.0)
+        } else {
+            t_end
+        }
     }
 
     /// The same atmosphere lit by shadowed single scattering (`shader`) instead of the
@@ -408,6 +417,10 @@ impl Atmosphere {
             return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
         };
         let t_end = self.march_end(ray, t_end, shader, color);
+        if t_end == 0.0 {
+            // (What the march gives for no air: T = 1, nothing in-scattered.)
+            return Ok(color);
+        }
         let shadows = match shader.step {
             StepRule::Adaptive {
                 clear_step: Some(_),

@@ -571,50 +571,73 @@ fn every_planet_key_is_documented_with_its_default() {
 }
 
 /// `Planet::crosses_core`, the quick "this shadow ray meets the ground" answer, against
-/// the brute force over every patch: rays whose closest approach to the centre lies from
-/// well inside the lowest ground to above the highest peak, from before and after that
-/// approach (so from the air, the relief and below it), and rays whose approach lies
-/// behind them. Wherever it says the ray meets the ground, the brute force finds a hit.
+/// the brute force over every patch and the planet's own intersection: rays whose closest
+/// approach to the centre lies from well inside the lowest ground to above the highest
+/// peak, from before and after that approach (so from the air, the relief and below it),
+/// some from the centre itself and with t_min < 0; on the ridged planet (heights ≥ 0) and
+/// on an fBm one with heights below 0 and a sea. Wherever it says the ray meets the
+/// ground, both find a hit.
 #[test]
 fn a_ray_through_the_core_meets_the_ground() {
     let mut rng = Rng(11);
-    let planet = Planet::new(&rough(12, 5)).unwrap();
-    let brute = BruteForce::new(&planet);
-    let n = planet.resolution();
-    let radii: Vec<f64> = (0..6)
-        .flat_map(|f| (0..=n).flat_map(move |j| (0..=n).map(move |i| (f, i, j))))
-        .map(|(f, i, j)| (planet.vertex(f, i, j).unwrap() - CENTER).length())
-        .collect();
-    let lowest = radii.iter().copied().fold(f64::INFINITY, f64::min);
-    let highest = radii.iter().copied().fold(0.0, f64::max);
-    let (mut claimed, mut hit_unclaimed) = (0, 0);
-    for _ in 0..3000 {
-        // The closest approach: direction u at radius r_c; the ray along d ⊥ u.
-        let u = rng.unit();
-        let d = (rng.unit() - u * u.dot(rng.unit())).cross(u).normalize();
-        let r_c = rng.range(0.5 * lowest, 1.02 * highest);
-        let from = rng.range(-3.0, 1.0);
-        let ray = Ray::new(CENTER + u * r_c + d * from, d).unwrap();
-        let t_min = 1e-9;
-        let hit = brute
-            .nearest(ray.origin(), ray.direction(), t_min)
-            .is_some();
-        if planet.crosses_core(&ray, t_min) {
-            claimed += 1;
-            assert!(
-                hit,
-                "{ray:?} (approach at radius {r_c}, lowest {lowest}) has no hit"
-            );
-            assert!(
-                r_c < lowest && from < 0.0,
-                "{ray:?} claimed outside the core"
-            );
-        } else if hit {
-            hit_unclaimed += 1;
+    let seas = PlanetSpec {
+        fractal: FractalSpec::Fbm {
+            h: 1.0,
+            lacunarity: 2.0,
+            octaves: 5.0,
+            seed: 9,
+        },
+        amplitude: 0.1,
+        sea_level: Some(-0.02),
+        ..rough(12, 5)
+    };
+    for spec in [rough(12, 5), seas] {
+        let planet = Planet::new(&spec).unwrap();
+        let brute = BruteForce::new(&planet);
+        let n = planet.resolution();
+        let radii: Vec<f64> = (0..6)
+            .flat_map(|f| (0..=n).flat_map(move |j| (0..=n).map(move |i| (f, i, j))))
+            .map(|(f, i, j)| (planet.vertex(f, i, j).unwrap() - CENTER).length())
+            .collect();
+        let lowest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+        let highest = radii.iter().copied().fold(0.0, f64::max);
+        let (mut claimed, mut hit_unclaimed) = (0, 0);
+        for k in 0..3000 {
+            // The closest approach: direction u at radius r_c; the ray along d ⊥ u.
+            let u = rng.unit();
+            let d = rng.unit().cross(u).normalize();
+            let r_c = if k % 10 == 0 {
+                0.0
+            } else {
+                rng.range(0.5 * lowest, 1.02 * highest)
+            };
+            let from = rng.range(-3.0, 1.0);
+            let ray = Ray::new(CENTER + u * r_c + d * from, d).unwrap();
+            let t_min = if k % 7 == 0 { -0.5 } else { 1e-9 };
+            let hit = brute
+                .nearest(ray.origin(), ray.direction(), t_min)
+                .is_some();
+            if planet.crosses_core(&ray, t_min) {
+                claimed += 1;
+                assert!(
+                    hit,
+                    "{ray:?} (approach at radius {r_c}, lowest {lowest}) has no hit"
+                );
+                assert!(
+                    planet.intersect(&ray, t_min, f64::INFINITY).is_some(),
+                    "{ray:?}: the quadtree finds no hit"
+                );
+                assert!(
+                    r_c < lowest && from < -t_min,
+                    "{ray:?} claimed outside the core"
+                );
+            } else if hit {
+                hit_unclaimed += 1;
+            }
         }
+        assert!(
+            claimed > 500 && hit_unclaimed > 200,
+            "{claimed} claimed, {hit_unclaimed} others hit"
+        );
     }
-    assert!(
-        claimed > 500 && hit_unclaimed > 200,
-        "{claimed} claimed, {hit_unclaimed} others hit"
-    );
 }

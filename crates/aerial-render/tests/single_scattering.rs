@@ -211,16 +211,18 @@ fn the_terrains_horizon_leaves_the_godrays_film_bit_identical() {
     assert!(lit > 48 * 27 / 2, "only {lit} pixels lit");
 }
 
-/// An upward ray to infinity stops where the rest of the mist can add at most 10⁻⁹
-/// (`Atmosphere::march_end`, from the scene's light bound): on a grid of `godrays`' pixel
-/// rays the pixels are within 10⁻⁹ of the march to the mist's e^(−40) altitude (no
-/// light bound), with far fewer samples.
+/// An upward ray to infinity stops where the rest of the mist can add at most 10⁻⁹ to
+/// the exact integral (`Atmosphere::march_end`, from the scene's light bound): on a grid
+/// of `godrays`' pixel rays the pixels are within 10⁻⁹ of the march to the mist's e^(−40)
+/// altitude (no light bound; the two marches share every step but their last few, whose
+/// own errors are far smaller here), with far fewer samples.
 #[test]
 fn the_march_stops_where_the_rest_of_the_sky_is_negligible() {
     use aerial_render::Rgb;
     use std::cell::Cell;
-    let scene = builtin::find("godrays").unwrap().scene().unwrap();
-    let cut = &scene.atmospheres[0];
+    let mut scene = builtin::find("godrays").unwrap().scene().unwrap();
+    // The air is composited by hand below, in front of the bare surface.
+    let cut = &scene.atmospheres.remove(0);
     assert_eq!(cut.light_bound, scene.lights[0].radiance());
     let mut full = cut.clone();
     full.light_bound = Rgb::splat(f64::INFINITY);
