@@ -63,7 +63,11 @@ fn bench(c: &mut Criterion) {
             tile_air.candidates().len()
         ));
         group.bench_function("HazeLanes::composite", |b| {
-            b.iter(|| lanes.composite(black_box(&rays), black_box(t_end), black_box(color)))
+            b.iter(|| {
+                let mut color = black_box(color);
+                lanes.composite(black_box(&rays), black_box(&t_end), &mut color);
+                color
+            })
         });
         group.bench_function("ConeComposition::composite ×8", |b| {
             b.iter(|| {

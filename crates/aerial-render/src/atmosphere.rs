@@ -869,15 +869,17 @@ struct HazeRun {
 
 impl HazeLanes<'_> {
     /// `color` seen through the atmospheres along each of `rays` (from the composition's
-    /// origin) to `t_end` (≥ 0 or +∞; `None` if one is not: the ray-by-ray path reports it).
+    /// origin) to `t_end`, in place; `false`, `color` untouched, if some `t_end` is not
+    /// ≥ 0 or +∞ (the ray-by-ray path reports it). (In place: returned by value, the
+    /// eight colours were copied twice a batch, 2–3 % of `planes`' frame.)
     pub fn composite(
         &self,
         rays: &[Ray; LANES],
-        t_end: [f64; LANES],
-        mut color: [Rgb; LANES],
-    ) -> Option<[Rgb; LANES]> {
+        t_end: &[f64; LANES],
+        color: &mut [Rgb; LANES],
+    ) -> bool {
         if !t_end.iter().all(|&t| t >= 0.0) {
-            return None;
+            return false;
         }
         let from_origin = rays.map(|r| r.origin() == self.air.origin);
         for HazeRun {
@@ -906,7 +908,7 @@ impl HazeLanes<'_> {
                 *c = haze.blend(Rgb::new(t[0][lane], t[1][lane], t[2][lane]), *c);
             }
         }
-        Some(color)
+        true
     }
 }
 
@@ -1273,7 +1275,8 @@ mod tests {
                 _ => 10f64.powf(4.0 * next().abs()),
             });
             let color: [Rgb; LANES] = std::array::from_fn(|i| Rgb::splat(i as f64 / 8.0));
-            let got = lanes.composite(&rays, t_end, color).unwrap();
+            let mut got = color;
+            assert!(lanes.composite(&rays, &t_end, &mut got));
             for lane in 0..LANES {
                 let want = air
                     .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})

@@ -495,20 +495,17 @@ impl Batch {
         if filled == 0 {
             return Ok(());
         }
-        match lanes.composite(&self.rays, self.t_end, self.surface) {
-            Some(colors) => {
-                for (&pixel, color) in self.pixel.iter().zip(colors).take(filled) {
-                    sums[pixel] += color;
-                }
+        if lanes.composite(&self.rays, &self.t_end, &mut self.surface) {
+            for (&pixel, &color) in self.pixel.iter().zip(&self.surface).take(filled) {
+                sums[pixel] += color;
             }
+        } else {
             // An end the lanes do not take: ray by ray, which reports it. No lights:
             // `haze_lanes` admits only plain hazes, which do not use them.
-            None => {
-                for lane in 0..filled {
-                    let (ray, t_end, surface) =
-                        (&self.rays[lane], self.t_end[lane], self.surface[lane]);
-                    sums[self.pixel[lane]] += air.composite(ray, t_end, surface, &|_, _| {})?;
-                }
+            for lane in 0..filled {
+                let (ray, t_end, surface) =
+                    (&self.rays[lane], self.t_end[lane], self.surface[lane]);
+                sums[self.pixel[lane]] += air.composite(ray, t_end, surface, &|_, _| {})?;
             }
         }
         Ok(())
