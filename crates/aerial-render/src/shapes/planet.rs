@@ -59,7 +59,6 @@ use super::{Hit, Shape};
 use crate::Rgb;
 use crate::fractal::{Fractal, FractalError, FractalSpec};
 use aerial::{DVec3, Ray};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The fewest cells per cube-face edge.
@@ -599,15 +598,24 @@ impl Planet {
         let mut level = 0;
         loop {
             let side = self.side(level);
-            // (In parallel: the finest level has 6·N² shells; order kept.)
-            let shells: Vec<[f32; 2]> = (0..6 * side * side)
-                .into_par_iter()
-                .map(|idx| {
-                    let face = idx / (side * side);
-                    let (y, x) = ((idx % (side * side)) / side, idx % side);
-                    self.shell(face, self.node_span(level, x, y), ranges[idx])
-                })
-                .collect();
+            // In parallel (the finest level has 6·N² shells), in chunks written in place.
+            let mut shells = vec![[0.0f32; 2]; 6 * side * side];
+            let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+            let per = shells.len().div_ceil(threads).max(1);
+            let node_ranges = &ranges;
+            std::thread::scope(|scope| {
+                for (c, chunk) in shells.chunks_mut(per).enumerate() {
+                    scope.spawn(move || {
+                        for (k, shell) in chunk.iter_mut().enumerate() {
+                            let idx = c * per + k;
+                            let face = idx / (side * side);
+                            let (y, x) = ((idx % (side * side)) / side, idx % side);
+                            let span = self.node_span(level, x, y);
+                            *shell = self.shell(face, span, node_ranges[idx]);
+                        }
+                    });
+                }
+            });
             levels.push(shells);
             if side == 1 {
                 break;
