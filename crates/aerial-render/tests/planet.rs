@@ -530,44 +530,14 @@ fn a_peak_shadows_the_air_behind_it_where_the_plain_sphere_does_not() {
 
 #[test]
 fn every_planet_key_is_documented_with_its_default() {
-    // The `kind = "planet"` table of docs/scene-format.md against `PlanetSpec::default()`:
-    // every field has a row, and the numbers in its default column are the default's.
-    let doc = include_str!("../../../docs/scene-format.md");
-    let start = doc
-        .find("### `kind = \"planet\"`")
-        .expect("a planet section");
-    let section = &doc[start..];
-    let section = &section[..section[4..].find("\n#").map_or(section.len(), |e| e + 4)];
-    let defaults = toml::Value::try_from(PlanetSpec::default()).unwrap();
-    let numbers = |v: &toml::Value| -> Vec<f64> {
-        match v {
-            toml::Value::Float(x) => vec![*x],
-            toml::Value::Integer(i) => vec![*i as f64],
-            toml::Value::Array(a) => a.iter().filter_map(toml::Value::as_float).collect(),
-            _ => Vec::new(),
-        }
-    };
-    let mut keys: Vec<String> = defaults.as_table().unwrap().keys().cloned().collect();
-    keys.push("sea_level".into()); // None by default: not serialised.
-    assert_eq!(keys.len(), 13, "{keys:?}");
-    for key in keys {
-        let row = section
-            .lines()
-            .find(|l| l.starts_with(&format!("| `{key}` |")))
-            .unwrap_or_else(|| panic!("`{key}` has no row in the planet table"));
-        let default = row.split(" | ").nth(2).expect("a default column");
-        match defaults.get(&key) {
-            None => assert!(default.contains("none"), "{key}: {default}"),
-            Some(toml::Value::Table(_)) => assert!(default.contains("ridged"), "{key}: {default}"),
-            Some(v) => {
-                let documented: Vec<f64> = default
-                    .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
-                    .filter_map(|w| w.parse().ok())
-                    .collect();
-                assert_eq!(documented, numbers(v), "{key}: {default}");
-            }
-        }
-    }
+    // The `kind = "planet"` table of docs/scene-format.md against `PlanetSpec::default()`.
+    common::assert_documented_defaults(
+        "### `kind = \"planet\"`",
+        toml::Value::try_from(PlanetSpec::default()).unwrap(),
+        &["sea_level"],
+        13,
+        "ridged",
+    );
 }
 
 /// `Planet::crosses_core`, the quick "this shadow ray meets the ground" answer, against

@@ -18,6 +18,46 @@ fn scene() -> Scene {
     Scene::from_toml(&source(), "planet-shadowed.toml").unwrap()
 }
 
+/// `atmosphere` composited by hand on a `width` × `height` grid of `scene`'s pixel-centre
+/// rays, in front of the surface `scene` shows there (its own atmospheres removed by the
+/// caller) plus `behind`, with a shadow ray per light and sample as the renderer casts
+/// them; the pixels and the samples marched.
+fn march_pixels(
+    scene: &Scene,
+    atmosphere: &aerial_render::atmosphere::Atmosphere,
+    (width, height): (u32, u32),
+    behind: aerial_render::Rgb,
+) -> (Vec<aerial_render::Rgb>, u64) {
+    let camera = scene.camera_for(width, height);
+    let samples = std::cell::Cell::new(0u64);
+    let mut pixels = Vec::new();
+    for j in 0..height {
+        for i in 0..width {
+            let ray = camera.ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+            let t_end = scene.nearest_hit(&ray).map_or(f64::INFINITY, |h| h.t);
+            let surface = scene.radiance(&ray).unwrap() + behind;
+            let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, aerial_render::Rgb)| {
+                for light in &scene.lights {
+                    samples.set(samples.get() + 1);
+                    if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
+                        visit(light.direction(), light.radiance());
+                    }
+                }
+            };
+            pixels.push(atmosphere.composite(&ray, t_end, surface, &lights).unwrap());
+        }
+    }
+    (pixels, samples.get())
+}
+
+/// The largest difference in any channel between two sets of pixels.
+fn worst_difference(a: &[aerial_render::Rgb], b: &[aerial_render::Rgb]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).abs().max_element())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn air_in_the_planets_shadow_adds_nothing_and_lit_air_glows_blue() {
     let scene = scene();
@@ -102,7 +142,6 @@ fn the_step_rule_is_read_from_a_step_table_or_the_chapters_flat_keys() {
 fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march() {
     use aerial::scatter::{SingleScattering, StepRule};
     use aerial_render::Rgb;
-    use std::cell::Cell;
     for (name, max_step, tolerance) in [
         ("planet-shadowed", 0.0015, 1.0 / 512.0),
         ("godrays", 0.125, 1.0 / 64.0),
@@ -113,32 +152,13 @@ fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march()
             atmosphere.shadows,
             aerial_render::atmosphere::ShadowRegion::Swept { .. }
         ));
-        let camera = scene.camera_for(8, 5);
         let run = |rule: StepRule| {
             let mut a = atmosphere.clone();
             a.single = Some(SingleScattering {
                 step: rule,
                 ..a.single.unwrap()
             });
-            let samples = Cell::new(0u64);
-            let mut pixels = Vec::new();
-            for j in 0..5 {
-                for i in 0..8 {
-                    let ray = camera.ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
-                    let t_end = scene.nearest_hit(&ray).map_or(f64::INFINITY, |h| h.t);
-                    let surface = scene.radiance(&ray).unwrap();
-                    let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| {
-                        for light in &scene.lights {
-                            samples.set(samples.get() + 1);
-                            if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
-                                visit(light.direction(), light.radiance());
-                            }
-                        }
-                    };
-                    pixels.push(a.composite(&ray, t_end, surface, &lights).unwrap());
-                }
-            }
-            (pixels, samples.get())
+            march_pixels(&scene, &a, (8, 5), Rgb::ZERO)
         };
         let (want, fine_samples) = run(StepRule::Adaptive {
             tolerance: 1e-7,
@@ -152,11 +172,7 @@ fn adaptive_steps_with_the_shadow_region_stay_within_tolerance_of_a_fine_march()
             max_step,
             clear_step: Some(64.0 * max_step),
         });
-        let worst = got
-            .iter()
-            .zip(&want)
-            .map(|(g, w)| (*g - *w).abs().max_element())
-            .fold(0.0, f64::max);
+        let worst = worst_difference(&got, &want);
         assert!(worst <= tolerance, "{name}: error {worst:e}");
         assert!(
             samples * 10 < fine_samples,
@@ -219,44 +235,21 @@ fn the_terrains_horizon_leaves_the_godrays_film_bit_identical() {
 #[test]
 fn the_march_stops_where_the_rest_of_the_sky_is_negligible() {
     use aerial_render::Rgb;
-    use std::cell::Cell;
     let mut scene = builtin::find("godrays").unwrap().scene().unwrap();
-    // The air is composited by hand below, in front of the bare surface.
+    // The air is composited by hand, in front of the bare surface.
     let cut = &scene.atmospheres.remove(0);
     assert_eq!(cut.light_bound, scene.lights[0].radiance());
     let mut full = cut.clone();
     full.light_bound = Rgb::splat(f64::INFINITY);
-    let camera = scene.camera_for(16, 9);
-    let run = |a: &aerial_render::atmosphere::Atmosphere| {
-        let samples = Cell::new(0u64);
-        let mut pixels = Vec::new();
-        for j in 0..9 {
-            for i in 0..16 {
-                let ray = camera.ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
-                let t_end = scene.nearest_hit(&ray).map_or(f64::INFINITY, |h| h.t);
-                let surface = scene.radiance(&ray).unwrap();
-                let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| {
-                    for light in &scene.lights {
-                        samples.set(samples.get() + 1);
-                        if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
-                            visit(light.direction(), light.radiance());
-                        }
-                    }
-                };
-                pixels.push(a.composite(&ray, t_end, surface, &lights).unwrap());
-            }
-        }
-        (pixels, samples.get())
-    };
-    let ((got, cut_samples), (want, full_samples)) = (run(cut), run(&full));
-    let worst = got
-        .iter()
-        .zip(&want)
-        .map(|(g, w)| (*g - *w).abs().max_element())
-        .fold(0.0, f64::max);
-    assert!(worst <= 1e-9, "error {worst:e}");
-    assert!(
-        cut_samples * 4 < full_samples * 3,
-        "{cut_samples} vs {full_samples} samples"
-    );
+    // The black sky behind, and a bright one (the bound's surface term).
+    for behind in [Rgb::ZERO, Rgb::splat(1.5)] {
+        let (got, cut_samples) = march_pixels(&scene, cut, (16, 9), behind);
+        let (want, full_samples) = march_pixels(&scene, &full, (16, 9), behind);
+        let worst = worst_difference(&got, &want);
+        assert!(worst <= 1e-9, "behind {behind}: error {worst:e}");
+        assert!(
+            cut_samples * 4 < full_samples * 3,
+            "behind {behind}: {cut_samples} vs {full_samples} samples"
+        );
+    }
 }

@@ -880,3 +880,16 @@ fn multifractals_stay_finite_and_bounded() {
         assert!(largest > 0.0, "{spec:?}");
     }
 }
+
+/// The `kind = "terrain"` table of docs/scene-format.md against `TerrainSpec::default()`:
+/// every field has a row, and the numbers in its default column are the default's.
+#[test]
+fn every_terrain_key_is_documented_with_its_default() {
+    common::assert_documented_defaults(
+        "### `kind = \"terrain\"`",
+        toml::Value::try_from(TerrainSpec::default()).unwrap(),
+        &[],
+        11,
+        "ridged",
+    );
+}

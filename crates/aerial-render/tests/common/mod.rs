@@ -40,3 +40,56 @@ impl Rng {
         }
     }
 }
+
+/// Checks the table of docs/scene-format.md under `heading` against `defaults` (a spec's
+/// `Default`, serialised): every field, and every key of `unset` (options that are `None`
+/// by default, so not serialised, documented as "none"), has a row; the numbers in the
+/// row's default column are the default's; a table-valued field's default names `kind`.
+/// There are `count` keys in all.
+#[allow(dead_code)]
+pub fn assert_documented_defaults(
+    heading: &str,
+    defaults: toml::Value,
+    unset: &[&str],
+    count: usize,
+    kind: &str,
+) {
+    let doc = include_str!("../../../../docs/scene-format.md");
+    let start = doc
+        .find(heading)
+        .unwrap_or_else(|| panic!("no section {heading}"));
+    let section = &doc[start..];
+    let section = &section[..section[4..].find("\n#").map_or(section.len(), |e| e + 4)];
+    let numbers = |v: &toml::Value| -> Vec<f64> {
+        match v {
+            toml::Value::Float(x) => vec![*x],
+            toml::Value::Integer(i) => vec![*i as f64],
+            toml::Value::Array(a) => a
+                .iter()
+                .filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+                .collect(),
+            _ => Vec::new(),
+        }
+    };
+    let mut keys: Vec<String> = defaults.as_table().unwrap().keys().cloned().collect();
+    keys.extend(unset.iter().map(|k| k.to_string()));
+    assert_eq!(keys.len(), count, "{keys:?}");
+    for key in keys {
+        let row = section
+            .lines()
+            .find(|l| l.starts_with(&format!("| `{key}` |")))
+            .unwrap_or_else(|| panic!("`{key}` has no row under {heading}"));
+        let default = row.split(" | ").nth(2).expect("a default column");
+        match defaults.get(&key) {
+            None => assert!(default.contains("none"), "{key}: {default}"),
+            Some(toml::Value::Table(_)) => assert!(default.contains(kind), "{key}: {default}"),
+            Some(v) => {
+                let documented: Vec<f64> = default
+                    .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+                    .filter_map(|w| w.parse().ok())
+                    .collect();
+                assert_eq!(documented, numbers(v), "{key}: {default}");
+            }
+        }
+    }
+}
