@@ -65,8 +65,8 @@ fn bench(c: &mut Criterion) {
         group.bench_function("HazeLanes::composite", |b| {
             b.iter(|| {
                 let mut color = black_box(color);
-                lanes.composite(black_box(&rays), black_box(&t_end), &mut color);
-                color
+                let taken = lanes.composite(black_box(&rays), black_box(&t_end), &mut color);
+                (taken, color)
             })
         });
         group.bench_function("ConeComposition::composite ×8", |b| {

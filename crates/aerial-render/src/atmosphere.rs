@@ -57,7 +57,7 @@ pub struct Atmosphere {
     /// Σ over the scene's lights of colour·intensity, per channel: no point of the air
     /// receives more light (+∞, the default, where not known). With it, single
     /// scattering in an exponential mist stops an unbounded upward ray where the rest of
-    /// it can add at most [`NEGLIGIBLE_TAIL`] to any channel of the pixel, k_c·(exposure·
+    /// it can add at most [`FAR_SKY_TAIL`] to any channel of the pixel, k_c·(exposure·
     /// I_c + S_c)·τ_rest with S the surface behind (the rest's light and the surface's
     /// dimming by it), instead of marching on to where the mist has fallen by e^(−40).
     /// The scene reader sets it from the lights; a caller that brightens them should set
@@ -67,7 +67,7 @@ pub struct Atmosphere {
 
 /// What the far end of an unbounded single-scattering march may leave out of a pixel's
 /// channel, as the march's own stop at opacity 1 − 10⁻⁹ does.
-pub const NEGLIGIBLE_TAIL: f64 = 1e-9;
+pub const FAR_SKY_TAIL: f64 = 1e-9;
 
 /// Where objects can shadow the air: the points p whose ray toward some light,
 /// p + s·toward for s ≥ 0, meets the box around every object.
@@ -243,7 +243,7 @@ impl Atmosphere {
     /// channel c at most T_c·(exposure·I_c + S_c)·(1 − e^(−k_c·τ_rest)) ≤
     /// k_c·(exposure·I_c + S_c)·τ_rest, τ_rest = τ(t, ∞) = σ(o + t·d)/(B·z_d) (the rest's
     /// in-scattered light and the surface's dimming by it); t is where that is half of
-    /// [`NEGLIGIBLE_TAIL`] (the half covers the rounding of the logarithm):
+    /// [`FAR_SKY_TAIL`] (the half covers the rounding of the logarithm):
     /// B·(h_o + z_d·t) = ln(A/(B·z_d·τ_cut)), or where the mist has fallen by e^(−40), the
     /// march's own end for such rays, if that is nearer (a very grazing ray through dense
     /// mist). 0 where the whole ray is that thin. (This bounds what is left out of the
@@ -258,12 +258,12 @@ impl Atmosphere {
         if t_end != f64::INFINITY || z_d <= 0.0 || !(weight > 0.0 && weight.is_finite()) {
             return t_end;
         }
-        let tau_cut = 0.5 * NEGLIGIBLE_TAIL / weight;
+        let tau_cut = 0.5 * FAR_SKY_TAIL / weight;
         let b = mist.falloff();
         let altitude = (mist.density_value() / (b * z_d * tau_cut)).ln() / b;
         let h_o = mist.altitude(ray.origin());
         let t = (altitude - h_o) / z_d;
-        let support_end = (40.0 / b - h_o) / z_d;
+        let support_end = (aerial::depth::march::MIST_TAIL_EXPONENT / b - h_o) / z_d;
         if t.is_finite() && t < support_end {
             t.max(0.0)
         } else {
@@ -382,13 +382,15 @@ impl Atmosphere {
 
     /// Only the haze: neither single scattering nor the physical sky.
     #[inline]
-    fn is_plain_haze(&self) -> bool {
+    pub(crate) fn is_plain_haze(&self) -> bool {
         self.single.is_none() && self.physical.is_none()
     }
 
     /// `color` seen through this atmosphere from the ray's origin to `t_end`. `lights`
     /// calls its visitor with (unit direction toward, radiance) of every light not blocked
-    /// by an object from a point; only single scattering uses it.
+    /// by an object from a point; single scattering and the physical sky use it, and the
+    /// radiances must not exceed [`Atmosphere::light_bound`] in sum (the far-sky stop
+    /// relies on it).
     ///
     /// # Errors
     /// As [`DensityModel::optical_depth`].
@@ -869,9 +871,10 @@ struct HazeRun {
 
 impl HazeLanes<'_> {
     /// `color` seen through the atmospheres along each of `rays` (from the composition's
-    /// origin) to `t_end`, in place; `false`, `color` untouched, if some `t_end` is not
-    /// ≥ 0 or +∞ (the ray-by-ray path reports it). (In place: returned by value, the
-    /// eight colours were copied twice a batch, 2–3 % of `planes`' frame.)
+    /// origin) to `t_end`, in place (by value the eight colours were copied twice a
+    /// batch); `false`, `color` untouched, if some `t_end` is not ≥ 0 or +∞ (the
+    /// ray-by-ray path reports it).
+    #[must_use]
     pub fn composite(
         &self,
         rays: &[Ray; LANES],

@@ -61,6 +61,27 @@ pub trait Shape: Send + Sync {
     fn prepare_for_lights(&mut self, _toward: &[DVec3]) {}
 }
 
+/// Sets every item of `out` by `fill(index, item)`, on scoped std threads, one contiguous
+/// chunk per available core: for the shapes' build-time tables (heights, shells), whose
+/// items are independent, so the result does not depend on the thread count. Not rayon:
+/// a rayon iterator in the relief planet's shell build moved the codegen of the render's
+/// tile loop, code it never runs, so that the bare `planes` frame took 25 % longer in the
+/// CLI (BENCHMARKS.md, the renderer's CLI timer).
+pub(crate) fn fill_in_parallel<T: Send>(out: &mut [T], fill: impl Fn(usize, &mut T) + Sync) {
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let per = out.len().div_ceil(threads).max(1);
+    let fill = &fill;
+    std::thread::scope(|scope| {
+        for (chunk, items) in out.chunks_mut(per).enumerate() {
+            scope.spawn(move || {
+                for (k, item) in items.iter_mut().enumerate() {
+                    fill(chunk * per + k, item);
+                }
+            });
+        }
+    });
+}
+
 /// The lesser of two numbers known not to be NaN, as one instruction (`f64::min` also
 /// orders NaN, which costs the slab tests of the hierarchy and the terrain a fix-up each).
 #[inline(always)]

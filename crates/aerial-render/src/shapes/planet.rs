@@ -34,7 +34,9 @@
 //! min–max quadtree per face: each node bounds the heights of its vertices, and with them
 //! the ground's radius over its cone by a certified shell [ρ_lo, ρ_hi] (below); a ray
 //! visits a node only where it is inside the node's cone, inside ρ_hi and not wholly
-//! inside ρ_lo, children nearest first.
+//! inside ρ_lo, children nearest first. A shadow ray to infinity that passes inside the
+//! lowest root shell is inside the solid planet there, so blocked, and is answered
+//! without the quadtree ([`Planet::crosses_core`]).
 //!
 //! *The shell.* Any direction in a node's cone is u = q/|q| with q = Σ wₖvₖ a convex
 //! combination of vertices of the node's triangles, so L·u = Σ wₖ(|vₖ|² − K)/|q| with
@@ -508,21 +510,9 @@ impl Planet {
     fn sample_heights(&self) -> Vec<f64> {
         let m = self.n + 1;
         let mut heights = vec![0.0; 6 * m * m];
-        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-        let rows = 6 * m;
-        let per = rows.div_ceil(threads).max(1);
-        std::thread::scope(|scope| {
-            for (c, chunk) in heights.chunks_mut(per * m).enumerate() {
-                scope.spawn(move || {
-                    for (r, row) in chunk.chunks_mut(m).enumerate() {
-                        let global = c * per + r;
-                        let (face, j) = (global / m, global % m);
-                        for (i, h) in row.iter_mut().enumerate() {
-                            *h = self.height(self.direction(face, i, j), true);
-                        }
-                    }
-                });
-            }
+        super::fill_in_parallel(&mut heights, |k, h| {
+            let (face, j, i) = (k / (m * m), (k / m) % m, k % m);
+            *h = self.height(self.direction(face, i, j), true);
         });
         heights
     }
@@ -598,23 +588,12 @@ impl Planet {
         let mut level = 0;
         loop {
             let side = self.side(level);
-            // In parallel (the finest level has 6·N² shells), in chunks written in place.
+            // In parallel: the finest level has 6·N² shells.
             let mut shells = vec![[0.0f32; 2]; 6 * side * side];
-            let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-            let per = shells.len().div_ceil(threads).max(1);
-            let node_ranges = &ranges;
-            std::thread::scope(|scope| {
-                for (c, chunk) in shells.chunks_mut(per).enumerate() {
-                    scope.spawn(move || {
-                        for (k, shell) in chunk.iter_mut().enumerate() {
-                            let idx = c * per + k;
-                            let face = idx / (side * side);
-                            let (y, x) = ((idx % (side * side)) / side, idx % side);
-                            let span = self.node_span(level, x, y);
-                            *shell = self.shell(face, span, node_ranges[idx]);
-                        }
-                    });
-                }
+            super::fill_in_parallel(&mut shells, |idx, shell| {
+                let face = idx / (side * side);
+                let (y, x) = ((idx % (side * side)) / side, idx % side);
+                *shell = self.shell(face, self.node_span(level, x, y), ranges[idx]);
             });
             levels.push(shells);
             if side == 1 {
@@ -1009,7 +988,10 @@ impl Planet {
     /// (The margin 10⁻¹²·R on both tests is far above the rounding of the closest
     /// approach and far below the shell's padding.) A shadow ray from the air on the
     /// planet's night side, most of them in a scene such as `planet-shadowed`, costs a
-    /// dot product instead of a descent to the first triangle.
+    /// dot product instead of a descent to the first triangle. (The margin covers the
+    /// rounding of the approach for origins within ~10⁴·R of the centre; farther, the
+    /// shell's own padding still does, up to ~10⁸·R.) Public for the tests that check it
+    /// against the brute force.
     pub fn crosses_core(&self, ray: &Ray, t_min: f64) -> bool {
         let o = ray.origin() - self.center;
         let d = ray.direction();

@@ -7,6 +7,11 @@
 //! altitude where it has fallen by e^(−40).
 
 use super::along::GAUSSIAN_TAIL_EXPONENT;
+
+/// Where the integrators end an upward exponential-mist ray to infinity: at the altitude
+/// where σ has fallen by e^(−this) from the base (the part left out is below
+/// 4·10⁻¹⁸ of the base density's depth over one length scale, 1/B).
+pub const MIST_TAIL_EXPONENT: f64 = 40.0;
 use super::{DepthError, Estimate};
 use crate::Ray;
 use crate::density::{Density, DensityModel};
@@ -50,7 +55,7 @@ pub(crate) fn support(model: &DensityModel, ray: &Ray, t_end: f64) -> Support {
                 Support::Infinite
             } else {
                 let h0 = m.altitude(ray.origin());
-                let t_out = ((40.0 / m.falloff() - h0) / z_d).max(0.0);
+                let t_out = ((MIST_TAIL_EXPONENT / m.falloff() - h0) / z_d).max(0.0);
                 if t_out > 0.0 {
                     Support::Interval(0.0, t_out)
                 } else {

@@ -21,6 +21,12 @@
 //! smoothstep over `snow_blend`, and faces steeper than `snow_slope` stay rock.
 //!
 //! The terrain covers its extent only: rays that pass outside the rectangle miss it.
+//!
+//! **Shadow rays from the air.** Prepared for the scene's distant lights
+//! ([`Shape::prepare_for_lights`]), the terrain keeps a horizon toward each: a height per
+//! strip and bin of a light-aligned grid above which a point's shadow ray certainly clears
+//! every triangle (`horizon.rs`). A shadow ray toward such a light from above it is
+//! answered at once, the same answer the quadtree would give; the others are traced.
 
 mod heightfield;
 mod horizon;
@@ -302,6 +308,17 @@ impl Terrain {
         )
     }
 
+    /// Whether a horizon says `ray` (toward its light, from t_min ≥ 0 on) clears every
+    /// triangle.
+    #[inline]
+    fn horizon_clears(&self, ray: &Ray, t_min: f64) -> bool {
+        t_min >= 0.0
+            && self
+                .horizons
+                .iter()
+                .any(|h| h.toward() == ray.direction() && h.lit(ray.origin()))
+    }
+
     /// The albedo of ground at `height` above `base` with unit normal `normal`.
     fn albedo(&self, height: f64, normal: DVec3) -> Rgb {
         self.cover.albedo(height, normal.z)
@@ -340,15 +357,7 @@ impl Shape for Terrain {
     /// A shadow ray toward a prepared light is answered by its horizon where that is
     /// sure (the same answer as the trace, in a few nanoseconds), traced otherwise.
     fn occludes(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
-        if t_min >= 0.0
-            && self
-                .horizons
-                .iter()
-                .any(|h| h.toward() == ray.direction() && h.lit(ray.origin()))
-        {
-            return false;
-        }
-        self.field.trace(ray, t_min, t_max, true).is_some()
+        !self.horizon_clears(ray, t_min) && self.field.trace(ray, t_min, t_max, true).is_some()
     }
 
     /// Builds the horizon toward each light above the horizon (a conservative height
@@ -379,23 +388,13 @@ fn sample_heights(
     height_scale: f64,
 ) -> Vec<f32> {
     let mut heights = vec![0.0f32; n * n];
-    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-    let rows_per_chunk = n.div_ceil(threads).max(1);
     let inv_feature = 1.0 / feature_size;
-    std::thread::scope(|scope| {
-        for (chunk, rows) in heights.chunks_mut(rows_per_chunk * n).enumerate() {
-            scope.spawn(move || {
-                for (r, row) in rows.chunks_mut(n).enumerate() {
-                    let j = chunk * rows_per_chunk + r;
-                    let y = frame.y_min + j as f64 * frame.dy;
-                    for (i, h) in row.iter_mut().enumerate() {
-                        let x = frame.x_min + i as f64 * frame.dx;
-                        let p = DVec3::new(x * inv_feature, y * inv_feature, NOISE_SLICE);
-                        *h = (height_scale * fractal.value(p)) as f32;
-                    }
-                }
-            });
-        }
+    super::fill_in_parallel(&mut heights, |k, h| {
+        let (i, j) = (k % n, k / n);
+        let x = frame.x_min + i as f64 * frame.dx;
+        let y = frame.y_min + j as f64 * frame.dy;
+        let p = DVec3::new(x * inv_feature, y * inv_feature, NOISE_SLICE);
+        *h = (height_scale * fractal.value(p)) as f32;
     });
     heights
 }
@@ -437,9 +436,11 @@ mod tests {
         let low_sun = DVec3::new(0.3, 1.0, 0.12);
         let below = DVec3::new(0.0, 1.0, -0.1);
         prepared.prepare_for_lights(&[low_sun, below, low_sun * 2.0]);
-        assert!(format!("{prepared:?}").contains("horizons: 1"));
+        assert_eq!(prepared.horizons.len(), 1);
         let mut rng = crate::sampler::PixelRng::new(3, 1, 4, 1);
         let (mut shadowed, mut lit) = (0, 0);
+        // Rays toward the sun the trace finds lit, and of those the horizon's answers.
+        let (mut sunlit, mut cleared) = (0, 0);
         for _ in 0..20_000 {
             let p = DVec3::new(
                 -60.0 + 120.0 * rng.next_f64(),
@@ -449,6 +450,10 @@ mod tests {
             for toward in [low_sun, below] {
                 let ray = Ray::new(p, toward).unwrap();
                 let occluded = traced.occludes(&ray, 1e-9, f64::INFINITY);
+                if toward == low_sun && !occluded {
+                    sunlit += 1;
+                    cleared += usize::from(prepared.horizon_clears(&ray, 1e-9));
+                }
                 assert_eq!(
                     prepared.occludes(&ray, 1e-9, f64::INFINITY),
                     occluded,
@@ -464,6 +469,11 @@ mod tests {
         assert!(
             shadowed > 1000 && lit > 1000,
             "{shadowed} shadowed, {lit} lit"
+        );
+        // The horizon answers most of them itself (it is used, and it decides).
+        assert!(
+            cleared * 2 > sunlit,
+            "the horizon cleared {cleared} of {sunlit} sunlit rays"
         );
     }
 }
