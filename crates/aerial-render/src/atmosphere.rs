@@ -884,7 +884,8 @@ impl HazeLanes<'_> {
         if !t_end.iter().all(|&t| t >= 0.0) {
             return false;
         }
-        let from_origin = rays.map(|r| r.origin() == self.air.origin);
+        // Asked only by culled atmospheres (not by a mist's).
+        let mut from_origin: Option<[bool; LANES]> = None;
         for HazeRun {
             haze,
             common_base,
@@ -896,9 +897,16 @@ impl HazeLanes<'_> {
             // of it measured slower, 186 against 141 ns for eight rays of `planes`).
             let mut tau = [0.0; LANES];
             for &(i, depth) in members {
-                let culled = self.air.atmospheres[i].reach.is_some();
+                if self.air.atmospheres[i].reach.is_none() {
+                    for (lane, sum) in tau.iter_mut().enumerate() {
+                        *sum += depth.optical_depth(&rays[lane], t_end[lane]);
+                    }
+                    continue;
+                }
+                let from_origin = *from_origin
+                    .get_or_insert_with(|| rays.each_ref().map(|r| r.origin() == self.air.origin));
                 for (lane, sum) in tau.iter_mut().enumerate() {
-                    if !culled || self.air.sees(&rays[lane], from_origin[lane], i) {
+                    if self.air.sees(&rays[lane], from_origin[lane], i) {
                         *sum += depth.optical_depth(&rays[lane], t_end[lane]);
                     }
                 }
