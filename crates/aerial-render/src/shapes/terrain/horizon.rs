@@ -34,7 +34,6 @@
 
 use super::heightfield::Heightfield;
 use aerial::{DVec3, Ray};
-use rayon::prelude::*;
 
 /// Widening of every strip and bin, in cells (see the module's margins).
 const DELTA: f64 = 1e-6;
@@ -120,7 +119,8 @@ impl Horizon {
         let pad = 1e-6 * (hi - lo) + 1e-7 * lo.abs().max(hi.abs());
         let drop = rise * size * (1.0 - 2.0 * DELTA);
         let mut clear = vec![f32::NEG_INFINITY; strips * bins];
-        clear.par_chunks_mut(bins).enumerate().for_each(|(k, row)| {
+        let mut rows: Vec<&mut [f32]> = clear.chunks_mut(bins).collect();
+        crate::shapes::fill_in_parallel(&mut rows, |k, row| {
             let q = [
                 q_lo + k as f64 * size - DELTA,
                 q_lo + (k + 1) as f64 * size + DELTA,
