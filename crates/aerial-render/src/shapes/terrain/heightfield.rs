@@ -278,11 +278,27 @@ impl Heightfield {
         }
     }
 
+    /// World point `p` in grid space, [u, v, w] = [(x − x_min)/Δx, (y − y_min)/Δy,
+    /// z − base]: the one map the trace, [`Heightfield::height_at`] and the horizons use.
+    #[inline]
+    pub fn to_grid(&self, p: DVec3) -> [f64; 3] {
+        [
+            (p.x - self.frame.x_min) * self.inv_dx,
+            (p.y - self.frame.y_min) * self.inv_dy,
+            p.z - self.frame.base,
+        ]
+    }
+
+    /// World direction `d` in grid space, [d_x/Δx, d_y/Δy, d_z] (a ray keeps its t).
+    #[inline]
+    pub fn direction_to_grid(&self, d: DVec3) -> [f64; 3] {
+        [d.x * self.inv_dx, d.y * self.inv_dy, d.z]
+    }
+
     /// Surface height above `base` at world (x, y); `None` outside the grid or for
     /// non-finite input.
     pub fn height_at(&self, x: f64, y: f64) -> Option<f64> {
-        let u = (x - self.frame.x_min) * self.inv_dx;
-        let v = (y - self.frame.y_min) * self.inv_dy;
+        let [u, v, _] = self.to_grid(DVec3::new(x, y, 0.0));
         let last = (self.n - 1) as f64;
         if !((0.0..=last).contains(&u) && (0.0..=last).contains(&v)) {
             return None;
@@ -307,13 +323,10 @@ impl Heightfield {
     }
 
     fn grid_ray(&self, ray: &Ray) -> Option<GridRay> {
-        let (o, d) = (ray.origin(), ray.direction());
-        let o = [
-            (o.x - self.frame.x_min) * self.inv_dx,
-            (o.y - self.frame.y_min) * self.inv_dy,
-            o.z - self.frame.base,
-        ];
-        let d = [d.x * self.inv_dx, d.y * self.inv_dy, d.z];
+        let (o, d) = (
+            self.to_grid(ray.origin()),
+            self.direction_to_grid(ray.direction()),
+        );
         if !o.iter().chain(&d).all(|c| c.is_finite()) {
             return None;
         }

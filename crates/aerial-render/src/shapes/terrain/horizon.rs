@@ -45,14 +45,6 @@ pub(super) struct Horizon {
     /// The unit direction toward the light, as [`Ray::new`] normalises it: the shadow
     /// rays this answers have exactly this direction.
     toward: DVec3,
-    /// World → grid space: u = (x − x_min)·inv_dx, v = (y − y_min)·inv_dy, w = z − base.
-    x_min: f64,
-    y_min: f64,
-    inv_dx: f64,
-    inv_dy: f64,
-    base: f64,
-    /// Cells per side of the grid, N.
-    cells: f64,
     /// ĝ and n̂ in grid space.
     along: [f64; 2],
     across: [f64; 2],
@@ -82,11 +74,10 @@ impl Horizon {
         if toward.z <= 0.0 {
             return None;
         }
-        let frame = *field.frame();
         let n = field.n();
         let cells = (n - 1) as f64;
-        let (inv_dx, inv_dy) = (1.0 / frame.dx, 1.0 / frame.dy);
-        let g = [toward.x * inv_dx, toward.y * inv_dy];
+        let [gx, gy, _] = field.direction_to_grid(toward);
+        let g = [gx, gy];
         let length = g[0].hypot(g[1]);
         if !length.is_finite() {
             return None;
@@ -144,12 +135,6 @@ impl Horizon {
         });
         Some(Self {
             toward,
-            x_min: frame.x_min,
-            y_min: frame.y_min,
-            inv_dx,
-            inv_dy,
-            base: frame.base,
-            cells,
             along,
             across,
             s0: s_lo,
@@ -167,13 +152,14 @@ impl Horizon {
     }
 
     /// Whether the ray from `point` toward the light certainly passes above every
-    /// triangle (`false`: not known, trace it). Points farther than 2N cells from the
-    /// grid, or not finite, are not known.
+    /// triangle of `field`, the heightfield this horizon was built for (`false`: not
+    /// known, trace it). Points farther than 2N cells from the grid, or not finite, are
+    /// not known.
     #[inline]
-    pub fn lit(&self, point: DVec3) -> bool {
-        let u = (point.x - self.x_min) * self.inv_dx;
-        let v = (point.y - self.y_min) * self.inv_dy;
-        let near = -2.0 * self.cells..=3.0 * self.cells;
+    pub fn lit(&self, field: &Heightfield, point: DVec3) -> bool {
+        let [u, v, w] = field.to_grid(point);
+        let cells = (field.n() - 1) as f64;
+        let near = -2.0 * cells..=3.0 * cells;
         // (Also false for NaN.)
         if !(near.contains(&u) && near.contains(&v)) {
             return false;
@@ -186,7 +172,6 @@ impl Horizon {
             return true;
         }
         let b = b.max(0.0) as usize;
-        let w = point.z - self.base;
         w > f64::from(self.clear[k as usize * self.bins + b])
     }
 }
@@ -322,7 +307,7 @@ mod tests {
                 DVec3::new(frame.x_min + u * frame.dx, frame.y_min + v * frame.dy, 0.0)
             };
             let mut check = |p: DVec3, high: bool| {
-                let lit = horizon.lit(p);
+                let lit = horizon.lit(&field, p);
                 if lit {
                     assert!(
                         !traced(&field, p, toward),

@@ -316,7 +316,7 @@ impl Terrain {
             && self
                 .horizons
                 .iter()
-                .any(|h| h.toward() == ray.direction() && h.lit(ray.origin()))
+                .any(|h| h.toward() == ray.direction() && h.lit(&self.field, ray.origin()))
     }
 
     /// The albedo of ground at `height` above `base` with unit normal `normal`.
