@@ -253,9 +253,12 @@ impl Atmosphere {
             return t_end;
         };
         let z_d = mist.up().dot(ray.direction());
+        if t_end != f64::INFINITY || z_d <= 0.0 {
+            return t_end;
+        }
         let weight =
             (shader.extinction * (shader.exposure * self.light_bound + surface)).max_element();
-        if t_end != f64::INFINITY || z_d <= 0.0 || !(weight > 0.0 && weight.is_finite()) {
+        if !(weight > 0.0 && weight.is_finite()) {
             return t_end;
         }
         let tau_cut = 0.5 * FAR_SKY_TAIL / weight;
