@@ -1,13 +1,13 @@
-//! The atmosphere of eight camera rays at once (`HazeLanes::composite`: the depths ray by
-//! ray, Beer's law for the eight as powers of one exponential, the blend) against the
-//! same eight rays one by one (`ConeComposition::composite`): for `planes`, rays spread
+//! The atmosphere of `LANES` camera rays at once (`HazeLanes::composite`: the depths, Beer's
+//! law as powers of one exponential and the blend, in lanes) against the same rays one by
+//! one (`ConeComposition::composite`): for `planes`, rays spread
 //! over the frame, each to its own hit; for `mandala`, rays of one tile with the tile's
 //! atmospheres as the renderer culls them. `cargo bench -p aerial-render --bench lanes`.
 
 use aerial::Ray;
 use aerial::lanes::LANES;
 use aerial_render::Rgb;
-use aerial_render::atmosphere::Composition;
+use aerial_render::atmosphere::{Composition, RayLanes};
 use aerial_render::camera::Camera;
 use aerial_render::render::{TILE, film_cone};
 use aerial_render::scene::builtin;
@@ -15,7 +15,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
 use std::hint::black_box;
 
-/// Eight rays of the tile ([`TILE`] pixels square) whose top-left pixel is (`x0`, `y0`),
+/// `LANES` rays of the tile ([`TILE`] pixels square) whose top-left pixel is (`x0`, `y0`),
 /// spread over it, with the tile's atmospheres as the renderer culls them (the cone of
 /// its corners).
 fn tile_rays(camera: &Camera, x0: f64, y0: f64) -> ([Ray; LANES], (DVec3, f64)) {
@@ -23,7 +23,7 @@ fn tile_rays(camera: &Camera, x0: f64, y0: f64) -> ([Ray; LANES], (DVec3, f64)) 
     let rays = std::array::from_fn(|i| {
         let i = i as f64;
         camera.ray(
-            x0 + 0.5 + side / 8.4 * i,
+            x0 + 0.5 + (side - 1.0) * i / (LANES - 1) as f64,
             y0 + 0.5 + (side / 3.0 * i) % side,
         )
     });
@@ -38,9 +38,12 @@ fn bench(c: &mut Criterion) {
         let air = Composition::new(&scene.atmospheres, scene.view.position);
         let camera = scene.camera();
         let (rays, cone) = match tile {
-            // Eight rays spread over the frame, each to its own hit (walls, ground, sky).
+            // Rays spread over the frame, each to its own hit (walls, ground, sky).
             None => (
-                std::array::from_fn(|i| camera.ray(40.0 + 79.0 * i as f64, 20.0 + 43.0 * i as f64)),
+                std::array::from_fn(|i| {
+                    let f = i as f64 / LANES as f64;
+                    camera.ray(10.0 + 620.0 * f, (10.0 + 1340.0 * f) % 350.0)
+                }),
                 None,
             ),
             Some((x0, y0)) => {
@@ -58,18 +61,19 @@ fn bench(c: &mut Criterion) {
         let t_end: [f64; LANES] =
             std::array::from_fn(|i| scene.nearest_hit(&rays[i]).map_or(f64::INFINITY, |h| h.t));
         let color = [Rgb::new(0.1, 0.1, 0.1); LANES];
+        let mut ray_lanes = RayLanes::new(rays[0]);
+        for (lane, ray) in rays.iter().enumerate() {
+            ray_lanes.set(lane, *ray, t_end[lane], color[lane]);
+        }
         let mut group = c.benchmark_group(format!(
-            "{name}, air of eight rays ({} atmospheres)",
+            "{name}, air of {LANES} rays ({} atmospheres)",
             tile_air.candidates().len()
         ));
         group.bench_function("HazeLanes::composite", |b| {
-            b.iter(|| {
-                let mut color = black_box(color);
-                let taken = lanes.composite(black_box(&rays), black_box(&t_end), &mut color);
-                (taken, color)
-            })
+            // Composited again and again in place: the colours tend to the haze's.
+            b.iter(|| lanes.composite(black_box(&mut ray_lanes)))
         });
-        group.bench_function("ConeComposition::composite ×8", |b| {
+        group.bench_function("ConeComposition::composite, ray by ray", |b| {
             b.iter(|| {
                 let rays = black_box(&rays);
                 let t_end = black_box(t_end);

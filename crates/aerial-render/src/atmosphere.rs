@@ -3,7 +3,7 @@
 
 use crate::Rgb;
 use aerial::density::{DensityModel, GaussianRadial, Homogeneous};
-use aerial::depth::{ClosedForm, DepthError, Method, MistFromOrigin};
+use aerial::depth::{ClosedForm, DepthError, DirectionLanes, Method, MistFromOrigin};
 use aerial::lanes::LANES;
 use aerial::scatter::{
     CommonBase, Haze, LightPath, SingleScattering, Sky, StepRule, TransmittanceTable,
@@ -653,6 +653,26 @@ impl ClosedDepth {
             Self::Homogeneous(h) => h.optical_depth(ray, t_end),
         }
     }
+
+    /// [`ClosedDepth::optical_depth`] for the `active` ones of [`LANES`] rays from `origin`
+    /// (the prepared one, for a mist) along the unit `directions` at once (the others give
+    /// 0), where the model has a form in lanes and every active lane is in
+    /// its domain ([`MistFromOrigin::optical_depth_lanes`], which takes every lane,
+    /// [`GaussianRadial::optical_depth_lanes`]); `None` otherwise.
+    #[inline(always)]
+    fn optical_depth_lanes(
+        &self,
+        origin: DVec3,
+        directions: &DirectionLanes,
+        t_end: &[f64; LANES],
+        active: &[bool; LANES],
+    ) -> Option<[f64; LANES]> {
+        match self {
+            Self::Mist(m) => m.optical_depth_lanes(directions, t_end),
+            Self::Gaussian(g) => g.optical_depth_lanes(origin, directions, t_end, active),
+            Self::Homogeneous(_) => None,
+        }
+    }
 }
 
 const NOT_PLAIN: usize = usize::MAX;
@@ -872,21 +892,96 @@ struct HazeRun {
     members: Vec<(usize, ClosedDepth)>,
 }
 
+/// [`LANES`] camera rays waiting for their air ([`HazeLanes::composite`]): each ray, its
+/// unit direction and its colour also as lanes (one array per component, indexed by lane,
+/// so that the lanes' arithmetic transposes nothing), and where it ends.
+#[derive(Clone, Debug)]
+pub struct RayLanes {
+    rays: [Ray; LANES],
+    directions: DirectionLanes,
+    t_end: [f64; LANES],
+    color: [[f64; LANES]; 3],
+}
+
+impl RayLanes {
+    /// Every lane `ray`, ending at 0 with colour 0 (lanes not yet [`RayLanes::set`] are
+    /// computed and dropped).
+    pub fn new(ray: Ray) -> Self {
+        let mut lanes = Self {
+            rays: [ray; LANES],
+            directions: [[0.0; LANES]; 3],
+            t_end: [0.0; LANES],
+            color: [[0.0; LANES]; 3],
+        };
+        for lane in 0..LANES {
+            lanes.set(lane, ray, 0.0, Rgb::ZERO);
+        }
+        lanes
+    }
+
+    /// Lane `lane` (< [`LANES`]) becomes `ray`, ending at `t_end` (≥ 0, or +∞ for none)
+    /// where `color` is seen.
+    #[inline]
+    pub fn set(&mut self, lane: usize, ray: Ray, t_end: f64, color: Rgb) {
+        self.rays[lane] = ray;
+        let d = ray.direction();
+        (
+            self.directions[0][lane],
+            self.directions[1][lane],
+            self.directions[2][lane],
+        ) = (d.x, d.y, d.z);
+        self.t_end[lane] = t_end;
+        (
+            self.color[0][lane],
+            self.color[1][lane],
+            self.color[2][lane],
+        ) = (color.x, color.y, color.z);
+    }
+
+    /// The colour of lane `lane`: as set, or seen through the air once composited.
+    #[inline]
+    pub fn color(&self, lane: usize) -> Rgb {
+        Rgb::new(
+            self.color[0][lane],
+            self.color[1][lane],
+            self.color[2][lane],
+        )
+    }
+
+    /// The ray of lane `lane`.
+    pub fn ray(&self, lane: usize) -> &Ray {
+        &self.rays[lane]
+    }
+
+    /// Where the ray of lane `lane` ends.
+    pub fn t_end(&self, lane: usize) -> f64 {
+        self.t_end[lane]
+    }
+}
+
 impl HazeLanes<'_> {
-    /// `color` seen through the atmospheres along each of `rays` (from the composition's
-    /// origin) to `t_end`, in place (by value the eight colours were copied twice a
-    /// batch); `false`, `color` untouched, if some `t_end` is not ≥ 0 or +∞ (the
-    /// ray-by-ray path reports it).
+    /// Each lane's colour seen through the atmospheres along its ray to its end, in
+    /// place; `false`, the colours untouched, if some end is not ≥ 0 or +∞ (the ray-by-ray
+    /// path reports it). One run of hazes whose depths all have forms in lanes on rays
+    /// from the origin is taken without a call per ray;
+    /// otherwise the depths are taken ray by ray and Beer's law in lanes.
     #[must_use]
-    pub fn composite(
-        &self,
-        rays: &[Ray; LANES],
-        t_end: &[f64; LANES],
-        color: &mut [Rgb; LANES],
-    ) -> bool {
-        if !t_end.iter().all(|&t| t >= 0.0) {
+    pub fn composite(&self, lanes: &mut RayLanes) -> bool {
+        // Folds without a branch per lane (where `all` would stop at the first `false`).
+        if !lanes.t_end.iter().fold(true, |ok, &t| ok & (t >= 0.0)) {
             return false;
         }
+        let origin = self.air.origin;
+        if let [run] = &self.runs[..]
+            && lanes
+                .rays
+                .iter()
+                .fold(true, |ok, r| ok & (r.origin() == origin))
+            && composite_run_in_lanes(self.air, run, lanes)
+        {
+            return true;
+        }
+        let (rays, t_end) = (&lanes.rays, &lanes.t_end);
         // Asked only by culled atmospheres (not by a mist's).
         let mut from_origin: Option<[bool; LANES]> = None;
         for HazeRun {
@@ -896,8 +991,6 @@ impl HazeLanes<'_> {
             ..
         } in &self.runs
         {
-            // The depths ray by ray (the mist's one libm `expm1` each: an eight-lane form
-            // of it measured slower, 186 against 141 ns for eight rays of `planes`).
             let mut tau = [0.0; LANES];
             for &(i, depth) in members {
                 if self.air.atmospheres[i].reach.is_none() {
@@ -918,12 +1011,65 @@ impl HazeLanes<'_> {
                 Some(powers) => powers.transmittance_lanes(tau),
                 None => haze.transmittance_lanes(tau),
             };
-            for (lane, c) in color.iter_mut().enumerate() {
-                *c = haze.blend(Rgb::new(t[0][lane], t[1][lane], t[2][lane]), *c);
-            }
+            blend_lanes(haze, &t, &mut lanes.color);
         }
         true
     }
+}
+
+/// `color` ← t·color + (1 − t)·haze colour in each channel and lane ([`Haze::blend`]'s
+/// expression, so its bits).
+#[inline(always)]
+fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]) {
+    for ((color, t), fog) in color.iter_mut().zip(t).zip(haze.color().to_array()) {
+        for (c, &t) in color.iter_mut().zip(t) {
+            *c = t * *c + (1.0 - t) * fog;
+        }
+    }
+}
+
+/// [`HazeLanes::composite`] for one run whose depths all have forms in lanes
+/// ([`ClosedDepth::optical_depth_lanes`]) on these rays, every ray from the origin: the
+/// depths, Beer's law and the blend, without a call or a branch per ray. `false`, the
+/// colours untouched, where some depth has not (the caller then takes the depths ray by
+/// ray).
+///
+/// Compiled also for AVX-512 and AVX2, taken where the processor has them (a lane's
+/// operation is then one instruction for eight or four lanes, against two for SSE2): the
+/// same operations in the same order and no fused multiply–add, so the same bits on every
+/// machine.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq+avx512vl", "x86_64+avx2"))]
+fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) -> bool {
+    let (directions, t_end) = (&lanes.directions, &lanes.t_end);
+    let mut tau = [0.0; LANES];
+    for &(i, depth) in &run.members {
+        let mut active = [true; LANES];
+        if air.atmospheres[i].reach.is_some() {
+            let [vx, vy, vz, w] = air.from_origin[i];
+            let mut any = false;
+            for (lane, active) in active.iter_mut().enumerate() {
+                let dv =
+                    directions[0][lane] * vx + directions[1][lane] * vy + directions[2][lane] * vz;
+                *active = dv * dv >= w;
+                any |= *active;
+            }
+            if !any {
+                continue;
+            }
+        }
+        let Some(depths) = depth.optical_depth_lanes(air.origin, directions, t_end, &active) else {
+            return false;
+        };
+        for (sum, tau) in tau.iter_mut().zip(depths) {
+            *sum += tau;
+        }
+    }
+    let t = match &run.common_base {
+        Some(powers) => powers.transmittance_lanes(tau),
+        None => run.haze.transmittance_lanes(tau),
+    };
+    blend_lanes(&run.haze, &t, &mut lanes.color);
+    true
 }
 
 impl<'c> ConeComposition<'c, '_> {
@@ -1247,11 +1393,29 @@ mod tests {
         assert_eq!(air.within_cone(DVec3::Z, 1.6).candidates().len(), 70);
     }
 
+    /// The colours of [`HazeLanes::composite`] for these lanes (`None` where it declines).
+    fn composited_in_lanes(
+        lanes: &HazeLanes<'_>,
+        rays: &[Ray; LANES],
+        t_end: &[f64; LANES],
+        color: &[Rgb; LANES],
+    ) -> Option<[Rgb; LANES]> {
+        let mut ray_lanes = RayLanes::new(rays[0]);
+        for lane in 0..LANES {
+            ray_lanes.set(lane, rays[lane], t_end[lane], color[lane]);
+        }
+        lanes
+            .composite(&mut ray_lanes)
+            .then(|| std::array::from_fn(|lane| ray_lanes.color(lane)))
+    }
+
     /// The lanes against the ray-by-ray composition (libm's `expm1` and `exp`, a
     /// different evaluation) on rays from a mist scene's eye in every direction, with ends
     /// near, far, 0 and +∞: three mists, two hazes (one with a channel without extinction
     /// and no common base, so the lanes' three-`exp` branch is taken). Every channel within
-    /// 10⁻¹³ relative (or 10⁻³⁰⁰ absolute). (The deep depths, where the powers give way to
+    /// 10⁻¹³ relative plus 10⁻¹³ absolute: the powers' bound on the transmittance t,
+    /// (7n + 2kτ + 2)·2⁻⁵³ with n ≤ 40 ([`CommonBase`]), carried into (1 − t)·haze colour,
+    /// which keeps it absolute where t ≈ 1. (The deep depths, where the powers give way to
     /// one `exp` per channel, are below that tolerance here; `CommonBase`'s own tests
     /// compare them.)
     #[test]
@@ -1289,8 +1453,8 @@ mod tests {
                 _ => 10f64.powf(4.0 * next().abs()),
             });
             let color: [Rgb; LANES] = std::array::from_fn(|i| Rgb::splat(i as f64 / 8.0));
-            let mut got = color;
-            assert!(lanes.composite(&rays, &t_end, &mut got));
+            let got =
+                composited_in_lanes(&lanes, &rays, &t_end, &color).expect("every end is taken");
             for lane in 0..LANES {
                 let want = air
                     .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
@@ -1298,7 +1462,7 @@ mod tests {
                 for c in 0..3 {
                     let error = (got[lane][c] - want[c]).abs();
                     assert!(
-                        error <= 1e-13 * want[c].abs() + 1e-300,
+                        error <= 1e-13 * want[c].abs() + 1e-13,
                         "batch {batch} lane {lane}: {} vs {want}",
                         got[lane]
                     );
@@ -1307,6 +1471,95 @@ mod tests {
             }
         }
         assert!(changed > 30_000, "changed {changed}");
+    }
+
+    /// The one-run kernel ([`composite_run_in_lanes`]: the depths' forms in lanes, ψ's
+    /// series for a mist and one lanes `exp` for a Gaussian crossed whole) against the
+    /// ray-by-ray composition (libm's `expm1`, `exp` and `erf`), on two single-run
+    /// scenes: `planes`' mist with ends where walls and ground would put them, and a
+    /// ring of radial Gaussians seen from above, with their culls, rays aimed at and
+    /// between them. Every channel within 10⁻¹³ relative plus 10⁻¹³ absolute, as above;
+    /// and the kernel takes most batches (else it would test nothing).
+    #[test]
+    fn the_one_run_kernel_matches_the_ray_by_ray_composition() {
+        use aerial::density::ExponentialMist;
+        let haze = Haze::new(Rgb::new(1.0, 0.65, 0.5), Rgb::new(3.0, 7.5, 60.0)).unwrap();
+        let atmosphere =
+            |model: DensityModel| Atmosphere::new(model, Method::ClosedForm, haze).unwrap();
+        let mist = vec![atmosphere(
+            ExponentialMist::new(0.0005, 0.15).unwrap().into(),
+        )];
+        let ring: Vec<Atmosphere> = (0..8)
+            .map(|i| {
+                let angle = f64::from(i) * std::f64::consts::FRAC_PI_4;
+                let c = 3.0 * DVec3::new(angle.cos(), angle.sin(), 0.0);
+                atmosphere(GaussianRadial::new(0.5, 6.0, c).unwrap().into())
+            })
+            .collect();
+        let mut rng = PixelRng::new(0x005e_ed0f_a1e5, 1, 2, 3);
+        let mut next = move || rng.next_f64() * 2.0 - 1.0;
+        for (name, atmospheres, eye) in [
+            ("mist", &mist, DVec3::new(0.0, -8.0, 2.2)),
+            ("ring", &ring, DVec3::new(0.0, 0.0, 16.0)),
+        ] {
+            let air = Composition::new(atmospheres, eye);
+            let lanes = air.everywhere().haze_lanes().expect("one run");
+            let [run] = &lanes.runs[..] else {
+                panic!("{name}: one haze, one run");
+            };
+            let (mut taken, mut batches) = (0, 0);
+            for batch in 0..3000 {
+                let rays: [Ray; LANES] = std::array::from_fn(|_| {
+                    let d = match name {
+                        "mist" => DVec3::new(0.3 * next(), 1.0, 0.2 * next()),
+                        _ => DVec3::new(4.0 * next(), 4.0 * next(), 0.0) - eye,
+                    };
+                    Ray::new(eye, d).unwrap()
+                });
+                let t_end: [f64; LANES] = std::array::from_fn(|lane| {
+                    let d = rays[lane].direction();
+                    match (name, (batch + lane) % 6) {
+                        (_, 0) => f64::INFINITY,
+                        // The ground (z = 0), or a wall's top (z = 4).
+                        ("mist", _) if d.z < 0.0 => -eye.z / d.z,
+                        ("mist", _) => (4.0 - eye.z) / d.z.max(1e-3),
+                        // Beyond the ring's plane, or (one lane in six of one batch
+                        // in four) short of it, which the kernel declines.
+                        (_, 1) if batch % 4 == 0 => 10.0,
+                        _ => 30.0,
+                    }
+                });
+                let color: [Rgb; LANES] =
+                    std::array::from_fn(|lane| Rgb::splat(lane as f64 / LANES as f64));
+                let mut ray_lanes = RayLanes::new(rays[0]);
+                for lane in 0..LANES {
+                    ray_lanes.set(lane, rays[lane], t_end[lane], color[lane]);
+                }
+                batches += 1;
+                if !composite_run_in_lanes(&air, run, &mut ray_lanes) {
+                    continue;
+                }
+                taken += 1;
+                for lane in 0..LANES {
+                    let want = air
+                        .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
+                        .unwrap();
+                    let got = ray_lanes.color(lane);
+                    for c in 0..3 {
+                        let error = (got[c] - want[c]).abs();
+                        assert!(
+                            error <= 1e-13 * want[c].abs() + 1e-13,
+                            "{name} batch {batch} lane {lane}: {got} vs {want}"
+                        );
+                    }
+                }
+            }
+            assert!(
+                taken * 2 > batches,
+                "{name}: {taken} of {batches} batches taken"
+            );
+            eprintln!("{name}: the kernel took {taken} of {batches} batches");
+        }
     }
 
     /// The cosine form of the cone cull against the angles themselves (atan2 of the cross

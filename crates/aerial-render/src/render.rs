@@ -2,7 +2,7 @@
 //! within each pixel, rendered in tiles on a rayon thread pool.
 
 use crate::Rgb;
-use crate::atmosphere::{Composition, ConeComposition, HazeLanes, cone_around};
+use crate::atmosphere::{Composition, ConeComposition, HazeLanes, RayLanes, cone_around};
 use crate::camera::Camera;
 use crate::sampler::{PixelRng, sample_offset, strata};
 use crate::scene::Scene;
@@ -452,23 +452,18 @@ impl Scene {
     }
 }
 
-/// Up to [`LANES`] samples whose surfaces are found, waiting for their air: rays, ends,
-/// surface colours and the pixel (within the tile) each is of.
+/// Up to [`LANES`] samples whose surfaces are found, waiting for their air: rays, ends and
+/// surface colours ([`RayLanes`]) and the pixel (within the tile) each is of.
 struct Batch {
-    rays: [Ray; LANES],
-    t_end: [f64; LANES],
-    surface: [Rgb; LANES],
+    lanes: RayLanes,
     pixel: [usize; LANES],
     filled: usize,
 }
 
 impl Batch {
     fn new(camera: &Camera) -> Self {
-        let any = camera.ray(0.5, 0.5);
         Self {
-            rays: [any; LANES],
-            t_end: [0.0; LANES],
-            surface: [Rgb::ZERO; LANES],
+            lanes: RayLanes::new(camera.ray(0.5, 0.5)),
             pixel: [0; LANES],
             filled: 0,
         }
@@ -477,8 +472,8 @@ impl Batch {
     /// Adds a sample; whether the batch is now full.
     fn push(&mut self, ray: Ray, t_end: f64, surface: Rgb, pixel: usize) -> bool {
         let i = self.filled;
-        (self.rays[i], self.t_end[i], self.surface[i], self.pixel[i]) =
-            (ray, t_end, surface, pixel);
+        self.lanes.set(i, ray, t_end, surface);
+        self.pixel[i] = pixel;
         self.filled += 1;
         self.filled == LANES
     }
@@ -495,17 +490,16 @@ impl Batch {
         if filled == 0 {
             return Ok(());
         }
-        if lanes.composite(&self.rays, &self.t_end, &mut self.surface) {
-            for (&pixel, &color) in self.pixel.iter().zip(&self.surface).take(filled) {
-                sums[pixel] += color;
+        if lanes.composite(&mut self.lanes) {
+            for (lane, &pixel) in self.pixel.iter().enumerate().take(filled) {
+                sums[pixel] += self.lanes.color(lane);
             }
         } else {
             // An end the lanes do not take: ray by ray, which reports it. No lights:
             // `haze_lanes` admits only plain hazes, which do not use them.
-            for lane in 0..filled {
-                let (ray, t_end, surface) =
-                    (&self.rays[lane], self.t_end[lane], self.surface[lane]);
-                sums[self.pixel[lane]] += air.composite(ray, t_end, surface, &|_, _| {})?;
+            for (lane, &pixel) in self.pixel.iter().enumerate().take(filled) {
+                let (ray, t_end) = (self.lanes.ray(lane), self.lanes.t_end(lane));
+                sums[pixel] += air.composite(ray, t_end, self.lanes.color(lane), &|_, _| {})?;
             }
         }
         Ok(())
@@ -666,8 +660,11 @@ mod tests {
         /// Random closed-form hazes (1 to 3 of mists, radial Gaussians and fogs, densities
         /// and falloffs over many decades, hazes with and without a common base and with
         /// channels without extinction) rendered by the lanes and recomputed sample by
-        /// sample ray by ray: every channel of every pixel within one `f32` rounding (or
-        /// both below 1e−30). Fails if the lanes' τ is off by 10⁻⁶.
+        /// sample ray by ray: every channel of every pixel within one `f32` rounding plus
+        /// 10⁻¹³. The two paths' transmittances t agree to the powers' bound (7n + 2kτ + 2
+        /// ulp, [`aerial::scatter::CommonBase`]), which (1 − t)·haze colour keeps as an
+        /// absolute error where t ≈ 1 (a thin haze over black). Fails if the lanes' τ is
+        /// off by 10⁻⁶.
         #[test]
         fn the_lanes_match_the_ray_by_ray_film_on_random_closed_form_hazes(
             atmospheres in proptest::collection::vec(
@@ -700,8 +697,7 @@ mod tests {
                     let got = film.get(x, y);
                     for c in 0..3 {
                         let close = (got[c] - want[c]).abs()
-                            <= f32::EPSILON * want[c].abs().max(got[c].abs())
-                            || got[c].abs().max(want[c].abs()) < 1e-30;
+                            <= f32::EPSILON * want[c].abs().max(got[c].abs()) + 1e-13;
                         prop_assert!(close, "({}, {}) channel {}: {} vs {}", x, y, c, got[c], want[c]);
                     }
                 }

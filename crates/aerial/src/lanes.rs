@@ -26,7 +26,7 @@
 //! left to libm.
 
 /// The lane count of [`exp`]: two AVX registers, four SSE2 ones.
-pub const LANES: usize = 8;
+pub const LANES: usize = 32;
 
 /// 1.5·2⁵²: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
 /// nearest integer (ties to even) without a call.
@@ -79,17 +79,40 @@ fn split_power(n: f64) -> (f64, f64) {
 /// same way, eight rays of `planes` went from 290 to 228 ns, BENCHMARKS.md).
 const SUBNORMAL_EXP: f64 = -708.0;
 
+/// Σ c_k·xᵏ by Estrin's scheme: pairs c_2i + c_2i+1·x, then pairs of those with x², and
+/// so on with x⁴, x⁸, …: for degree n a chain of ⌈log₂(n + 1)⌉ multiply–adds where
+/// Horner's rule has n, so that a lane's polynomial is not one long chain of dependent
+/// operations (in lanes, latency is what the batch waits for). The same operations as
+/// Horner's, each rounded: for coefficients and |x| such that Σ|c_k·xᵏ| ≤ κ·|Σ c_k·xᵏ|,
+/// the result is within ~(log₂ n + 2)·κ ulp. No fused multiply–add: the same bits on every
+/// machine.
+#[inline(always)]
+pub fn estrin<const N: usize>(x: f64, coefficients: &[f64; N]) -> f64 {
+    let mut level = *coefficients;
+    let mut len = N;
+    let mut power = x;
+    while len > 1 {
+        let half = len.div_ceil(2);
+        for i in 0..half {
+            level[i] = if 2 * i + 1 < len {
+                level[2 * i] + level[2 * i + 1] * power
+            } else {
+                level[2 * i]
+            };
+        }
+        len = half;
+        power *= power;
+    }
+    level[0]
+}
+
 /// eˣ in each lane (see the module's accuracy statement).
 #[inline(always)]
 pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
     let mut out = [0.0; LANES];
     for (out, &x) in out.iter_mut().zip(&x) {
         let (n, r) = reduce(x);
-        // Horner, highest order first: p = Σ r^k/k!.
-        let mut p = INVERSE_FACTORIALS[13];
-        for k in (0..13).rev() {
-            p = p * r + INVERSE_FACTORIALS[k];
-        }
+        let p = estrin(r, &INVERSE_FACTORIALS);
         let (a, b) = split_power(n);
         *out = p * a * b;
     }
@@ -165,7 +188,8 @@ mod tests {
 
     #[test]
     fn the_ends_and_nan_are_those_of_libm() {
-        let x = [
+        let mut x = [0.0; LANES];
+        x[..8].copy_from_slice(&[
             f64::NEG_INFINITY,
             -800.0,
             -746.0,
@@ -174,7 +198,7 @@ mod tests {
             f64::NAN,
             0.0,
             -0.0,
-        ];
+        ]);
         let e = exp(x);
         assert_eq!(e[..5], [0.0, 0.0, 0.0, f64::INFINITY, f64::INFINITY]);
         assert!(e[5].is_nan());

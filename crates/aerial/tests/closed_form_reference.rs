@@ -44,6 +44,28 @@ fn mist_from_its_origin_matches_mpmath_to_1e_minus_12() {
     assert!(checked > 2_000, "{checked}");
 }
 
+/// The mist's form in lanes ([`MistFromOrigin::optical_depth_lanes`]: ψ by its series,
+/// no `expm1`) against the same mpmath values and contract, each case in every lane, on
+/// the cases in its domain (|B·z_d·t_end| ≤ 1/2, or unbounded); the others it declines.
+#[test]
+fn mist_in_lanes_matches_mpmath_to_1e_minus_12() {
+    use aerial::lanes::LANES;
+    let checked = within_contract(|case| match &case.model {
+        DensityModel::ExponentialMist(mist) => {
+            let (ray, t_end) = case.ray();
+            let d = ray.direction();
+            let directions = [[d.x; LANES], [d.y; LANES], [d.z; LANES]];
+            let lanes = mist
+                .from_origin(ray.origin())
+                .optical_depth_lanes(&directions, &[t_end; LANES])?;
+            assert!(lanes.iter().all(|tau| tau.to_bits() == lanes[0].to_bits()));
+            Some(lanes[0])
+        }
+        _ => None,
+    });
+    assert!(checked > 500, "{checked}");
+}
+
 /// Checks `tau` (None: not applicable) on every reference case against the contract,
 /// prints the worst relative error per family and returns the cases checked.
 fn within_contract(tau: impl Fn(&reference_data::Case) -> Option<f64>) -> usize {

@@ -1248,8 +1248,9 @@ proptest! {
     #[test]
     fn the_powers_in_lanes_give_the_scalar_powers_on_any_depth(
         scale in (-30.0..30.0f64).prop_map(|e| 2f64.powf(e.round())),
-        taus in prop::array::uniform8(any_f64()),
+        taus in prop::collection::vec(any_f64(), aerial::lanes::LANES),
     ) {
+        let taus: [f64; aerial::lanes::LANES] = taus.try_into().unwrap();
         use aerial::scatter::CommonBase;
         let Some(powers) = CommonBase::of(aerial::scatter::Rgb::new(3.0, 7.5, 60.0) * scale) else {
             return Err(TestCaseError::fail("the chapter's ratios have a base"));

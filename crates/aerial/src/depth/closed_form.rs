@@ -8,6 +8,7 @@
 
 use super::gauss_legendre;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
+use crate::lanes::LANES;
 use crate::special::{erf, erfcx};
 use crate::{DVec3, Ray};
 
@@ -161,6 +162,160 @@ impl MistFromOrigin {
     }
 }
 
+/// The unit directions of [`LANES`] rays, one array per component (`[x, y, z]`, each
+/// indexed by lane), as the forms in lanes take them: each lane's arithmetic then reads
+/// its own element of three arrays, with nothing to transpose.
+pub type DirectionLanes = [[f64; LANES]; 3];
+
+/// `a·d` in each lane of `d`.
+#[inline(always)]
+fn dot_lanes(a: DVec3, d: &DirectionLanes) -> [f64; LANES] {
+    std::array::from_fn(|lane| a.x * d[0][lane] + a.y * d[1][lane] + a.z * d[2][lane])
+}
+
+impl MistFromOrigin {
+    /// [`MistFromOrigin::optical_depth`] for [`LANES`] rays from the origin at once, along
+    /// the unit `directions` to `t_end`, without a call or a branch per ray so that the
+    /// compiler evaluates the lanes together, where every lane is in the quick domain:
+    /// σ_o is a normal number, and each `t_end` is +∞ or finite, ≥ 0, with
+    /// |x| ≤ 1/2, x = −B·z_d·t_end. `None` if some lane is not (or a result
+    /// overflows): then ray by ray.
+    ///
+    /// With x signed, one expression serves both directions: τ = σ_o·L·ψ(x), ψ(x) =
+    /// expm1(x)/x (upward x = −u and ψ(−u) = φ(u); downward ψ(u)), ψ by its Taylor
+    /// series to degree 14, no `expm1` and no division. Unbounded
+    /// rays: σ_o/(B·z_d) upward, +∞ otherwise, the same bits as the scalar form. Within
+    /// a few ulp of it for finite rays (tested), so the contract holds: relative error
+    /// ≤ 1e−12 (tested against the same mpmath values).
+    #[inline(always)]
+    pub fn optical_depth_lanes(
+        &self,
+        directions: &DirectionLanes,
+        t_end: &[f64; LANES],
+    ) -> Option<[f64; LANES]> {
+        let sigma_o = self.sigma_origin;
+        let b = self.mist.falloff();
+        let z_d = dot_lanes(self.mist.up(), directions);
+        let mut tau = [0.0; LANES];
+        let mut quick = sigma_o >= f64::MIN_POSITIVE;
+        let mut unbounded = false;
+        for ((tau, &z_d), &length) in tau.iter_mut().zip(&z_d).zip(t_end) {
+            let x = -(b * z_d) * length;
+            *tau = sigma_o * (length * psi(x));
+            let bounded = length < f64::INFINITY;
+            unbounded |= !bounded;
+            // (`&` rather than `&&`: no branch per lane.)
+            quick &=
+                (length >= 0.0) & (!bounded | ((x.abs() <= PSI_DOMAIN) & (*tau < f64::INFINITY)));
+        }
+        // The division only for batches with some ray to infinity.
+        if quick && unbounded {
+            for ((tau, &z_d), &length) in tau.iter_mut().zip(&z_d).zip(t_end) {
+                if length == f64::INFINITY {
+                    *tau = if z_d > 0.0 {
+                        sigma_o / (b * z_d)
+                    } else {
+                        f64::INFINITY
+                    };
+                }
+            }
+        }
+        quick.then_some(tau)
+    }
+}
+
+impl GaussianRadial {
+    /// [`ClosedForm::optical_depth`] over [0, `t_end`] for the `active` ones of
+    /// [`LANES`] rays from `origin` along the unit `directions` at once (the others give
+    /// 0 and are not looked at), without a call or a branch per ray, where every active
+    /// ray crosses the Gaussian whole: its closest approach lies inside the segment and
+    /// both ends are ≥ 6/√B from it, so that both erfs are exactly 1 and
+    /// τ = (A·√π/(2√B)·e^(−B·r_c²))·2, one `exp` in lanes
+    /// ([`lanes::exp`](crate::lanes::exp), within 2 ulp of libm's, so within 3 ulp of the
+    /// scalar form). `None` if some active lane does not cross it so (or the result is
+    /// not a number): then ray by ray.
+    #[inline(always)]
+    pub fn optical_depth_lanes(
+        &self,
+        origin: DVec3,
+        directions: &DirectionLanes,
+        t_end: &[f64; LANES],
+        active: &[bool; LANES],
+    ) -> Option<[f64; LANES]> {
+        let (a, b, k) = (self.density_value(), self.falloff(), self.sqrt_falloff());
+        let v = origin - self.center();
+        let beta = dot_lanes(v, directions);
+        let mut exponent = [0.0; LANES];
+        let mut whole = true;
+        for (lane, exponent) in exponent.iter_mut().enumerate() {
+            let (beta, active) = (beta[lane], active[lane]);
+            let d = DVec3::new(
+                directions[0][lane],
+                directions[1][lane],
+                directions[2][lane],
+            );
+            let rc2 = (v - beta * d).length_squared();
+            // An inactive lane's e⁰ = 1 is computed and dropped (−∞ would send the batch
+            // to libm's subnormal results).
+            *exponent = if active { -b * rc2 } else { 0.0 };
+            // p_start = β ≤ −6/√B and p_end = β + t_end ≥ 6/√B (t_end = +∞ included).
+            whole &=
+                !active | ((k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE));
+        }
+        if !whole || a == 0.0 {
+            return (whole && a == 0.0).then_some([0.0; LANES]);
+        }
+        let lead = crate::lanes::exp(exponent);
+        let scale = self.scale();
+        let mut tau = [0.0; LANES];
+        let mut number = true;
+        for ((tau, lead), &active) in tau.iter_mut().zip(lead).zip(active) {
+            // As the scalar form: 0 where the Gaussian underflows (not ∞·0).
+            *tau = if !active || lead == 0.0 {
+                0.0
+            } else {
+                scale * lead * 2.0
+            };
+            number &= !tau.is_nan();
+        }
+        number.then_some(tau)
+    }
+}
+
+/// The |x| up to which [`psi`] is taken by its series: 1/2. A camera ray to a surface
+/// has |x| = B·|Δh|, the falloff times the height it climbs or falls: 0.33 at most in
+/// `planes`.
+const PSI_DOMAIN: f64 = 0.5;
+
+/// The degree of [`psi`]'s Taylor polynomial: the first term left out is below
+/// |x|¹⁵/16! ≤ 1.5·10⁻¹⁸ for |x| ≤ 1/2, relative to ψ(−1/2) = 0.787: < 0.02 ulp.
+const PSI_DEGREE: usize = 14;
+
+/// 1/(k + 1)! for k = 0 … [`PSI_DEGREE`], the Taylor coefficients of ψ, each correctly
+/// rounded: (k + 1)! ≤ 15! is an integer below 2⁵³, exact as a double, so the one
+/// division is the only rounding.
+const PSI_COEFFICIENTS: [f64; PSI_DEGREE + 1] = {
+    let mut c = [1.0; PSI_DEGREE + 1];
+    let mut factorial: u64 = 1;
+    let mut k = 0;
+    while k <= PSI_DEGREE {
+        factorial *= (k + 1) as u64;
+        c[k] = 1.0 / factorial as f64;
+        k += 1;
+    }
+    c
+};
+
+/// ψ(x) = expm1(x)/x = Σ xᵏ/(k + 1)!, ψ(0) = 1, for |x| ≤ [`PSI_DOMAIN`], by Horner's
+/// rule on the series to degree [`PSI_DEGREE`]: truncation < 0.02 ulp, and each step's
+/// rounding shrinks by |x|/(k + 2) < 1/4 on the way down, so the result is within ~2
+/// ulp (tested against `expm1(x)/x`). No fused multiply–add: the same bits on every
+/// machine.
+#[inline(always)]
+fn psi(x: f64) -> f64 {
+    crate::lanes::estrin(x, &PSI_COEFFICIENTS)
+}
+
 /// L·φ(u), φ(u) = −expm1(−u)/u = (1 − e^(−u))/u, φ(0) = 1, for u = slope·L ≥ 0: written
 /// so that neither a subnormal slope (u ≤ 1) nor an overflowing u·L (u > 1) spoils it.
 #[inline]
@@ -270,6 +425,169 @@ impl ClosedForm for GaussianRadial {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Distance in units in the last place of `want` (finite, same sign).
+    fn ulps(got: f64, want: f64) -> u64 {
+        (got.to_bits() as i64).abs_diff(want.to_bits() as i64)
+    }
+
+    /// A uniform number in [−1, 1) from a SplitMix64 state (a test's own stream).
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 * 2f64.powi(-52) - 1.0
+    }
+
+    /// ψ's series against libm's `expm1(x)/x` (a different algorithm, itself within ~1.5
+    /// ulp):
+    /// within 3 ulp on 200 001 points of [−1/2, 1/2] and near 0 in every binade, exactly
+    /// 1 at 0. (Degree 12 instead of 14 fails: its first term left out is 2⁻¹³/14!.)
+    #[test]
+    fn psi_is_expm1_over_x_to_a_few_ulp() {
+        assert_eq!(psi(0.0), 1.0);
+        let mut xs: Vec<f64> = (-100_000..=100_000)
+            .map(|i| PSI_DOMAIN * f64::from(i) / 100_000.0)
+            .collect();
+        for e in -1000..-1 {
+            xs.extend([2f64.powi(e), -(2f64.powi(e))]);
+        }
+        let mut worst = 0;
+        for x in xs.into_iter().filter(|&x| x != 0.0) {
+            let error = ulps(psi(x), x.exp_m1() / x);
+            assert!(
+                error <= 3,
+                "ψ({x:e}) = {:e}, expm1(x)/x = {:e}",
+                psi(x),
+                x.exp_m1() / x
+            );
+            worst = worst.max(error);
+        }
+        eprintln!("ψ: worst {worst} ulp from expm1(x)/x");
+    }
+
+    /// The mist's form in lanes against its scalar form from the same origin, on rays in
+    /// every direction with ends from 0 to far, and +∞: where it answers, finite depths
+    /// within 6 ulp (ψ's ≤ 3 and the products', against the scalar form's `expm1`) and
+    /// unbounded ones to the bit; it declines exactly the batches with a lane outside |B·z_d·t_end| ≤ 1/2, and answers every batch inside.
+    #[test]
+    fn the_mist_in_lanes_is_its_scalar_form() {
+        let mist = ExponentialMist::new(0.02, 0.5).unwrap();
+        let origin = DVec3::new(3.0, -8.0, 2.2);
+        let prepared = mist.from_origin(origin);
+        let mut state = 7;
+        let (mut answered, mut declined, mut worst) = (0, 0, 0);
+        for batch in 0..4000 {
+            let rays: [Ray; LANES] = std::array::from_fn(|_| {
+                let d = DVec3::new(
+                    uniform(&mut state),
+                    uniform(&mut state),
+                    uniform(&mut state),
+                );
+                Ray::new(origin, d).unwrap()
+            });
+            // Ends within 1 (|x| ≤ 1/2 whatever the direction) in most batches, so that
+            // many batches are in the domain, and near the domain's edge in one in four.
+            let far = if batch % 4 == 0 { 0.7 } else { 0.5 };
+            let t_end: [f64; LANES] = std::array::from_fn(|lane| match (batch + lane) % 9 {
+                0 => f64::INFINITY,
+                1 => 0.0,
+                _ => far * (uniform(&mut state) + 1.0),
+            });
+            let directions = std::array::from_fn(|c| rays.map(|r| r.direction()[c]));
+            let inside = (0..LANES).all(|lane| {
+                t_end[lane] == f64::INFINITY
+                    || (0.5 * rays[lane].direction().z * t_end[lane]).abs() <= PSI_DOMAIN
+            });
+            let Some(lanes) = prepared.optical_depth_lanes(&directions, &t_end) else {
+                assert!(!inside, "batch {batch} declined");
+                declined += 1;
+                continue;
+            };
+            assert!(inside, "batch {batch} answered outside the domain");
+            answered += 1;
+            for lane in 0..LANES {
+                let want = prepared.optical_depth(&rays[lane], t_end[lane]);
+                let got = lanes[lane];
+                if t_end[lane] == f64::INFINITY {
+                    assert_eq!(got.to_bits(), want.to_bits(), "batch {batch} lane {lane}");
+                } else {
+                    let error = ulps(got, want);
+                    assert!(error <= 6, "batch {batch} lane {lane}: {got:e} vs {want:e}");
+                    worst = worst.max(error);
+                }
+            }
+        }
+        eprintln!("mist in lanes: worst {worst} ulp; {answered} answered, {declined} declined");
+        assert!(
+            answered > 500 && declined > 500,
+            "{answered} answered, {declined} declined"
+        );
+    }
+
+    /// The radial Gaussian's form in lanes against its scalar form, on rays from outside
+    /// through it at every offset, some lanes inactive: where it answers, active lanes
+    /// within 4 ulp (the lanes' `exp`) and inactive ones 0; it declines exactly the
+    /// batches with an active lane that does not cross the Gaussian whole (a closest
+    /// approach less than 6/√B from an end).
+    #[test]
+    fn the_gaussian_in_lanes_is_its_scalar_form() {
+        let gaussian = GaussianRadial::new(0.5, 6.0, DVec3::new(3.0, 0.0, 0.0)).unwrap();
+        let origin = DVec3::new(0.0, 0.0, 16.0);
+        let k = gaussian.sqrt_falloff();
+        let mut state = 11;
+        let (mut answered, mut declined) = (0, 0);
+        for batch in 0..4000 {
+            let rays: [Ray; LANES] = std::array::from_fn(|_| {
+                let aim = gaussian.center()
+                    + 1.5
+                        * DVec3::new(
+                            uniform(&mut state),
+                            uniform(&mut state),
+                            uniform(&mut state),
+                        );
+                Ray::new(origin, aim - origin).unwrap()
+            });
+            let t_end: [f64; LANES] = std::array::from_fn(|lane| match (batch + lane) % 5 {
+                0 => f64::INFINITY,
+                // Mostly beyond the centre; in some batches one lane stops short of it.
+                1 if batch % 3 == 0 => 15.0,
+                _ => 40.0 * (uniform(&mut state) + 1.5),
+            });
+            let active: [bool; LANES] = std::array::from_fn(|lane| (batch * 7 + lane) % 4 != 0);
+            let directions = std::array::from_fn(|c| rays.map(|r| r.direction()[c]));
+            let crosses = |lane: usize| {
+                let beta = rays[lane].direction().dot(origin - gaussian.center());
+                k * (beta + t_end[lane]) >= ERF_IS_ONE && -k * beta >= ERF_IS_ONE
+            };
+            let inside = (0..LANES).all(|lane| !active[lane] || crosses(lane));
+            let Some(lanes) = gaussian.optical_depth_lanes(origin, &directions, &t_end, &active)
+            else {
+                assert!(!inside, "batch {batch} declined");
+                declined += 1;
+                continue;
+            };
+            assert!(inside, "batch {batch} answered outside the domain");
+            answered += 1;
+            for lane in 0..LANES {
+                let got = lanes[lane];
+                if !active[lane] {
+                    assert_eq!(got, 0.0);
+                    continue;
+                }
+                let want = gaussian.optical_depth(&rays[lane], t_end[lane]);
+                assert!(
+                    ulps(got, want) <= 4 || got.max(want) < 1e-300,
+                    "batch {batch} lane {lane}: {got:e} vs {want:e}"
+                );
+            }
+        }
+        assert!(
+            answered > 500 && declined > 500,
+            "{answered} answered, {declined} declined"
+        );
+    }
 
     /// The shortcut against the call it skips: `libm::erf` is exactly 1.0 from 6 on (a
     /// sweep over every binade up to f64::MAX, and +∞), so skipping it changes no bit;

@@ -20,7 +20,7 @@ pub(crate) use march::{Support, support};
 pub(crate) mod method;
 pub mod reference;
 
-pub use closed_form::{ClosedForm, MistFromOrigin};
+pub use closed_form::{ClosedForm, DirectionLanes, MistFromOrigin};
 pub use method::{Estimate, Method};
 
 use crate::Ray;
