@@ -2,10 +2,9 @@
 //! compiler evaluates the lanes together in vector registers (libm's is one value per
 //! call and cannot be vectorised): Beer's law in lanes
 //! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes),
-//! [`Haze::transmittance_lanes`](crate::scatter::Haze::transmittance_lanes)), for the
-//! renderer's batches of samples. (An `expm1` in lanes and the mist's depth built on it
-//! measured slower than eight calls of the scalar depth, whose other arithmetic does not
-//! vectorise as well, and were not kept.)
+//! [`Haze::transmittance_lanes`](crate::scatter::Haze::transmittance_lanes)) and the radial
+//! Gaussian's depth in lanes, for the renderer's batches of samples; and [`estrin`], the
+//! polynomial evaluation these and the mist's ψ series share.
 //!
 //! Written here because no stable-Rust crate does it well: SLEEF's Rust ports need the
 //! nightly `portable_simd`, and `wide`'s four-lane `exp` (its SIMD chosen when the crate is
@@ -13,9 +12,10 @@
 //! channels.
 //!
 //! Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so that
-//! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a degree-13
-//! Taylor polynomial on r, whose truncation error is below r¹⁴/14!·e^|r| < 6·10⁻¹⁸ < u/18
-//! (u = 2⁻⁵³) relative, and scaling by 2ⁿ as two exact powers of two. No fused
+//! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then the degree-13
+//! Taylor polynomial on r by Estrin's scheme, whose truncation error is below
+//! r¹⁴/14!·e^|r| < 6·10⁻¹⁸ < u/18 (u = 2⁻⁵³) relative, and scaling by 2ⁿ, an exact power
+//! of two, for x in [−708, 709] (2ⁿ and the result normal); outside it, libm. No fused
 //! multiply–add is used, so every lane's result is bitwise the same whatever instructions
 //! the compiler picks: renders do not depend on the machine's vector width.
 //!
@@ -25,7 +25,11 @@
 //! a microcode assist of ~100 cycles for each such operation): results below e^(−708) are
 //! left to libm.
 
-/// The lane count of [`exp`]: two AVX registers, four SSE2 ones.
+/// The lane count of [`exp`] and of the renderer's batches: four AVX-512 registers,
+/// eight AVX2 ones. Measured on `planes`, the atmosphere's cost over the frame without it
+/// fell from +28 % to +10 % from 8 to 32 lanes (CLI timer, BENCHMARKS.md): the fixed
+/// work per batch is shared by more samples, and each operation has four independent
+/// registers where one lane-wide register would wait on its own latency.
 pub const LANES: usize = 32;
 
 /// 1.5·2⁵²: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
@@ -54,24 +58,20 @@ fn power_of_two(k: f64) -> f64 {
     f64::from_bits((k + (1023.0 + TWO_52)).to_bits() << 52)
 }
 
-/// x clamped to [[`SUBNORMAL_EXP`], 710] (NaN passes), its n = round(x/ln 2) and
-/// r = x − n·ln 2.
+/// x clamped to [[`SUBNORMAL_EXP`], [`OVERFLOW_EXP`]] (NaN passes), its n = round(x/ln 2)
+/// (in [−1021, 1023]) and r = x − n·ln 2.
 #[inline(always)]
 fn reduce(x: f64) -> (f64, f64) {
     // (`clamp` passes NaN through.)
-    let x = x.clamp(SUBNORMAL_EXP, 710.0);
+    let x = x.clamp(SUBNORMAL_EXP, OVERFLOW_EXP);
     let n = (x * std::f64::consts::LOG2_E + ROUND) - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     (n, r)
 }
 
-/// 2ⁿ as two factors, each in the normal range, for integer-valued n in [−1077, 1025]
-/// (the clamp of [`reduce`] keeps n in [−1022, 1025]).
-#[inline(always)]
-fn split_power(n: f64) -> (f64, f64) {
-    let half = (n * 0.5 + ROUND) - ROUND;
-    (power_of_two(half), power_of_two(n - half))
-}
+/// Above 1023·ln 2 = 709.09 2ⁿ is not a double: [`exp`] leaves the lanes above 709 to
+/// libm (e⁷⁰⁹ = 8.2·10³⁰⁷ and up: far beyond any transmittance or density).
+const OVERFLOW_EXP: f64 = 709.0;
 
 /// Near where eˣ turns subnormal (below −708.396): [`exp`] leaves the lanes below it to
 /// libm, so that no lane's arithmetic is on subnormal numbers (which cost x86 a microcode
@@ -112,22 +112,28 @@ pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
     let mut out = [0.0; LANES];
     for (out, &x) in out.iter_mut().zip(&x) {
         let (n, r) = reduce(x);
-        let p = estrin(r, &INVERSE_FACTORIALS);
-        let (a, b) = split_power(n);
-        *out = p * a * b;
+        // p ∈ [0.70, 1.42] and 2ⁿ ∈ [2⁻¹⁰²¹, 2¹⁰²³]: a normal product, exact scaling.
+        *out = estrin(r, &INVERSE_FACTORIALS) * power_of_two(n);
     }
-    if x.iter().any(|&x| x < SUBNORMAL_EXP) {
-        subnormal_exp(&x, &mut out);
+    if x.iter().fold(false, |any, &x| any | !in_range(x)) {
+        exp_out_of_range(&x, &mut out);
     }
     out
 }
 
-/// The lanes of [`exp`] whose result is subnormal or 0, by libm.
+/// Whether [`exp`] takes `x` in lanes: in [[`SUBNORMAL_EXP`], [`OVERFLOW_EXP`]] (not NaN).
+#[inline(always)]
+fn in_range(x: f64) -> bool {
+    (SUBNORMAL_EXP..=OVERFLOW_EXP).contains(&x)
+}
+
+/// The lanes of [`exp`] outside its range (results subnormal, 0, beyond e⁷⁰⁹ or NaN), by
+/// libm.
 #[cold]
 #[inline(never)]
-fn subnormal_exp(x: &[f64; LANES], out: &mut [f64; LANES]) {
+fn exp_out_of_range(x: &[f64; LANES], out: &mut [f64; LANES]) {
     for (out, &x) in out.iter_mut().zip(x) {
-        if x < SUBNORMAL_EXP {
+        if !in_range(x) {
             *out = x.exp();
         }
     }
