@@ -656,9 +656,10 @@ impl ClosedDepth {
 
     /// [`ClosedDepth::optical_depth`] for the `active` ones of [`LANES`] rays from `origin`
     /// (the prepared one, for a mist) along the unit `directions` at once (the others give
-    /// 0), where the model has a form in lanes and every active lane is in
-    /// its domain ([`MistFromOrigin::optical_depth_lanes`], which takes every lane,
-    /// [`GaussianRadial::optical_depth_lanes`]); `None` otherwise.
+    /// 0), where every active lane is in the model's form's domain
+    /// ([`MistFromOrigin::optical_depth_lanes`], [`GaussianRadial::optical_depth_lanes`],
+    /// [`Homogeneous::optical_depth_lanes`]); `None` otherwise. Only culled models (the
+    /// radial Gaussian) have inactive lanes.
     #[inline(always)]
     fn optical_depth_lanes(
         &self,
@@ -668,9 +669,15 @@ impl ClosedDepth {
         active: &[bool; LANES],
     ) -> Option<[f64; LANES]> {
         match self {
-            Self::Mist(m) => m.optical_depth_lanes(directions, t_end),
+            Self::Mist(m) => {
+                debug_assert!(active.iter().all(|&a| a), "a mist has no cull");
+                m.optical_depth_lanes(directions, t_end)
+            }
             Self::Gaussian(g) => g.optical_depth_lanes(origin, directions, t_end, active),
-            Self::Homogeneous(_) => None,
+            Self::Homogeneous(h) => {
+                debug_assert!(active.iter().all(|&a| a), "a fog has no cull");
+                Some(h.optical_depth_lanes(t_end))
+            }
         }
     }
 }
@@ -865,9 +872,11 @@ impl<'a> Composition<'a> {
 
 /// A tile's atmospheres when every candidate is a plain haze with a closed form (an
 /// exponential mist, a radial Gaussian, a homogeneous fog: all the chapter's figures):
-/// composited for [`LANES`] camera rays at once, the depths ray by ray (each with its
-/// cull, as [`Composition::composite`]) and Beer's law for all of them together
-/// ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
+/// composited for [`LANES`] camera rays at once: one run of hazes (every candidate with
+/// the same haze) by the depths' forms in lanes, Beer's law and the blend together
+/// ([`RayLanes`]: no call per ray); several runs, or a batch outside a form's domain, by
+/// the depths ray by ray (each with its cull, as [`Composition::composite`]) and Beer's
+/// law in lanes ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
 /// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
 /// run, where the ray-by-ray path leaves it out and may merge its neighbours' runs: the
 /// same composition by the merge identity), so each result is that of the ray alone to
@@ -936,6 +945,13 @@ impl RayLanes {
             self.color[1][lane],
             self.color[2][lane],
         ) = (color.x, color.y, color.z);
+    }
+
+    /// Lane `to` becomes a copy of lane `from`.
+    #[inline]
+    pub fn copy_lane(&mut self, from: usize, to: usize) {
+        let (ray, t_end) = (self.rays[from], self.t_end[from]);
+        self.set(to, ray, t_end, self.color(from));
     }
 
     /// The colour of lane `lane`: as set, or seen through the air once composited.
@@ -1414,8 +1430,9 @@ mod tests {
     /// near, far, 0 and +∞: three mists, two hazes (one with a channel without extinction
     /// and no common base, so the lanes' three-`exp` branch is taken). Every channel within
     /// 10⁻¹³ relative plus 10⁻¹³ absolute: the powers' bound on the transmittance t,
-    /// (7n + 2kτ + 2)·2⁻⁵³ with n ≤ 40 ([`CommonBase`]), carried into (1 − t)·haze colour,
-    /// which keeps it absolute where t ≈ 1. (The deep depths, where the powers give way to
+    /// (7n + 2kτ + 2)·2⁻⁵³ for the lanes and (3n + 2kτ + 2)·2⁻⁵³ for the ray alone, n ≤ 40
+    /// here ([`CommonBase`]), carried into (1 − t)·haze colour, which keeps it absolute
+    /// where t ≈ 1. (The deep depths, where the powers give way to
     /// one `exp` per channel, are below that tolerance here; `CommonBase`'s own tests
     /// compare them.)
     #[test]
@@ -1452,7 +1469,7 @@ mod tests {
                 2 => 1e-3 * next().abs(),
                 _ => 10f64.powf(4.0 * next().abs()),
             });
-            let color: [Rgb; LANES] = std::array::from_fn(|i| Rgb::splat(i as f64 / 8.0));
+            let color: [Rgb; LANES] = std::array::from_fn(|i| Rgb::splat(i as f64 / LANES as f64));
             let got =
                 composited_in_lanes(&lanes, &rays, &t_end, &color).expect("every end is taken");
             for lane in 0..LANES {
@@ -1470,7 +1487,8 @@ mod tests {
                 changed += usize::from(got[lane] != color[lane]);
             }
         }
-        assert!(changed > 30_000, "changed {changed}");
+        // Most lanes change: all but those ending at 0 (one in seven).
+        assert!(changed > 5000 * LANES / 2, "changed {changed}");
     }
 
     /// The one-run kernel ([`composite_run_in_lanes`]: the depths' forms in lanes, ψ's
@@ -1560,6 +1578,50 @@ mod tests {
             );
             eprintln!("{name}: the kernel took {taken} of {batches} batches");
         }
+    }
+
+    /// [`HazeLanes::composite`] on one run whose rays do not all start at the origin (one
+    /// lane from elsewhere, which the mist prepared for the origin would get wrong): the
+    /// composition takes the depths ray by ray, each as [`Composition::composite`] gives
+    /// it, within the powers' bound as above.
+    #[test]
+    fn one_run_with_a_ray_from_elsewhere_takes_the_depths_ray_by_ray() {
+        use aerial::density::ExponentialMist;
+        let haze = Haze::new(Rgb::new(1.0, 0.65, 0.5), Rgb::new(3.0, 7.5, 60.0)).unwrap();
+        let model = ExponentialMist::new(0.02, 0.5).unwrap();
+        let atmospheres = vec![Atmosphere::new(model.into(), Method::ClosedForm, haze).unwrap()];
+        let eye = DVec3::new(0.0, -8.0, 2.2);
+        let air = Composition::new(&atmospheres, eye);
+        let lanes = air.everywhere().haze_lanes().expect("one mist");
+        let mut rays: [Ray; LANES] = std::array::from_fn(|lane| {
+            Ray::new(eye, DVec3::new(0.01 * lane as f64, 1.0, -0.05)).unwrap()
+        });
+        // From 3 below the eye: the mist is e^1.5 denser there.
+        rays[5] = Ray::new(eye - 3.0 * DVec3::Z, DVec3::new(0.0, 1.0, 0.02)).unwrap();
+        let t_end = [0.6; LANES];
+        let color = [Rgb::splat(0.25); LANES];
+        let got = composited_in_lanes(&lanes, &rays, &t_end, &color).expect("ends ≥ 0");
+        for lane in 0..LANES {
+            let want = air
+                .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
+                .unwrap();
+            for c in 0..3 {
+                let error = (got[lane][c] - want[c]).abs();
+                assert!(
+                    error <= 1e-13 * want[c].abs() + 1e-13,
+                    "lane {lane}: {} vs {want}",
+                    got[lane]
+                );
+            }
+        }
+        // And the lane from elsewhere is not what the origin's mist would give it.
+        let from_eye = Ray::new(eye, rays[5].direction()).unwrap();
+        let wrong = air.composite(&from_eye, 0.6, color[5], &|_, _| {}).unwrap();
+        assert!(
+            (got[5] - wrong).abs().max_element() > 1e-4,
+            "{} vs {wrong}",
+            got[5]
+        );
     }
 
     /// The cosine form of the cone cull against the angles themselves (atan2 of the cross

@@ -358,15 +358,26 @@ impl Scene {
                 tiles
                     .into_par_iter()
                     .enumerate()
-                    .map(|(tile, mut rows)| {
-                        let x0 = tile as u32 * TILE;
-                        let counts =
-                            self.render_tile(&camera, &air, x0, y0, &mut rows, options.cancel)?;
-                        if let Some(progress) = options.progress {
-                            progress(rows.iter().map(|r| r.len() as u64).sum());
-                        }
-                        Ok::<_, RenderError>(counts)
-                    })
+                    // One batch for the tiles a worker takes in turn (it is 3.3 KB: built
+                    // and moved for each tile it cost `mandala` 2 % of its frame).
+                    .map_init(
+                        || Box::new(Batch::new(&camera)),
+                        |batch, (tile, mut rows)| {
+                            let x0 = tile as u32 * TILE;
+                            let counts = self.render_tile(
+                                &camera,
+                                &air,
+                                batch,
+                                (x0, y0),
+                                &mut rows,
+                                options.cancel,
+                            )?;
+                            if let Some(progress) = options.progress {
+                                progress(rows.iter().map(|r| r.len() as u64).sum());
+                            }
+                            Ok::<_, RenderError>(counts)
+                        },
+                    )
                     .try_reduce(Counts::default, |a, b| Ok(a + b))
             })
             .try_reduce(Counts::default, |a, b| Ok(a + b))?;
@@ -383,8 +394,8 @@ impl Scene {
         &self,
         camera: &Camera,
         air: &Composition<'_>,
-        x0: u32,
-        y0: u32,
+        batch: &mut Batch,
+        (x0, y0): (u32, u32),
         rows: &mut [&mut [[f32; 3]]],
         cancel: Option<&AtomicBool>,
     ) -> Result<Counts, RenderError> {
@@ -394,7 +405,6 @@ impl Scene {
         let mut sums = vec![Rgb::ZERO; width * rows.len()];
         match air.haze_lanes() {
             Some(lanes) => {
-                let mut batch = Batch::new(camera);
                 self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
                     let (color, t) = self.surface_counted(&ray, &mut counts)?;
                     if batch.push(ray, t, color, pixel) {
@@ -479,7 +489,7 @@ impl Batch {
     }
 
     /// Composites the samples' air and adds each to its pixel's sum; empties the batch.
-    /// (The lanes past `filled` hold stale samples, computed and dropped.)
+    /// (The lanes past `filled` are computed and dropped.)
     fn flush(
         &mut self,
         lanes: &HazeLanes<'_>,
@@ -489,6 +499,12 @@ impl Batch {
         let filled = std::mem::take(&mut self.filled);
         if filled == 0 {
             return Ok(());
+        }
+        // The lanes past `filled` become copies of the first: left stale (from another
+        // tile, whichever the worker took before) they could decide whether the batch
+        // takes the lanes' forms, and so the bits of the others, by the threads' order.
+        for lane in filled..LANES {
+            self.lanes.copy_lane(0, lane);
         }
         if lanes.composite(&mut self.lanes) {
             for (lane, &pixel) in self.pixel.iter().enumerate().take(filled) {
@@ -570,10 +586,11 @@ mod tests {
         assert_eq!(zeroed_frame(6, 3, 2).unwrap(), vec![[0.0; 3]; 6]);
     }
 
-    /// The film of the lanes path ([`HazeLanes`], eight samples' air at once) against
+    /// The film of the lanes path ([`HazeLanes`], [`LANES`] samples' air at once) against
     /// every sample recomputed alone by [`Scene::radiance`] (the ray-by-ray composition,
     /// libm's `expm1` and `exp`) and summed in the same order: every channel of every
-    /// pixel within one `f32` rounding, on the chapter's four scenes (mists, radial
+    /// pixel within one `f32` rounding plus 10⁻¹³ (the two paths' bounds on the
+    /// transmittance t, kept absolute in (1 − t)·haze colour where t ≈ 1), on the chapter's four scenes (mists, radial
     /// Gaussians with their culls, lights and shadows) at several sample counts
     /// (so batches straddle pixels and rows, and the last batch of a tile is partial).
     #[test]
@@ -600,7 +617,7 @@ mod tests {
                     let want = ray_by_ray_pixel(&scene, &camera, x, y);
                     let got = film.get(x, y);
                     for c in 0..3 {
-                        let tolerance = f32::EPSILON * want[c].abs().max(got[c].abs());
+                        let tolerance = f32::EPSILON * want[c].abs().max(got[c].abs()) + 1e-13;
                         assert!(
                             (got[c] - want[c]).abs() <= tolerance,
                             "{name} ({x}, {y}) channel {c}: {} vs {}",
@@ -661,9 +678,10 @@ mod tests {
         /// and falloffs over many decades, hazes with and without a common base and with
         /// channels without extinction) rendered by the lanes and recomputed sample by
         /// sample ray by ray: every channel of every pixel within one `f32` rounding plus
-        /// 10⁻¹³. The two paths' transmittances t agree to the powers' bound (7n + 2kτ + 2
-        /// ulp, [`aerial::scatter::CommonBase`]), which (1 − t)·haze colour keeps as an
-        /// absolute error where t ≈ 1 (a thin haze over black). Fails if the lanes' τ is
+        /// 10⁻¹³. The two paths' transmittances t agree to the sum of their powers' bounds
+        /// ((7n + 2kτ + 2) and (3n + 2kτ + 2) ulp, n ≤ 64, [`aerial::scatter::CommonBase`]:
+        /// ~7·10⁻¹⁴), which (1 − t)·haze colour keeps as an absolute error where t ≈ 1 (a
+        /// thin haze over black). Fails if the lanes' τ is
         /// off by 10⁻⁶.
         #[test]
         fn the_lanes_match_the_ray_by_ray_film_on_random_closed_form_hazes(

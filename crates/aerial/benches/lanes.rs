@@ -1,5 +1,6 @@
 //! The lane-wise `exp` and Beer's law in lanes against one value per libm call:
-//! eight values at once (`aerial::lanes`, `CommonBase::transmittance_lanes`) vs eight calls.
+//! `LANES` values at once (`aerial::lanes`, `CommonBase::transmittance_lanes`) vs as many
+//! calls.
 //!
 //! `cargo bench -p aerial --bench lanes`
 
@@ -10,14 +11,16 @@ use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let x: [f64; LANES] = std::array::from_fn(|i| -0.37 * (i as f64 + 1.0));
-    let mut group = c.benchmark_group("eight values");
+    let mut group = c.benchmark_group(format!("{LANES} values"));
     group.bench_function("lanes::exp", |b| b.iter(|| lanes::exp(black_box(x))));
-    group.bench_function("libm exp ×8", |b| b.iter(|| black_box(x).map(f64::exp)));
+    group.bench_function("libm exp, one call each", |b| {
+        b.iter(|| black_box(x).map(f64::exp))
+    });
     let powers = Haze::default().common_base().expect("the chapter's ratios");
     group.bench_function("CommonBase::transmittance_lanes", |b| {
         b.iter(|| powers.transmittance_lanes(black_box(x).map(|v| -v)))
     });
-    group.bench_function("Haze::transmittance ×8", |b| {
+    group.bench_function("Haze::transmittance, one call each", |b| {
         let haze = Haze::default();
         b.iter(|| black_box(x).map(|v| haze.transmittance(-v)))
     });

@@ -69,8 +69,9 @@ fn reduce(x: f64) -> (f64, f64) {
     (n, r)
 }
 
-/// Above 1023·ln 2 = 709.09 2ⁿ is not a double: [`exp`] leaves the lanes above 709 to
-/// libm (e⁷⁰⁹ = 8.2·10³⁰⁷ and up: far beyond any transmittance or density).
+/// A round bound below 1023.5·ln 2 = 709.44, above which n = round(x/ln 2) would reach
+/// 1024 and 2ⁿ would not be a double: [`exp`] leaves the lanes above 709 to libm (e⁷⁰⁹ =
+/// 8.2·10³⁰⁷ and up: far beyond any transmittance or density).
 const OVERFLOW_EXP: f64 = 709.0;
 
 /// Near where eˣ turns subnormal (below −708.396): [`exp`] leaves the lanes below it to
@@ -82,12 +83,13 @@ const SUBNORMAL_EXP: f64 = -708.0;
 /// Σ c_k·xᵏ by Estrin's scheme: pairs c_2i + c_2i+1·x, then pairs of those with x², and
 /// so on with x⁴, x⁸, …: for degree n a chain of ⌈log₂(n + 1)⌉ multiply–adds where
 /// Horner's rule has n, so that a lane's polynomial is not one long chain of dependent
-/// operations (in lanes, latency is what the batch waits for). The same operations as
-/// Horner's, each rounded: for coefficients and |x| such that Σ|c_k·xᵏ| ≤ κ·|Σ c_k·xᵏ|,
-/// the result is within ~(log₂ n + 2)·κ ulp. No fused multiply–add: the same bits on every
-/// machine.
+/// operations (in lanes, latency is what the batch waits for). Additions and
+/// multiplications only, each rounded: for coefficients and |x| such that
+/// Σ|c_k·xᵏ| ≤ κ·|Σ c_k·xᵏ|, the result is within ~(log₂ n + 2)·κ ulp. No fused
+/// multiply–add: the same bits on every machine. `N` ≥ 1 (checked when compiled).
 #[inline(always)]
 pub fn estrin<const N: usize>(x: f64, coefficients: &[f64; N]) -> f64 {
+    const { assert!(N >= 1, "a polynomial has at least one coefficient") };
     let mut level = *coefficients;
     let mut len = N;
     let mut power = x;
@@ -190,6 +192,34 @@ mod tests {
         let worst = worst(exp, f64::exp, &xs);
         eprintln!("exp: worst {worst} ulp from libm");
         assert!(worst <= 2, "{worst} ulp");
+    }
+
+    /// At and about the ends of the range taken in lanes, [−708, 709] (outside, libm):
+    /// within 2 ulp of libm on either side of each end, libm's own value outside.
+    #[test]
+    fn the_range_ends_are_seamless() {
+        let ends = [SUBNORMAL_EXP, OVERFLOW_EXP];
+        let mut x = [0.0; LANES];
+        let mut i = 0;
+        for end in ends {
+            for step in [-3i64, -2, -1, 0, 1, 2, 3] {
+                x[i] = f64::from_bits((end.to_bits() as i64 + step) as u64);
+                i += 1;
+            }
+        }
+        x[i..i + 3].copy_from_slice(&[709.5, 709.78, -708.39]);
+        let got = exp(x);
+        for (&x, &got) in x.iter().zip(&got) {
+            if in_range(x) {
+                assert!(
+                    ulps(got, x.exp()) <= 2,
+                    "e^{x:e} = {got:e}, libm {:e}",
+                    x.exp()
+                );
+            } else {
+                assert_eq!(got.to_bits(), x.exp().to_bits(), "e^{x:e}");
+            }
+        }
     }
 
     #[test]

@@ -231,8 +231,8 @@ impl GaussianRadial {
     /// ray crosses the Gaussian whole: its closest approach lies inside the segment and
     /// both ends are ≥ 6/√B from it, so that both erfs are exactly 1 and
     /// τ = (A·√π/(2√B)·e^(−B·r_c²))·2, one `exp` in lanes
-    /// ([`lanes::exp`](crate::lanes::exp), within 2 ulp of libm's, so within 3 ulp of the
-    /// scalar form). `None` if some active lane does not cross it so (or the result is
+    /// ([`lanes::exp`](crate::lanes::exp), within 2 ulp of libm's: within 4 ulp of the
+    /// scalar form, tested). `None` if some active lane does not cross it so (or the result is
     /// not a number): then ray by ray.
     #[inline(always)]
     pub fn optical_depth_lanes(
@@ -243,6 +243,9 @@ impl GaussianRadial {
         active: &[bool; LANES],
     ) -> Option<[f64; LANES]> {
         let (a, b, k) = (self.density_value(), self.falloff(), self.sqrt_falloff());
+        if a == 0.0 {
+            return Some([0.0; LANES]);
+        }
         let v = origin - self.center();
         let beta = dot_lanes(v, directions);
         let mut exponent = [0.0; LANES];
@@ -262,8 +265,8 @@ impl GaussianRadial {
             whole &=
                 !active | ((k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE));
         }
-        if !whole || a == 0.0 {
-            return (whole && a == 0.0).then_some([0.0; LANES]);
+        if !whole {
+            return None;
         }
         let lead = crate::lanes::exp(exponent);
         let scale = self.scale();
@@ -279,6 +282,16 @@ impl GaussianRadial {
             number &= !tau.is_nan();
         }
         number.then_some(tau)
+    }
+}
+
+impl Homogeneous {
+    /// [`ClosedForm::optical_depth`] over [0, `t_end`] (each ≥ 0 or +∞) for [`LANES`]
+    /// rays at once: τ = A·t_end, the scalar form's bits (0 for A = 0, not 0·∞).
+    #[inline(always)]
+    pub fn optical_depth_lanes(&self, t_end: &[f64; LANES]) -> [f64; LANES] {
+        let a = self.density_value();
+        t_end.map(|t| if a == 0.0 || !(t > 0.0) { 0.0 } else { a * t })
     }
 }
 
@@ -306,11 +319,11 @@ const PSI_COEFFICIENTS: [f64; PSI_DEGREE + 1] = {
     c
 };
 
-/// ψ(x) = expm1(x)/x = Σ xᵏ/(k + 1)!, ψ(0) = 1, for |x| ≤ [`PSI_DOMAIN`], by Horner's
-/// rule on the series to degree [`PSI_DEGREE`]: truncation < 0.02 ulp, and each step's
-/// rounding shrinks by |x|/(k + 2) < 1/4 on the way down, so the result is within ~2
-/// ulp (tested against `expm1(x)/x`). No fused multiply–add: the same bits on every
-/// machine.
+/// ψ(x) = expm1(x)/x = Σ xᵏ/(k + 1)!, ψ(0) = 1, for |x| ≤ [`PSI_DOMAIN`], the series
+/// to degree [`PSI_DEGREE`] by Estrin's scheme ([`estrin`](crate::lanes::estrin)):
+/// truncation < 0.02 ulp, and as Σ|c_k·xᵏ| = ψ(|x|) ≤ 1.65·ψ(x) (κ = ψ(½)/ψ(−½)) the
+/// roundings stay within a few ulp: ≤ 3 ulp of libm's `expm1(x)/x` measured (tested). No
+/// fused multiply–add: the same bits on every machine.
 #[inline(always)]
 fn psi(x: f64) -> f64 {
     crate::lanes::estrin(x, &PSI_COEFFICIENTS)
