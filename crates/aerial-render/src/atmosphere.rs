@@ -1050,11 +1050,13 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// colours untouched, where some depth has not (the caller then takes the depths ray by
 /// ray).
 ///
-/// Compiled also for AVX-512 and AVX2, taken where the processor has them (a lane's
-/// operation is then one instruction for eight or four lanes, against two for SSE2): the
-/// same operations in the same order and no fused multiply–add, so the same bits on every
-/// machine.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq+avx512vl", "x86_64+avx2"))]
+/// Compiled also for AVX2, taken where the processor has it (a lane's operation is then
+/// one instruction for four lanes, against two for SSE2): the same operations in the same
+/// order and no fused multiply–add, so the same bits on every machine. Not for AVX-512:
+/// its 512-bit arithmetic lowers the core's clock for a while after, and with it the
+/// whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
+/// paired; BENCHMARKS.md).
+#[multiversion::multiversion(targets("x86_64+avx2"))]
 fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) -> bool {
     let (directions, t_end) = (&lanes.directions, &lanes.t_end);
     let mut tau = [0.0; LANES];

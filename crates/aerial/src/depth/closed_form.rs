@@ -196,20 +196,31 @@ impl MistFromOrigin {
         let sigma_o = self.sigma_origin;
         let b = self.mist.falloff();
         let z_d = dot_lanes(self.mist.up(), directions);
-        let mut tau = [0.0; LANES];
+        // The domain first, so that a batch outside it costs no series.
+        let mut x = [0.0; LANES];
         let mut quick = sigma_o >= f64::MIN_POSITIVE;
         let mut unbounded = false;
-        for ((tau, &z_d), &length) in tau.iter_mut().zip(&z_d).zip(t_end) {
-            let x = -(b * z_d) * length;
-            *tau = sigma_o * (length * psi(x));
+        for ((x, &z_d), &length) in x.iter_mut().zip(&z_d).zip(t_end) {
+            *x = -(b * z_d) * length;
             let bounded = length < f64::INFINITY;
             unbounded |= !bounded;
             // (`&` rather than `&&`: no branch per lane.)
-            quick &=
-                (length >= 0.0) & (!bounded | ((x.abs() <= PSI_DOMAIN) & (*tau < f64::INFINITY)));
+            quick &= (length >= 0.0) & (!bounded | (x.abs() <= PSI_DOMAIN));
+        }
+        if !quick {
+            return None;
+        }
+        let mut tau = [0.0; LANES];
+        let mut finite = true;
+        for ((tau, &x), &length) in tau.iter_mut().zip(&x).zip(t_end) {
+            *tau = sigma_o * (length * psi(x));
+            finite &= (length == f64::INFINITY) | (*tau < f64::INFINITY);
+        }
+        if !finite {
+            return None;
         }
         // The division only for batches with some ray to infinity.
-        if quick && unbounded {
+        if unbounded {
             for ((tau, &z_d), &length) in tau.iter_mut().zip(&z_d).zip(t_end) {
                 if length == f64::INFINITY {
                     *tau = if z_d > 0.0 {
@@ -220,7 +231,7 @@ impl MistFromOrigin {
                 }
             }
         }
-        quick.then_some(tau)
+        Some(tau)
     }
 }
 
@@ -248,10 +259,20 @@ impl GaussianRadial {
         }
         let v = origin - self.center();
         let beta = dot_lanes(v, directions);
-        let mut exponent = [0.0; LANES];
+        // The domain first, so that a batch outside it costs no exp.
         let mut whole = true;
-        for (lane, exponent) in exponent.iter_mut().enumerate() {
+        for lane in 0..LANES {
             let (beta, active) = (beta[lane], active[lane]);
+            // p_start = β ≤ −6/√B and p_end = β + t_end ≥ 6/√B (t_end = +∞ included).
+            whole &=
+                !active | ((k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE));
+        }
+        if !whole {
+            return None;
+        }
+        let mut exponent = [0.0; LANES];
+        for (lane, exponent) in exponent.iter_mut().enumerate() {
+            let beta = beta[lane];
             let d = DVec3::new(
                 directions[0][lane],
                 directions[1][lane],
@@ -260,13 +281,7 @@ impl GaussianRadial {
             let rc2 = (v - beta * d).length_squared();
             // An inactive lane's e⁰ = 1 is computed and dropped (−∞ would send the batch
             // to libm's subnormal results).
-            *exponent = if active { -b * rc2 } else { 0.0 };
-            // p_start = β ≤ −6/√B and p_end = β + t_end ≥ 6/√B (t_end = +∞ included).
-            whole &=
-                !active | ((k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE));
-        }
-        if !whole {
-            return None;
+            *exponent = if active[lane] { -b * rc2 } else { 0.0 };
         }
         let lead = crate::lanes::exp(exponent);
         let scale = self.scale();
