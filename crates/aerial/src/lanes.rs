@@ -25,11 +25,11 @@
 //! a microcode assist of ~100 cycles for each such operation): results below e^(−708) are
 //! left to libm.
 
-/// The lane count of [`exp`] and of the renderer's batches: four AVX-512 registers,
-/// eight AVX2 ones. Measured on `planes`, the atmosphere's cost over the frame without it
-/// fell from +28 % to +10 % from 8 to 32 lanes (CLI timer, BENCHMARKS.md): the fixed
-/// work per batch is shared by more samples, and each operation has four independent
-/// registers where one lane-wide register would wait on its own latency.
+/// The lane count of [`exp`] and of the renderer's batches: eight AVX2 registers, sixteen
+/// SSE2 ones. Measured on `planes`, the atmosphere's cost over the frame without it fell
+/// from +28 % to +14 % to +10 % from 8 to 16 to 32 lanes (CLI timer, BENCHMARKS.md): the
+/// fixed work per batch is shared by more samples, and each operation has independent
+/// registers to interleave where one would wait on its own latency.
 pub const LANES: usize = 32;
 
 /// 1.5·2⁵²: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the
