@@ -978,9 +978,10 @@ impl RayLanes {
 impl HazeLanes<'_> {
     /// Each lane's colour seen through the atmospheres along its ray to its end, in
     /// place; `false`, the colours untouched, if some end is not ≥ 0 or +∞ (the ray-by-ray
-    /// path reports it). One run of hazes whose depths all have forms in lanes on rays
-    /// from the origin is taken without a call per ray;
-    /// otherwise the depths are taken ray by ray and Beer's law in lanes.
+    /// path reports it). One run of hazes on rays from the origin is taken by the depths'
+    /// forms in lanes, without a call per ray where they all take the batch (e.g.
+    /// [`MistFromOrigin::optical_depth_lanes`]); several runs, or rays from elsewhere, by
+    /// the depths ray by ray and Beer's law in lanes.
     #[must_use]
     pub fn composite(&self, lanes: &mut RayLanes) -> bool {
         // Folds without a branch per lane (where `all` would stop at the first `false`).
@@ -993,8 +994,8 @@ impl HazeLanes<'_> {
                 .rays
                 .iter()
                 .fold(true, |ok, r| ok & (r.origin() == origin))
-            && composite_run_in_lanes(self.air, run, lanes)
         {
+            composite_run_in_lanes(self.air, run, lanes);
             return true;
         }
         let (rays, t_end) = (&lanes.rays, &lanes.t_end);
@@ -1044,11 +1045,10 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
     }
 }
 
-/// [`HazeLanes::composite`] for one run whose depths all have forms in lanes
-/// ([`ClosedDepth::optical_depth_lanes`]) on these rays, every ray from the origin: the
-/// depths, Beer's law and the blend, without a call or a branch per ray. `false`, the
-/// colours untouched, where some depth has not (the caller then takes the depths ray by
-/// ray).
+/// [`HazeLanes::composite`] for one run of hazes on rays from the origin: each depth by
+/// its form in lanes ([`ClosedDepth::optical_depth_lanes`]), or ray by ray for an
+/// atmosphere whose form declines the batch (that atmosphere only), then Beer's law and
+/// the blend, without a call or a branch per ray otherwise.
 ///
 /// Compiled also for AVX2, taken where the processor has it (a lane's operation is then
 /// one instruction for four lanes, against two for SSE2): the same operations in the same
@@ -1057,7 +1057,7 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
 /// paired; BENCHMARKS.md).
 #[multiversion::multiversion(targets("x86_64+avx2"))]
-fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) -> bool {
+fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) {
     let (directions, t_end) = (&lanes.directions, &lanes.t_end);
     let mut tau = [0.0; LANES];
     for &(i, depth) in &run.members {
@@ -1075,8 +1075,9 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
                 continue;
             }
         }
-        let Some(depths) = depth.optical_depth_lanes(air.origin, directions, t_end, &active) else {
-            return false;
+        let depths = match depth.optical_depth_lanes(air.origin, directions, t_end, &active) {
+            Some(depths) => depths,
+            None => depths_ray_by_ray(&depth, &active, lanes),
         };
         for (sum, tau) in tau.iter_mut().zip(depths) {
             *sum += tau;
@@ -1087,7 +1088,25 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
         None => run.haze.transmittance_lanes(tau),
     };
     blend_lanes(&run.haze, &t, &mut lanes.color);
-    true
+}
+
+/// The `active` lanes' depths by the scalar form, 0 in the others: for a batch some lane
+/// of which is outside the form in lanes' domain (a `mandala` ray ending on a sphere inside
+/// a Gaussian), this atmosphere only.
+#[cold]
+#[inline(never)]
+fn depths_ray_by_ray(
+    depth: &ClosedDepth,
+    active: &[bool; LANES],
+    lanes: &RayLanes,
+) -> [f64; LANES] {
+    std::array::from_fn(|lane| {
+        if active[lane] {
+            depth.optical_depth(&lanes.rays[lane], lanes.t_end[lane])
+        } else {
+            0.0
+        }
+    })
 }
 
 impl<'c> ConeComposition<'c, '_> {
@@ -1498,8 +1517,9 @@ mod tests {
     /// ray-by-ray composition (libm's `expm1`, `exp` and `erf`), on two single-run
     /// scenes: `planes`' mist with ends where walls and ground would put them, and a
     /// ring of radial Gaussians seen from above, with their culls, rays aimed at and
-    /// between them. Every channel within 10⁻¹³ relative plus 10⁻¹³ absolute, as above;
-    /// and the kernel takes most batches (else it would test nothing).
+    /// between them, some ending short of a Gaussian's closest approach (that atmosphere
+    /// then ray by ray). Every channel within 10⁻¹³ relative plus 10⁻¹³ absolute, as
+    /// above.
     #[test]
     fn the_one_run_kernel_matches_the_ray_by_ray_composition() {
         use aerial::density::ExponentialMist;
@@ -1527,7 +1547,6 @@ mod tests {
             let [run] = &lanes.runs[..] else {
                 panic!("{name}: one haze, one run");
             };
-            let (mut taken, mut batches) = (0, 0);
             for batch in 0..3000 {
                 let rays: [Ray; LANES] = std::array::from_fn(|_| {
                     let d = match name {
@@ -1544,7 +1563,8 @@ mod tests {
                         ("mist", _) if d.z < 0.0 => -eye.z / d.z,
                         ("mist", _) => (4.0 - eye.z) / d.z.max(1e-3),
                         // Beyond the ring's plane, or (one lane in six of one batch
-                        // in four) short of it, which the kernel declines.
+                        // in four) short of it, which the Gaussians' form in lanes
+                        // declines and the kernel takes ray by ray.
                         (_, 1) if batch % 4 == 0 => 10.0,
                         _ => 30.0,
                     }
@@ -1555,11 +1575,7 @@ mod tests {
                 for lane in 0..LANES {
                     ray_lanes.set(lane, rays[lane], t_end[lane], color[lane]);
                 }
-                batches += 1;
-                if !composite_run_in_lanes(&air, run, &mut ray_lanes) {
-                    continue;
-                }
-                taken += 1;
+                composite_run_in_lanes(&air, run, &mut ray_lanes);
                 for lane in 0..LANES {
                     let want = air
                         .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
@@ -1574,11 +1590,6 @@ mod tests {
                     }
                 }
             }
-            assert!(
-                taken * 2 > batches,
-                "{name}: {taken} of {batches} batches taken"
-            );
-            eprintln!("{name}: the kernel took {taken} of {batches} batches");
         }
     }
 
