@@ -874,9 +874,10 @@ impl<'a> Composition<'a> {
 /// exponential mist, a radial Gaussian, a homogeneous fog: all the chapter's figures):
 /// composited for [`LANES`] camera rays at once: one run of hazes (every candidate with
 /// the same haze) by the depths' forms in lanes, Beer's law and the blend together
-/// ([`RayLanes`]: no call per ray); several runs, or a batch outside a form's domain, by
-/// the depths ray by ray (each with its cull, as [`Composition::composite`]) and Beer's
-/// law in lanes ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
+/// ([`RayLanes`]: no call per ray), an atmosphere whose form declines the batch ray by
+/// ray; several runs, or rays from elsewhere than the origin, by the depths ray by ray
+/// (each with its cull, as [`Composition::composite`]) and Beer's law in lanes
+/// ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
 /// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
 /// run, where the ray-by-ray path leaves it out and may merge its neighbours' runs: the
 /// same composition by the merge identity), so each result is that of the ray alone to
@@ -887,6 +888,9 @@ pub struct HazeLanes<'c> {
     air: &'c Composition<'c>,
     /// The runs of equal hazes, in order.
     runs: Vec<HazeRun>,
+    /// Whether the runs hold every atmosphere (none left out by a cone, which holds only
+    /// for rays from the origin).
+    all: bool,
 }
 
 /// A run of [`HazeLanes`]: consecutive candidates with equal plain hazes.
@@ -977,11 +981,12 @@ impl RayLanes {
 
 impl HazeLanes<'_> {
     /// Each lane's colour seen through the atmospheres along its ray to its end, in
-    /// place; `false`, the colours untouched, if some end is not ≥ 0 or +∞ (the ray-by-ray
-    /// path reports it). One run of hazes on rays from the origin is taken by the depths'
-    /// forms in lanes, without a call per ray where they all take the batch (e.g.
-    /// [`MistFromOrigin::optical_depth_lanes`]); several runs, or rays from elsewhere, by
-    /// the depths ray by ray and Beer's law in lanes.
+    /// place; `false`, the colours untouched, if some end is not ≥ 0 or +∞, or if some ray
+    /// is not from the origin while a cone left atmospheres out (the ray-by-ray path
+    /// reports the one and tries every atmosphere for the other). One run of hazes on rays
+    /// from the origin is taken by the depths' forms in lanes, without a call per ray where
+    /// they all take the batch (e.g. [`MistFromOrigin::optical_depth_lanes`]); several
+    /// runs, or rays from elsewhere, by the depths ray by ray and Beer's law in lanes.
     #[must_use]
     pub fn composite(&self, lanes: &mut RayLanes) -> bool {
         // Folds without a branch per lane (where `all` would stop at the first `false`).
@@ -989,13 +994,17 @@ impl HazeLanes<'_> {
             return false;
         }
         let origin = self.air.origin;
+        let from_origin = lanes
+            .rays
+            .iter()
+            .fold(true, |ok, r| ok & (r.origin() == origin));
+        if !from_origin && !self.all {
+            return false;
+        }
         if let [run] = &self.runs[..]
-            && lanes
-                .rays
-                .iter()
-                .fold(true, |ok, r| ok & (r.origin() == origin))
+            && from_origin
         {
-            composite_run_in_lanes(self.air, run, lanes);
+            let _ray_by_ray = composite_run_in_lanes(self.air, run, lanes);
             return true;
         }
         let (rays, t_end) = (&lanes.rays, &lanes.t_end);
@@ -1048,7 +1057,8 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// [`HazeLanes::composite`] for one run of hazes on rays from the origin: each depth by
 /// its form in lanes ([`ClosedDepth::optical_depth_lanes`]), or ray by ray for an
 /// atmosphere whose form declines the batch (that atmosphere only), then Beer's law and
-/// the blend, without a call or a branch per ray otherwise.
+/// the blend, without a call or a branch per ray otherwise. Returns how many atmospheres
+/// were taken ray by ray (for the tests).
 ///
 /// Compiled also for AVX2, taken where the processor has it (a lane's operation is then
 /// one instruction for four lanes, against two for SSE2): the same operations in the same
@@ -1057,9 +1067,10 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
 /// paired; BENCHMARKS.md).
 #[multiversion::multiversion(targets("x86_64+avx2"))]
-fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) {
+fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) -> usize {
     let (directions, t_end) = (&lanes.directions, &lanes.t_end);
     let mut tau = [0.0; LANES];
+    let mut ray_by_ray = 0;
     for &(i, depth) in &run.members {
         let mut active = [true; LANES];
         if air.atmospheres[i].reach.is_some() {
@@ -1077,7 +1088,10 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
         }
         let depths = match depth.optical_depth_lanes(air.origin, directions, t_end, &active) {
             Some(depths) => depths,
-            None => depths_ray_by_ray(&depth, &active, lanes),
+            None => {
+                ray_by_ray += 1;
+                depths_ray_by_ray(&depth, &active, lanes)
+            }
         };
         for (sum, tau) in tau.iter_mut().zip(depths) {
             *sum += tau;
@@ -1088,6 +1102,7 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
         None => run.haze.transmittance_lanes(tau),
     };
     blend_lanes(&run.haze, &t, &mut lanes.color);
+    ray_by_ray
 }
 
 /// The `active` lanes' depths by the scalar form, 0 in the others: for a batch some lane
@@ -1134,7 +1149,8 @@ impl<'c> ConeComposition<'c, '_> {
         if runs.is_empty() {
             return None;
         }
-        Some(HazeLanes { air, runs })
+        let all = self.candidates.len() == air.atmospheres.len();
+        Some(HazeLanes { air, runs, all })
     }
 
     /// `color` seen through all the atmospheres, as [`composite_all`], for a ray whose
@@ -1547,6 +1563,8 @@ mod tests {
             let [run] = &lanes.runs[..] else {
                 panic!("{name}: one haze, one run");
             };
+            // Atmospheres taken in lanes and ray by ray (culled ones count as in lanes).
+            let (mut in_lanes, mut by_ray) = (0, 0);
             for batch in 0..3000 {
                 let rays: [Ray; LANES] = std::array::from_fn(|_| {
                     let d = match name {
@@ -1559,6 +1577,9 @@ mod tests {
                     let d = rays[lane].direction();
                     match (name, (batch + lane) % 6) {
                         (_, 0) => f64::INFINITY,
+                        // One lane in six of one batch in five far along: |x| > 1/2,
+                        // outside the mist's form in lanes.
+                        ("mist", 1) if batch % 5 == 0 => 1e4,
                         // The ground (z = 0), or a wall's top (z = 4).
                         ("mist", _) if d.z < 0.0 => -eye.z / d.z,
                         ("mist", _) => (4.0 - eye.z) / d.z.max(1e-3),
@@ -1575,7 +1596,11 @@ mod tests {
                 for lane in 0..LANES {
                     ray_lanes.set(lane, rays[lane], t_end[lane], color[lane]);
                 }
-                composite_run_in_lanes(&air, run, &mut ray_lanes);
+                let ray_by_ray = composite_run_in_lanes(&air, run, &mut ray_lanes);
+                (in_lanes, by_ray) = (
+                    in_lanes + run.members.len() - ray_by_ray,
+                    by_ray + ray_by_ray,
+                );
                 for lane in 0..LANES {
                     let want = air
                         .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
@@ -1590,6 +1615,11 @@ mod tests {
                     }
                 }
             }
+            // Both paths taken, each often.
+            assert!(
+                in_lanes > 1000 && by_ray > 100,
+                "{name}: {in_lanes} in lanes, {by_ray} ray by ray"
+            );
         }
     }
 

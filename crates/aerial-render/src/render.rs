@@ -358,7 +358,7 @@ impl Scene {
                 tiles
                     .into_par_iter()
                     .enumerate()
-                    // One batch for the tiles a worker takes in turn (it is 3.3 KB: built
+                    // One batch for the tiles of each of rayon's jobs (it is 3.6 KB: built
                     // and moved for each tile it cost `mandala` 2 % of its frame).
                     .map_init(
                         || Box::new(Batch::new(&camera)),
@@ -402,6 +402,7 @@ impl Scene {
         let mut counts = Counts::default();
         let width = rows.first().map_or(0, |r| r.len());
         let air = tile_air(camera, air, x0, y0, width as f64, rows.len() as f64);
+        debug_assert_eq!(batch.filled, 0, "the last tile flushed its batch");
         let mut sums = vec![Rgb::ZERO; width * rows.len()];
         match air.haze_lanes() {
             Some(lanes) => {
@@ -553,6 +554,57 @@ mod tests {
     use super::*;
     use crate::scene::builtin;
     use proptest::prelude::*;
+
+    /// A batch reused from tile to tile gives a partial batch the same bits as a fresh
+    /// one: a batch first filled with samples outside the mist's form in lanes (rays
+    /// 10⁴ long, |x| > 1/2) and flushed, then given a few samples inside it, sums exactly
+    /// what a fresh batch sums for those samples, and its unused lanes are copies of the
+    /// first. (Left stale, the first samples would send the second batch's mist ray by
+    /// ray, whose bits may differ in the last place.)
+    #[test]
+    fn a_reused_batch_gives_a_partial_batch_the_bits_of_a_fresh_one() {
+        let scene = builtin::find("planes").unwrap().scene().unwrap();
+        let camera = scene.camera();
+        let air = Composition::new(&scene.atmospheres, scene.view.position);
+        let cone = air.everywhere();
+        let lanes = cone.haze_lanes().expect("planes' mist");
+        // Near the horizon, hundreds of metres out: τ ~ 0.1, so that the depth's last bits
+        // reach the colour's.
+        let sample = |i: usize| camera.ray(300.0 + 7.0 * i as f64, 180.0);
+        let partial = |batch: &mut Batch, sums: &mut Vec<Rgb>| {
+            for i in 0..5 {
+                assert!(!batch.push(sample(i), 200.0 + 40.0 * i as f64, Rgb::splat(0.5), i));
+            }
+            batch.flush(&lanes, &cone, sums).unwrap();
+        };
+        let mut fresh = Batch::new(&camera);
+        let mut want = vec![Rgb::ZERO; 5];
+        partial(&mut fresh, &mut want);
+        let mut reused = Batch::new(&camera);
+        let mut scratch = vec![Rgb::ZERO; LANES];
+        for i in 0..LANES {
+            let full = reused.push(camera.ray(300.0, 100.0 + i as f64), 1e4, Rgb::ONE, i);
+            assert_eq!(full, i + 1 == LANES);
+        }
+        reused.flush(&lanes, &cone, &mut scratch).unwrap();
+        let mut got = vec![Rgb::ZERO; 5];
+        partial(&mut reused, &mut got);
+        for (got, want) in got.iter().zip(&want) {
+            assert_eq!(
+                got.to_array().map(f64::to_bits),
+                want.to_array().map(f64::to_bits)
+            );
+        }
+        // What makes it so: the lanes past the five were made copies of the first.
+        for lane in 5..LANES {
+            assert_eq!(
+                reused.lanes.t_end(lane),
+                reused.lanes.t_end(0),
+                "lane {lane}"
+            );
+            assert_eq!(reused.lanes.ray(lane), reused.lanes.ray(0), "lane {lane}");
+        }
+    }
 
     /// Pixel (`x`, `y`) recomputed sample by sample by [`Scene::radiance`] (the ray-by-ray
     /// composition, libm's `expm1` and `exp`), summed in the render's order and scaled.

@@ -27,7 +27,8 @@
 
 /// The lane count of [`exp`] and of the renderer's batches: eight AVX2 registers, sixteen
 /// SSE2 ones. Measured on `planes`, the atmosphere's cost over the frame without it fell
-/// from +28 % to +14 % to +10 % from 8 to 16 to 32 lanes (CLI timer, BENCHMARKS.md): the
+/// from +28 % to +14 % to +10 % from 8 to 16 to 32 lanes (CLI timer, BENCHMARKS.md; the
+/// renderer's kernel built for AVX-512 then, for AVX2 since): the
 /// fixed work per batch is shared by more samples, and each operation has independent
 /// registers to interleave where one would wait on its own latency.
 pub const LANES: usize = 32;

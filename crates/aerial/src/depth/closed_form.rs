@@ -498,7 +498,8 @@ mod tests {
     /// The mist's form in lanes against its scalar form from the same origin, on rays in
     /// every direction with ends from 0 to far, and +∞: where it answers, finite depths
     /// within 6 ulp (ψ's ≤ 3 and the products', against the scalar form's `expm1`) and
-    /// unbounded ones to the bit; it declines exactly the batches with a lane outside |B·z_d·t_end| ≤ 1/2, and answers every batch inside.
+    /// unbounded ones to the bit; it declines exactly the batches with a lane outside
+    /// |B·z_d·t_end| ≤ 1/2, and answers every batch inside.
     #[test]
     fn the_mist_in_lanes_is_its_scalar_form() {
         let mist = ExponentialMist::new(0.02, 0.5).unwrap();
