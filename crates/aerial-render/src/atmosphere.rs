@@ -684,6 +684,15 @@ impl ClosedDepth {
 
 const NOT_PLAIN: usize = usize::MAX;
 
+/// Whether a ray from the origin along the unit direction (`dx`, `dy`, `dz`) fails the
+/// origin cull `[vx, vy, vz, w]` of an atmosphere ([`origin_cull`]): (d·v)² ≥ w. One
+/// expression for the ray-by-ray path and the lanes, so the same bits.
+#[inline(always)]
+fn seen_from_origin(&[vx, vy, vz, w]: &[f64; 4], dx: f64, dy: f64, dz: f64) -> bool {
+    let dv = dx * vx + dy * vy + dz * vz;
+    dv * dv >= w
+}
+
 /// w = |v|²·(1 − 16u) − r² (u = 2⁻⁵³) of [`Composition::new`]'s cull from the origin, v
 /// = origin − c and r² the squared reach: a ray from the origin is culled iff
 /// (d·v)² < w (see there for the margin).
@@ -788,10 +797,8 @@ impl<'a> Composition<'a> {
     #[inline]
     fn sees(&self, ray: &Ray, from_origin: bool, i: usize) -> bool {
         if from_origin {
-            let [vx, vy, vz, w] = self.from_origin[i];
             let d = ray.direction();
-            let dv = d.x * vx + d.y * vy + d.z * vz;
-            dv * dv >= w
+            seen_from_origin(&self.from_origin[i], d.x, d.y, d.z)
         } else {
             let [cx, cy, cz, r2] = self.cull[i];
             closest_approach_squared(ray, DVec3::new(cx, cy, cz)) <= r2
@@ -920,16 +927,15 @@ impl RayLanes {
     /// Every lane `ray`, ending at 0 with colour 0 (lanes not yet [`RayLanes::set`] are
     /// computed and dropped).
     pub fn new(ray: Ray) -> Self {
-        let mut lanes = Self {
+        Self {
             rays: [ray; LANES],
-            directions: [[0.0; LANES]; 3],
+            directions: ray
+                .direction()
+                .to_array()
+                .map(|component| [component; LANES]),
             t_end: [0.0; LANES],
             color: [[0.0; LANES]; 3],
-        };
-        for lane in 0..LANES {
-            lanes.set(lane, ray, 0.0, Rgb::ZERO);
         }
-        lanes
     }
 
     /// Lane `lane` (< [`LANES`]) becomes `ray`, ending at `t_end` (≥ 0, or +∞ for none)
@@ -994,22 +1000,18 @@ impl HazeLanes<'_> {
             return false;
         }
         let origin = self.air.origin;
-        let from_origin = lanes
-            .rays
-            .iter()
-            .fold(true, |ok, r| ok & (r.origin() == origin));
-        if !from_origin && !self.all {
+        let from_origin = lanes.rays.each_ref().map(|r| r.origin() == origin);
+        let all_from_origin = from_origin.iter().fold(true, |all, &from| all & from);
+        if !all_from_origin && !self.all {
             return false;
         }
         if let [run] = &self.runs[..]
-            && from_origin
+            && all_from_origin
         {
             let _ray_by_ray = composite_run_in_lanes(self.air, run, lanes);
             return true;
         }
         let (rays, t_end) = (&lanes.rays, &lanes.t_end);
-        // Asked only by culled atmospheres (not by a mist's).
-        let mut from_origin: Option<[bool; LANES]> = None;
         for HazeRun {
             haze,
             common_base,
@@ -1025,8 +1027,6 @@ impl HazeLanes<'_> {
                     }
                     continue;
                 }
-                let from_origin = *from_origin
-                    .get_or_insert_with(|| rays.each_ref().map(|r| r.origin() == self.air.origin));
                 for (lane, sum) in tau.iter_mut().enumerate() {
                     if self.air.sees(&rays[lane], from_origin[lane], i) {
                         *sum += depth.optical_depth(&rays[lane], t_end[lane]);
@@ -1074,12 +1074,11 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
     for &(i, depth) in &run.members {
         let mut active = [true; LANES];
         if air.atmospheres[i].reach.is_some() {
-            let [vx, vy, vz, w] = air.from_origin[i];
+            let cull = &air.from_origin[i];
             let mut any = false;
             for (lane, active) in active.iter_mut().enumerate() {
-                let dv =
-                    directions[0][lane] * vx + directions[1][lane] * vy + directions[2][lane] * vz;
-                *active = dv * dv >= w;
+                let d = |c: usize| directions[c][lane];
+                *active = seen_from_origin(cull, d(0), d(1), d(2));
                 any |= *active;
             }
             if !any {
@@ -1446,6 +1445,15 @@ mod tests {
         assert_eq!(air.within_cone(DVec3::Z, 1.6).candidates().len(), 70);
     }
 
+    /// These rays, ends and colours as lanes.
+    fn ray_lanes(rays: &[Ray; LANES], t_end: &[f64; LANES], color: &[Rgb; LANES]) -> RayLanes {
+        let mut lanes = RayLanes::new(rays[0]);
+        for lane in 0..LANES {
+            lanes.set(lane, rays[lane], t_end[lane], color[lane]);
+        }
+        lanes
+    }
+
     /// The colours of [`HazeLanes::composite`] for these lanes (`None` where it declines).
     fn composited_in_lanes(
         lanes: &HazeLanes<'_>,
@@ -1453,13 +1461,37 @@ mod tests {
         t_end: &[f64; LANES],
         color: &[Rgb; LANES],
     ) -> Option<[Rgb; LANES]> {
-        let mut ray_lanes = RayLanes::new(rays[0]);
-        for lane in 0..LANES {
-            ray_lanes.set(lane, rays[lane], t_end[lane], color[lane]);
-        }
+        let mut ray_lanes = ray_lanes(rays, t_end, color);
         lanes
             .composite(&mut ray_lanes)
             .then(|| std::array::from_fn(|lane| ray_lanes.color(lane)))
+    }
+
+    /// Asserts that each lane's `got` is `color` seen ray by ray through `air`
+    /// ([`Composition::composite`]) in every channel to 10⁻¹³ relative plus 10⁻¹³
+    /// absolute: the powers' bounds on the transmittance t (see the test below), which
+    /// (1 − t)·haze colour keeps absolute where t ≈ 1.
+    fn assert_as_ray_by_ray(
+        air: &Composition<'_>,
+        rays: &[Ray; LANES],
+        t_end: &[f64; LANES],
+        color: &[Rgb; LANES],
+        got: &[Rgb; LANES],
+        context: &str,
+    ) {
+        for lane in 0..LANES {
+            let want = air
+                .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
+                .unwrap();
+            for c in 0..3 {
+                let error = (got[lane][c] - want[c]).abs();
+                assert!(
+                    error <= 1e-13 * want[c].abs() + 1e-13,
+                    "{context} lane {lane}: {} vs {want}",
+                    got[lane]
+                );
+            }
+        }
     }
 
     /// The lanes against the ray-by-ray composition (libm's `expm1` and `exp`, a
@@ -1509,20 +1541,8 @@ mod tests {
             let color: [Rgb; LANES] = std::array::from_fn(|i| Rgb::splat(i as f64 / LANES as f64));
             let got =
                 composited_in_lanes(&lanes, &rays, &t_end, &color).expect("every end is taken");
-            for lane in 0..LANES {
-                let want = air
-                    .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
-                    .unwrap();
-                for c in 0..3 {
-                    let error = (got[lane][c] - want[c]).abs();
-                    assert!(
-                        error <= 1e-13 * want[c].abs() + 1e-13,
-                        "batch {batch} lane {lane}: {} vs {want}",
-                        got[lane]
-                    );
-                }
-                changed += usize::from(got[lane] != color[lane]);
-            }
+            assert_as_ray_by_ray(&air, &rays, &t_end, &color, &got, &format!("batch {batch}"));
+            changed += (0..LANES).filter(|&lane| got[lane] != color[lane]).count();
         }
         // Most lanes change: all but those ending at 0 (one in seven).
         assert!(changed > 5000 * LANES / 2, "changed {changed}");
@@ -1592,28 +1612,15 @@ mod tests {
                 });
                 let color: [Rgb; LANES] =
                     std::array::from_fn(|lane| Rgb::splat(lane as f64 / LANES as f64));
-                let mut ray_lanes = RayLanes::new(rays[0]);
-                for lane in 0..LANES {
-                    ray_lanes.set(lane, rays[lane], t_end[lane], color[lane]);
-                }
+                let mut ray_lanes = ray_lanes(&rays, &t_end, &color);
                 let ray_by_ray = composite_run_in_lanes(&air, run, &mut ray_lanes);
                 (in_lanes, by_ray) = (
                     in_lanes + run.members.len() - ray_by_ray,
                     by_ray + ray_by_ray,
                 );
-                for lane in 0..LANES {
-                    let want = air
-                        .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
-                        .unwrap();
-                    let got = ray_lanes.color(lane);
-                    for c in 0..3 {
-                        let error = (got[c] - want[c]).abs();
-                        assert!(
-                            error <= 1e-13 * want[c].abs() + 1e-13,
-                            "{name} batch {batch} lane {lane}: {got} vs {want}"
-                        );
-                    }
-                }
+                let got = std::array::from_fn(|lane| ray_lanes.color(lane));
+                let context = format!("{name} batch {batch}");
+                assert_as_ray_by_ray(&air, &rays, &t_end, &color, &got, &context);
             }
             // Both paths taken, each often.
             assert!(
@@ -1644,19 +1651,7 @@ mod tests {
         let t_end = [0.6; LANES];
         let color = [Rgb::splat(0.25); LANES];
         let got = composited_in_lanes(&lanes, &rays, &t_end, &color).expect("ends ≥ 0");
-        for lane in 0..LANES {
-            let want = air
-                .composite(&rays[lane], t_end[lane], color[lane], &|_, _| {})
-                .unwrap();
-            for c in 0..3 {
-                let error = (got[lane][c] - want[c]).abs();
-                assert!(
-                    error <= 1e-13 * want[c].abs() + 1e-13,
-                    "lane {lane}: {} vs {want}",
-                    got[lane]
-                );
-            }
-        }
+        assert_as_ray_by_ray(&air, &rays, &t_end, &color, &got, "one from elsewhere:");
         // And the lane from elsewhere is not what the origin's mist would give it.
         let from_eye = Ray::new(eye, rays[5].direction()).unwrap();
         let wrong = air.composite(&from_eye, 0.6, color[5], &|_, _| {}).unwrap();

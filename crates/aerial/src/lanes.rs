@@ -143,12 +143,12 @@ fn exp_out_of_range(x: &[f64; LANES], out: &mut [f64; LANES]) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Distance in units in the last place of `want`, counting through zero and the
     /// subnormals as the ordered bit patterns do.
-    fn ulps(got: f64, want: f64) -> u64 {
+    pub(crate) fn ulps(got: f64, want: f64) -> u64 {
         let key = |x: f64| {
             let b = x.to_bits() as i64;
             if b < 0 { i64::MIN - b } else { b }

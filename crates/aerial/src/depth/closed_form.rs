@@ -129,11 +129,7 @@ impl MistFromOrigin {
         let b = self.mist.falloff();
         let z_d = self.mist.up().dot(ray.direction());
         if t_end == f64::INFINITY {
-            return if z_d > 0.0 {
-                sigma_o / (b * z_d)
-            } else {
-                f64::INFINITY
-            };
+            return self.unbounded_depth(z_d);
         }
         let length = t_end;
         let slope = b * z_d.abs();
@@ -223,15 +219,22 @@ impl MistFromOrigin {
         if unbounded {
             for ((tau, &z_d), &length) in tau.iter_mut().zip(&z_d).zip(t_end) {
                 if length == f64::INFINITY {
-                    *tau = if z_d > 0.0 {
-                        sigma_o / (b * z_d)
-                    } else {
-                        f64::INFINITY
-                    };
+                    *tau = self.unbounded_depth(z_d);
                 }
             }
         }
         Some(tau)
+    }
+
+    /// τ to infinity from the origin along a direction with up·d = `z_d`: σ_o/(B·z_d)
+    /// upward, +∞ otherwise (the scalar form's and the lanes' one expression).
+    #[inline(always)]
+    fn unbounded_depth(&self, z_d: f64) -> f64 {
+        if z_d > 0.0 {
+            self.sigma_origin / (self.mist.falloff() * z_d)
+        } else {
+            f64::INFINITY
+        }
     }
 }
 
@@ -454,10 +457,7 @@ impl ClosedForm for GaussianRadial {
 mod tests {
     use super::*;
 
-    /// Distance in units in the last place of `want` (finite, same sign).
-    fn ulps(got: f64, want: f64) -> u64 {
-        (got.to_bits() as i64).abs_diff(want.to_bits() as i64)
-    }
+    use crate::lanes::tests::ulps;
 
     /// A uniform number in [−1, 1) from a SplitMix64 state (a test's own stream).
     fn uniform(state: &mut u64) -> f64 {
