@@ -914,20 +914,29 @@ struct HazeRun {
 
 /// [`LANES`] camera rays waiting for their air ([`HazeLanes::composite`]): each ray, its
 /// unit direction and its colour also as lanes (one array per component, indexed by lane,
-/// so that the lanes' arithmetic transposes nothing), and where it ends.
+/// so that the lanes' arithmetic transposes nothing), where it ends, and whether it
+/// starts at the first ray's origin (compared as each lane is set, where the ray is at
+/// hand: compared per batch, reading the rays back, it cost `mandala` ~1 % of its frame).
 #[derive(Clone, Debug)]
 pub struct RayLanes {
     rays: [Ray; LANES],
     directions: DirectionLanes,
     t_end: [f64; LANES],
     color: [[f64; LANES]; 3],
+    /// The origin of the ray [`RayLanes::new`] was given.
+    origin: DVec3,
+    /// Whether each lane's ray starts at `origin`.
+    from_origin: [bool; LANES],
 }
 
 impl RayLanes {
     /// Every lane `ray`, ending at 0 with colour 0 (lanes not yet [`RayLanes::set`] are
-    /// computed and dropped).
+    /// computed and dropped). Batches are quickest for rays from `ray`'s origin, when it is
+    /// also the [`Composition`]'s.
     pub fn new(ray: Ray) -> Self {
         Self {
+            origin: ray.origin(),
+            from_origin: [true; LANES],
             rays: [ray; LANES],
             directions: ray
                 .direction()
@@ -943,6 +952,7 @@ impl RayLanes {
     #[inline]
     pub fn set(&mut self, lane: usize, ray: Ray, t_end: f64, color: Rgb) {
         self.rays[lane] = ray;
+        self.from_origin[lane] = ray.origin() == self.origin;
         let d = ray.direction();
         (
             self.directions[0][lane],
@@ -999,8 +1009,11 @@ impl HazeLanes<'_> {
         if !lanes.t_end.iter().fold(true, |ok, &t| ok & (t >= 0.0)) {
             return false;
         }
-        let origin = self.air.origin;
-        let from_origin = lanes.rays.each_ref().map(|r| r.origin() == origin);
+        let from_origin = if lanes.origin == self.air.origin {
+            lanes.from_origin
+        } else {
+            lanes.rays.each_ref().map(|r| r.origin() == self.air.origin)
+        };
         let all_from_origin = from_origin.iter().fold(true, |all, &from| all & from);
         if !all_from_origin && !self.all {
             return false;

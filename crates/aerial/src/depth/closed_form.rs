@@ -164,9 +164,16 @@ impl MistFromOrigin {
 pub type DirectionLanes = [[f64; LANES]; 3];
 
 /// `a·d` in each lane of `d`.
+///
+/// A loop, not `std::array::from_fn`: that one stayed an out-of-line call, compiled for
+/// the baseline target, from the renderer's AVX2 kernel (1.5 % of `mandala`'s frame).
 #[inline(always)]
 fn dot_lanes(a: DVec3, d: &DirectionLanes) -> [f64; LANES] {
-    std::array::from_fn(|lane| a.x * d[0][lane] + a.y * d[1][lane] + a.z * d[2][lane])
+    let mut dot = [0.0; LANES];
+    for (lane, dot) in dot.iter_mut().enumerate() {
+        *dot = a.x * d[0][lane] + a.y * d[1][lane] + a.z * d[2][lane];
+    }
+    dot
 }
 
 impl MistFromOrigin {
@@ -309,7 +316,12 @@ impl Homogeneous {
     #[inline(always)]
     pub fn optical_depth_lanes(&self, t_end: &[f64; LANES]) -> [f64; LANES] {
         let a = self.density_value();
-        t_end.map(|t| if a == 0.0 || !(t > 0.0) { 0.0 } else { a * t })
+        // A loop, not `map` (see `dot_lanes`).
+        let mut tau = [0.0; LANES];
+        for (tau, &t) in tau.iter_mut().zip(t_end) {
+            *tau = if a == 0.0 || !(t > 0.0) { 0.0 } else { a * t };
+        }
+        tau
     }
 }
 
