@@ -655,11 +655,13 @@ impl ClosedDepth {
     }
 
     /// [`ClosedDepth::optical_depth`] for the `active` ones of [`LANES`] rays from `origin`
-    /// (the prepared one, for a mist) along the unit `directions` at once (the others give
-    /// 0), where every active lane is in the model's form's domain
-    /// ([`MistFromOrigin::optical_depth_lanes`], [`GaussianRadial::optical_depth_lanes`],
-    /// [`Homogeneous::optical_depth_lanes`]); `None` otherwise. Only culled models (the
-    /// radial Gaussian) have inactive lanes.
+    /// (the prepared one, for a mist) along the unit `directions` at once by the model's
+    /// form in lanes ([`MistFromOrigin::optical_depth_lanes`],
+    /// [`GaussianRadial::optical_depth_lanes`], [`Homogeneous::optical_depth_lanes`]):
+    /// the depths of the lanes it takes, 0 in the others, and the active lanes it leaves
+    /// to the scalar form (the mist leaves all of them when one is outside its domain, the
+    /// Gaussian each lane that does not cross it whole). Only culled models (the radial
+    /// Gaussian) have inactive lanes.
     #[inline(always)]
     fn optical_depth_lanes(
         &self,
@@ -667,16 +669,19 @@ impl ClosedDepth {
         directions: &DirectionLanes,
         t_end: &[f64; LANES],
         active: &[bool; LANES],
-    ) -> Option<[f64; LANES]> {
+    ) -> ([f64; LANES], [bool; LANES]) {
         match self {
             Self::Mist(m) => {
                 debug_assert!(active.iter().all(|&a| a), "a mist has no cull");
-                m.optical_depth_lanes(directions, t_end)
+                match m.optical_depth_lanes(directions, t_end) {
+                    Some(tau) => (tau, [false; LANES]),
+                    None => ([0.0; LANES], *active),
+                }
             }
             Self::Gaussian(g) => g.optical_depth_lanes(origin, directions, t_end, active),
             Self::Homogeneous(h) => {
                 debug_assert!(active.iter().all(|&a| a), "a fog has no cull");
-                Some(h.optical_depth_lanes(t_end))
+                (h.optical_depth_lanes(t_end), [false; LANES])
             }
         }
     }
@@ -881,8 +886,8 @@ impl<'a> Composition<'a> {
 /// exponential mist, a radial Gaussian, a homogeneous fog: all the chapter's figures):
 /// composited for [`LANES`] camera rays at once: one run of hazes (every candidate with
 /// the same haze) by the depths' forms in lanes, Beer's law and the blend together
-/// ([`RayLanes`]: no call per ray), an atmosphere whose form declines the batch ray by
-/// ray; several runs, or rays from elsewhere than the origin, by the depths ray by ray
+/// ([`RayLanes`]: no call per ray), the lanes an atmosphere's form leaves ray by ray
+/// (that atmosphere only); several runs, or rays from elsewhere than the origin, by the depths ray by ray
 /// (each with its cull, as [`Composition::composite`]) and Beer's law in lanes
 /// ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
 /// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
@@ -1068,10 +1073,10 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 }
 
 /// [`HazeLanes::composite`] for one run of hazes on rays from the origin: each depth by
-/// its form in lanes ([`ClosedDepth::optical_depth_lanes`]), or ray by ray for an
-/// atmosphere whose form declines the batch (that atmosphere only), then Beer's law and
-/// the blend, without a call or a branch per ray otherwise. Returns how many atmospheres
-/// were taken ray by ray (for the tests).
+/// its form in lanes ([`ClosedDepth::optical_depth_lanes`]), the lanes it leaves ray by
+/// ray (that atmosphere only), then Beer's law and the blend, without a call or a branch
+/// per ray otherwise. Returns for how many atmospheres some lane was taken ray by ray
+/// (for the tests).
 ///
 /// Compiled also for AVX2, taken where the processor has it (a lane's operation is then
 /// one instruction for four lanes, against two for SSE2): the same operations in the same
@@ -1098,13 +1103,11 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
                 continue;
             }
         }
-        let depths = match depth.optical_depth_lanes(air.origin, directions, t_end, &active) {
-            Some(depths) => depths,
-            None => {
-                ray_by_ray += 1;
-                depths_ray_by_ray(&depth, &active, lanes)
-            }
-        };
+        let (mut depths, left) = depth.optical_depth_lanes(air.origin, directions, t_end, &active);
+        if left.iter().fold(false, |any, &left| any | left) {
+            ray_by_ray += 1;
+            add_ray_by_ray(&depth, &left, lanes, &mut depths);
+        }
         for (sum, tau) in tau.iter_mut().zip(depths) {
             *sum += tau;
         }
@@ -1117,23 +1120,22 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
     ray_by_ray
 }
 
-/// The `active` lanes' depths by the scalar form, 0 in the others: for a batch some lane
-/// of which is outside the form in lanes' domain (a `mandala` ray ending on a sphere inside
-/// a Gaussian), this atmosphere only.
+/// `depths` ← the scalar form's depth in the `left` lanes (left as they are elsewhere):
+/// the lanes an atmosphere's form in lanes leaves (a `mandala` ray ending on a sphere
+/// inside a Gaussian, every lane of a mist batch with one outside its form's domain).
 #[cold]
 #[inline(never)]
-fn depths_ray_by_ray(
+fn add_ray_by_ray(
     depth: &ClosedDepth,
-    active: &[bool; LANES],
+    left: &[bool; LANES],
     lanes: &RayLanes,
-) -> [f64; LANES] {
-    std::array::from_fn(|lane| {
-        if active[lane] {
-            depth.optical_depth(&lanes.rays[lane], lanes.t_end[lane])
-        } else {
-            0.0
+    depths: &mut [f64; LANES],
+) {
+    for (lane, depth_in_lane) in depths.iter_mut().enumerate() {
+        if left[lane] {
+            *depth_in_lane = depth.optical_depth(&lanes.rays[lane], lanes.t_end[lane]);
         }
-    })
+    }
 }
 
 impl<'c> ConeComposition<'c, '_> {
@@ -1566,8 +1568,8 @@ mod tests {
     /// ray-by-ray composition (libm's `expm1`, `exp` and `erf`), on two single-run
     /// scenes: `planes`' mist with ends where walls and ground would put them, and a
     /// ring of radial Gaussians seen from above, with their culls, rays aimed at and
-    /// between them, some ending short of a Gaussian's closest approach (that atmosphere
-    /// then ray by ray). Every channel within 10⁻¹³ relative plus 10⁻¹³ absolute, as
+    /// between them, some ending short of a Gaussian's closest approach (those lanes of
+    /// that atmosphere then ray by ray). Every channel within 10⁻¹³ relative plus 10⁻¹³ absolute, as
     /// above.
     #[test]
     fn the_one_run_kernel_matches_the_ray_by_ray_composition() {
@@ -1618,7 +1620,7 @@ mod tests {
                         ("mist", _) => (4.0 - eye.z) / d.z.max(1e-3),
                         // Beyond the ring's plane, or (one lane in six of one batch
                         // in four) short of it, which the Gaussians' form in lanes
-                        // declines and the kernel takes ray by ray.
+                        // leaves and the kernel takes ray by ray.
                         (_, 1) if batch % 4 == 0 => 10.0,
                         _ => 30.0,
                     }

@@ -247,14 +247,14 @@ impl MistFromOrigin {
 
 impl GaussianRadial {
     /// [`ClosedForm::optical_depth`] over [0, `t_end`] for the `active` ones of
-    /// [`LANES`] rays from `origin` along the unit `directions` at once (the others give
-    /// 0 and are not looked at), without a call or a branch per ray, where every active
-    /// ray crosses the Gaussian whole: its closest approach lies inside the segment and
-    /// both ends are ≥ 6/√B from it, so that both erfs are exactly 1 and
-    /// τ = (A·√π/(2√B)·e^(−B·r_c²))·2, one `exp` in lanes
+    /// [`LANES`] rays from `origin` along the unit `directions` at once, without a call or
+    /// a branch per ray, in the lanes whose ray crosses the Gaussian whole: its closest
+    /// approach lies inside the segment and both ends are ≥ 6/√B from it, so that both
+    /// erfs are exactly 1 and τ = (A·√π/(2√B)·e^(−B·r_c²))·2, one `exp` in lanes
     /// ([`lanes::exp`](crate::lanes::exp), within 2 ulp of libm's: within 4 ulp of the
-    /// scalar form, tested). `None` if some active lane does not cross it so (or the result is
-    /// not a number): then ray by ray.
+    /// scalar form, tested). Returns those depths, and the active lanes it leaves to the
+    /// scalar form (the others, or where the result is not a number), which hold 0 as the
+    /// inactive ones do. A lane's result does not depend on the other lanes.
     #[inline(always)]
     pub fn optical_depth_lanes(
         &self,
@@ -262,23 +262,27 @@ impl GaussianRadial {
         directions: &DirectionLanes,
         t_end: &[f64; LANES],
         active: &[bool; LANES],
-    ) -> Option<[f64; LANES]> {
+    ) -> ([f64; LANES], [bool; LANES]) {
         let (a, b, k) = (self.density_value(), self.falloff(), self.sqrt_falloff());
+        let mut left = [false; LANES];
         if a == 0.0 {
-            return Some([0.0; LANES]);
+            return ([0.0; LANES], left);
         }
         let v = origin - self.center();
         let beta = dot_lanes(v, directions);
-        // The domain first, so that a batch outside it costs no exp.
-        let mut whole = true;
+        // The domain first, so that a batch with no lane in it costs no exp.
+        let mut taken = [false; LANES];
+        let mut any = false;
         for lane in 0..LANES {
-            let (beta, active) = (beta[lane], active[lane]);
+            let beta = beta[lane];
             // p_start = β ≤ −6/√B and p_end = β + t_end ≥ 6/√B (t_end = +∞ included).
-            whole &=
-                !active | ((k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE));
+            let whole = (k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE);
+            taken[lane] = active[lane] & whole;
+            left[lane] = active[lane] & !whole;
+            any |= taken[lane];
         }
-        if !whole {
-            return None;
+        if !any {
+            return ([0.0; LANES], left);
         }
         let mut exponent = [0.0; LANES];
         for (lane, exponent) in exponent.iter_mut().enumerate() {
@@ -289,24 +293,25 @@ impl GaussianRadial {
                 directions[2][lane],
             );
             let rc2 = (v - beta * d).length_squared();
-            // An inactive lane's e⁰ = 1 is computed and dropped (−∞ would send the batch
-            // to libm's subnormal results).
-            *exponent = if active[lane] { -b * rc2 } else { 0.0 };
+            // A lane not taken computes e⁰ = 1 and drops it (−∞ would send the batch to
+            // libm's subnormal results).
+            *exponent = if taken[lane] { -b * rc2 } else { 0.0 };
         }
         let lead = crate::lanes::exp(exponent);
         let scale = self.scale();
         let mut tau = [0.0; LANES];
-        let mut number = true;
-        for ((tau, lead), &active) in tau.iter_mut().zip(lead).zip(active) {
+        for lane in 0..LANES {
             // As the scalar form: 0 where the Gaussian underflows (not ∞·0).
-            *tau = if !active || lead == 0.0 {
+            let t = if !taken[lane] || lead[lane] == 0.0 {
                 0.0
             } else {
-                scale * lead * 2.0
+                scale * lead[lane] * 2.0
             };
-            number &= !tau.is_nan();
+            let number = !t.is_nan();
+            tau[lane] = if number { t } else { 0.0 };
+            left[lane] |= !number;
         }
-        number.then_some(tau)
+        (tau, left)
     }
 }
 
@@ -568,17 +573,17 @@ mod tests {
     }
 
     /// The radial Gaussian's form in lanes against its scalar form, on rays from outside
-    /// through it at every offset, some lanes inactive: where it answers, active lanes
-    /// within 4 ulp (the lanes' `exp`) and inactive ones 0; it declines exactly the
-    /// batches with an active lane that does not cross the Gaussian whole (a closest
-    /// approach less than 6/√B from an end).
+    /// through it at every offset, some lanes inactive: it takes exactly the active lanes
+    /// that cross the Gaussian whole (a closest approach at least 6/√B from both ends),
+    /// within 4 ulp (the lanes' `exp`); it leaves the other active lanes to the scalar
+    /// form, and those and the inactive ones hold 0.
     #[test]
     fn the_gaussian_in_lanes_is_its_scalar_form() {
         let gaussian = GaussianRadial::new(0.5, 6.0, DVec3::new(3.0, 0.0, 0.0)).unwrap();
         let origin = DVec3::new(0.0, 0.0, 16.0);
         let k = gaussian.sqrt_falloff();
         let mut state = 11;
-        let (mut answered, mut declined) = (0, 0);
+        let (mut taken, mut left) = (0, 0);
         for batch in 0..4000 {
             let rays: [Ray; LANES] = std::array::from_fn(|_| {
                 let aim = gaussian.center()
@@ -602,21 +607,22 @@ mod tests {
                 let beta = rays[lane].direction().dot(origin - gaussian.center());
                 k * (beta + t_end[lane]) >= ERF_IS_ONE && -k * beta >= ERF_IS_ONE
             };
-            let inside = (0..LANES).all(|lane| !active[lane] || crosses(lane));
-            let Some(lanes) = gaussian.optical_depth_lanes(origin, &directions, &t_end, &active)
-            else {
-                assert!(!inside, "batch {batch} declined");
-                declined += 1;
-                continue;
-            };
-            assert!(inside, "batch {batch} answered outside the domain");
-            answered += 1;
+            let (lanes, leaves) =
+                gaussian.optical_depth_lanes(origin, &directions, &t_end, &active);
             for lane in 0..LANES {
                 let got = lanes[lane];
-                if !active[lane] {
+                let whole = active[lane] && crosses(lane);
+                assert_eq!(
+                    leaves[lane],
+                    active[lane] && !whole,
+                    "batch {batch} lane {lane}"
+                );
+                if !whole {
                     assert_eq!(got, 0.0);
+                    left += usize::from(active[lane]);
                     continue;
                 }
+                taken += 1;
                 let want = gaussian.optical_depth(&rays[lane], t_end[lane]);
                 assert!(
                     ulps(got, want) <= 4 || got.max(want) < 1e-300,
@@ -624,10 +630,7 @@ mod tests {
                 );
             }
         }
-        assert!(
-            answered > 500 && declined > 500,
-            "{answered} answered, {declined} declined"
-        );
+        assert!(taken > 20_000 && left > 500, "{taken} taken, {left} left");
     }
 
     /// The shortcut against the call it skips: `libm::erf` is exactly 1.0 from 6 on (a
