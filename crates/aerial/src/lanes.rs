@@ -12,9 +12,10 @@
 //! channels.
 //!
 //! Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so that
-//! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then the degree-13
-//! Taylor polynomial on r by Estrin's scheme, whose truncation error is below
-//! r¹⁴/14!·e^|r| < 6·10⁻¹⁸ < u/18 (u = 2⁻⁵³) relative, and scaling by 2ⁿ, an exact power
+//! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a polynomial of
+//! degree 11 on r by Estrin's scheme, interpolating at the Chebyshev nodes (truncation
+//! ≤ 0.151 u relative, u = 2⁻⁵³; the Taylor polynomial would need degree 13), and
+//! scaling by 2ⁿ, an exact power
 //! of two, for x in [−708, 709] (2ⁿ and the result normal); outside it, libm. No fused
 //! multiply–add is used, so every lane's result is bitwise the same whatever instructions
 //! the compiler picks: renders do not depend on the machine's vector width.
@@ -42,16 +43,24 @@ const TWO_52: f64 = 4_503_599_627_370_496.0;
 const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
 const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 
-/// 1/k! for k = 0 … 13, the Taylor coefficients of eʳ.
-const INVERSE_FACTORIALS: [f64; 14] = {
-    let mut c = [1.0; 14];
-    let mut k = 1;
-    while k < 14 {
-        c[k] = c[k - 1] / k as f64;
-        k += 1;
-    }
-    c
-};
+/// eʳ on |r| ≤ ln 2/2 + 2⁻⁴⁰ by its interpolant of degree 11 at the Chebyshev nodes,
+/// coefficients of r⁰ … r¹¹ rounded to doubles (`tools/reference/polynomials.py`, at 50
+/// digits): truncation ≤ 0.151 u relative, where the Taylor polynomial needs degree 13 for
+/// as much; two multiply–adds fewer per lane (`mandala`'s air is mostly `exp`s).
+const EXP_COEFFICIENTS: [f64; 12] = [
+    1.0,
+    1.0,
+    0.5000000000000019,
+    0.1666666666666668,
+    0.0416666666664881,
+    0.008333333333319601,
+    0.0013888888952314775,
+    0.00019841269890047113,
+    2.480148548232849e-05,
+    2.755724091857897e-06,
+    2.7632639639041426e-07,
+    2.511003760596408e-08,
+];
 
 /// 2ᵏ for an integer-valued `k` in [−1022, 1023], from its bits (no call, no branch).
 #[inline(always)]
@@ -116,7 +125,7 @@ pub fn exp(x: [f64; LANES]) -> [f64; LANES] {
     for (out, &x) in out.iter_mut().zip(&x) {
         let (n, r) = reduce(x);
         // p ∈ [0.70, 1.42] and 2ⁿ ∈ [2⁻¹⁰²¹, 2¹⁰²³]: a normal product, exact scaling.
-        *out = estrin(r, &INVERSE_FACTORIALS) * power_of_two(n);
+        *out = estrin(r, &EXP_COEFFICIENTS) * power_of_two(n);
     }
     if x.iter().fold(false, |any, &x| any | !in_range(x)) {
         exp_out_of_range(&x, &mut out);

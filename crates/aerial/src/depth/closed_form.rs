@@ -185,8 +185,8 @@ impl MistFromOrigin {
     /// overflows): then ray by ray.
     ///
     /// With x signed, one expression serves both directions: τ = σ_o·L·ψ(x), ψ(x) =
-    /// expm1(x)/x (upward x = −u and ψ(−u) = φ(u); downward ψ(u)), ψ by its Taylor
-    /// series to degree 14, no `expm1` and no division. Unbounded
+    /// expm1(x)/x (upward x = −u and ψ(−u) = φ(u); downward ψ(u)), ψ by a polynomial
+    /// of degree 12 ([`PSI_COEFFICIENTS`]), no `expm1` and no division. Unbounded
     /// rays: σ_o/(B·z_d) upward, +∞ otherwise, the same bits as the scalar form. Within
     /// a few ulp of it for finite rays (tested), so the contract holds: relative error
     /// ≤ 1e−12 (tested against the same mpmath values).
@@ -335,28 +335,28 @@ impl Homogeneous {
 /// `planes`.
 const PSI_DOMAIN: f64 = 0.5;
 
-/// The degree of [`psi`]'s Taylor polynomial: the first term left out is below
-/// |x|¹⁵/16! ≤ 1.5·10⁻¹⁸ for |x| ≤ 1/2, relative to ψ(−1/2) = 0.787: < 0.02 ulp.
-const PSI_DEGREE: usize = 14;
+/// ψ on [−½, ½] by its interpolant of degree 12 at the Chebyshev nodes, coefficients of
+/// x⁰ … x¹² rounded to doubles (`tools/reference/polynomials.py`, at 50 digits):
+/// truncation ≤ 0.075 u relative, where the Taylor series needs degree 14 for as much.
+const PSI_COEFFICIENTS: [f64; 13] = [
+    1.0,
+    0.5,
+    0.16666666666666666,
+    0.041666666666667664,
+    0.0083333333333334,
+    0.0013888888888569297,
+    0.0001984126984105686,
+    2.480158773980975e-05,
+    2.755731951602831e-06,
+    2.7557027169443954e-07,
+    2.50519137456348e-08,
+    2.0970151215169475e-09,
+    1.6121291390767837e-10,
+];
 
-/// 1/(k + 1)! for k = 0 … [`PSI_DEGREE`], the Taylor coefficients of ψ, each correctly
-/// rounded: (k + 1)! ≤ 15! is an integer below 2⁵³, exact as a double, so the one
-/// division is the only rounding.
-const PSI_COEFFICIENTS: [f64; PSI_DEGREE + 1] = {
-    let mut c = [1.0; PSI_DEGREE + 1];
-    let mut factorial: u64 = 1;
-    let mut k = 0;
-    while k <= PSI_DEGREE {
-        factorial *= (k + 1) as u64;
-        c[k] = 1.0 / factorial as f64;
-        k += 1;
-    }
-    c
-};
-
-/// ψ(x) = expm1(x)/x = Σ xᵏ/(k + 1)!, ψ(0) = 1, for |x| ≤ [`PSI_DOMAIN`], the series
-/// to degree [`PSI_DEGREE`] by Estrin's scheme ([`estrin`](crate::lanes::estrin)):
-/// truncation < 0.02 ulp, and as Σ|c_k·xᵏ| = ψ(|x|) ≤ 1.65·ψ(x) (κ = ψ(½)/ψ(−½)) the
+/// ψ(x) = expm1(x)/x = Σ xᵏ/(k + 1)!, ψ(0) = 1, for |x| ≤ [`PSI_DOMAIN`], by
+/// [`PSI_COEFFICIENTS`] and Estrin's scheme ([`estrin`](crate::lanes::estrin)):
+/// truncation ≤ 0.075 u, and as Σ|c_k·xᵏ| ≈ ψ(|x|) ≤ 1.65·ψ(x) (κ = ψ(½)/ψ(−½)) the
 /// roundings stay within a few ulp: ≤ 3 ulp of libm's `expm1(x)/x` measured (tested). No
 /// fused multiply–add: the same bits on every machine.
 #[inline(always)]
