@@ -1190,6 +1190,14 @@ impl<'c> ConeComposition<'c, '_> {
             .composite_among(candidates, ray, t_end, color, lights)
     }
 
+    /// Whether [`ConeComposition::composite`] returns `ray`'s colour as it is, whatever
+    /// its end: no atmosphere at all, or none left for a ray from the origin.
+    #[inline]
+    pub fn leaves_untouched(&self, ray: &Ray) -> bool {
+        self.air.atmospheres.is_empty()
+            || (self.candidates.is_empty() && ray.origin() == self.air.origin)
+    }
+
     /// The atmospheres tried for rays from the origin.
     pub fn candidates(&self) -> &[u32] {
         &self.candidates

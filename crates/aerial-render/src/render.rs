@@ -416,7 +416,12 @@ impl Scene {
                 batch.flush(&lanes, &air, &mut sums)?;
             }
             None => self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
-                sums[pixel] += self.radiance_counted(&ray, &air, &mut counts)?;
+                // No call into an empty composition (4 % of a frame without air).
+                sums[pixel] += if air.leaves_untouched(&ray) {
+                    self.surface_counted(&ray, &mut counts)?.0
+                } else {
+                    self.radiance_counted(&ray, &air, &mut counts)?
+                };
                 Ok(())
             })?,
         }
@@ -685,6 +690,55 @@ mod tests {
                 "{name}: the film is not blank ({changed} pixels)"
             );
         }
+    }
+
+    /// Tiles that no atmosphere reaches skip the composition: their pixels are exactly
+    /// the ray-by-ray ones (an empty composition returns the surface colour), and the
+    /// others' within the tolerance of the test above, on
+    /// `mandala` with one small Gaussian of its outer ring left, whose reach misses most
+    /// tiles; and a scene without atmospheres gives the same film as with all of them at
+    /// density 0 is tested in `tests/render.rs`.
+    #[test]
+    fn tiles_no_atmosphere_reaches_are_the_ray_by_ray_film_exactly() {
+        let mut scene = builtin::find("mandala").unwrap().scene().unwrap();
+        scene.atmospheres = vec![scene.atmospheres[9].clone()];
+        (scene.image.width, scene.image.height, scene.image.samples) = (96, 54, 2);
+        let camera = scene.camera();
+        let air = Composition::new(&scene.atmospheres, scene.view.position);
+        let (film, _) = scene.render(&RenderOptions::default()).unwrap();
+        let (mut untouched, mut reached) = (0, 0);
+        for ty in 0..54u32.div_ceil(TILE) {
+            for tx in 0..96u32.div_ceil(TILE) {
+                let (x0, y0) = (tx * TILE, ty * TILE);
+                let (w, h) = (TILE.min(96 - x0), TILE.min(54 - y0));
+                let cone = tile_air(&camera, &air, x0, y0, f64::from(w), f64::from(h));
+                let exact = cone.candidates().is_empty();
+                (untouched, reached) = (
+                    untouched + usize::from(exact),
+                    reached + usize::from(!exact),
+                );
+                for y in y0..y0 + h {
+                    for x in x0..x0 + w {
+                        let (want, got) = (ray_by_ray_pixel(&scene, &camera, x, y), film.get(x, y));
+                        if exact {
+                            assert_eq!(got, want, "({x}, {y})");
+                        }
+                        for c in 0..3 {
+                            // The reached tiles: as in the test above.
+                            let tolerance = f32::EPSILON * want[c].abs().max(got[c].abs()) + 1e-13;
+                            assert!(
+                                (got[c] - want[c]).abs() <= tolerance,
+                                "({x}, {y}) channel {c}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            untouched > 5 && reached > 0,
+            "{untouched} untouched, {reached} reached"
+        );
     }
 
     /// (kind, density, falloff, centre, colour, extinction) of [`random_haze_scene`].
