@@ -210,7 +210,10 @@ impl Scene {
     ///
     /// # Errors
     /// An optical depth toward the light failed.
-    #[inline]
+    // Always inlined, as `surface_counted`: left a call in the lanes' tile loop, its
+    // result was read back through memory wider than written (a store-forwarding stall
+    // per sample, ~1 ms of `planes`' 9.5 ms frame with air).
+    #[inline(always)]
     fn shade(&self, hit: &Hit, counts: &mut Counts) -> Result<Rgb, DepthError> {
         if self.lights.is_empty() {
             return Ok(hit.albedo * self.ambient);
