@@ -887,8 +887,9 @@ impl<'a> Composition<'a> {
 /// composited for [`LANES`] camera rays at once: one run of hazes (every candidate with
 /// the same haze) by the depths' forms in lanes, Beer's law and the blend together
 /// ([`RayLanes`]: no call per ray), the lanes an atmosphere's form leaves ray by ray
-/// (that atmosphere only); several runs, or rays from elsewhere than the origin, by the depths ray by ray
-/// (each with its cull, as [`Composition::composite`]) and Beer's law in lanes
+/// (that atmosphere only); several runs, or rays from elsewhere than the origin, by the
+/// depths ray by ray (each with its cull, as [`Composition::composite`]) and Beer's law
+/// in lanes
 /// ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
 /// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
 /// run, where the ray-by-ray path leaves it out and may merge its neighbours' runs: the
@@ -920,8 +921,9 @@ struct HazeRun {
 /// [`LANES`] camera rays waiting for their air ([`HazeLanes::composite`]): each ray, its
 /// unit direction and its colour also as lanes (one array per component, indexed by lane,
 /// so that the lanes' arithmetic transposes nothing), where it ends, and whether it
-/// starts at the first ray's origin (compared as each lane is set, where the ray is at
-/// hand: compared per batch, reading the rays back, it cost `mandala` ~1 % of its frame).
+/// starts at the origin of the ray [`RayLanes::new`] was given (compared as each lane is
+/// set, where the ray is at hand: compared per batch, reading the rays back, it cost
+/// `mandala` ~1 % of its frame).
 #[derive(Clone, Debug)]
 pub struct RayLanes {
     rays: [Ray; LANES],
@@ -1106,7 +1108,7 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
         let (mut depths, left) = depth.optical_depth_lanes(air.origin, directions, t_end, &active);
         if left.iter().fold(false, |any, &left| any | left) {
             ray_by_ray += 1;
-            add_ray_by_ray(&depth, &left, lanes, &mut depths);
+            fill_ray_by_ray(&depth, &left, lanes, &mut depths);
         }
         for (sum, tau) in tau.iter_mut().zip(depths) {
             *sum += tau;
@@ -1125,7 +1127,7 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
 /// inside a Gaussian, every lane of a mist batch with one outside its form's domain).
 #[cold]
 #[inline(never)]
-fn add_ray_by_ray(
+fn fill_ray_by_ray(
     depth: &ClosedDepth,
     left: &[bool; LANES],
     lanes: &RayLanes,
@@ -1412,6 +1414,37 @@ mod tests {
         );
     }
 
+    /// [`ConeComposition::leaves_untouched`] holds only where the composition returns the
+    /// colour as it is: with no atmosphere, or for a ray from the origin in a cone that
+    /// leaves every atmosphere out; not for a ray from elsewhere (every atmosphere is tried
+    /// for it, and this one crosses the Gaussian) or in a cone that keeps it.
+    #[test]
+    fn only_a_composition_that_cannot_change_a_ray_leaves_it_untouched() {
+        let c = DVec3::new(3.0, 0.0, 0.0);
+        let gaussian = GaussianRadial::new(0.5, 6.0, c).unwrap();
+        let atmospheres =
+            vec![Atmosphere::new(gaussian.into(), Method::ClosedForm, Haze::default()).unwrap()];
+        let eye = DVec3::new(0.0, 0.0, 16.0);
+        let air = Composition::new(&atmospheres, eye);
+        let up = Ray::new(eye, DVec3::Z).unwrap();
+        let through = Ray::new(c - 5.0 * DVec3::Z, DVec3::Z).unwrap();
+        let away = air.within_cone(DVec3::Z, 0.01);
+        assert!(
+            away.candidates().is_empty(),
+            "the cone up leaves the Gaussian out"
+        );
+        assert!(away.leaves_untouched(&up));
+        assert!(!away.leaves_untouched(&through));
+        let black = Rgb::ZERO;
+        let seen = away.composite(&through, 10.0, black, &|_, _| {}).unwrap();
+        assert_ne!(seen, black, "the ray from elsewhere is changed");
+        let toward = Ray::new(eye, c - eye).unwrap();
+        let keeps = air.within_cone(toward.direction(), 0.01);
+        assert!(!keeps.leaves_untouched(&toward));
+        let none = Composition::new(&[], eye);
+        assert!(none.everywhere().leaves_untouched(&through));
+    }
+
     /// The cone's candidates against the per-ray cull on the rays themselves: on every
     /// sampled ray of every tile-sized cone (the corners, the edges, jittered interior
     /// points) no atmosphere left out is seen by the per-ray test, and the cones leave out
@@ -1572,13 +1605,13 @@ mod tests {
     }
 
     /// The one-run kernel ([`composite_run_in_lanes`]: the depths' forms in lanes, ψ's
-    /// series for a mist and one lanes `exp` for a Gaussian crossed whole) against the
-    /// ray-by-ray composition (libm's `expm1`, `exp` and `erf`), on two single-run
+    /// polynomial for a mist and one lanes `exp` for a Gaussian crossed whole) against
+    /// the ray-by-ray composition (libm's `expm1`, `exp` and `erf`), on two single-run
     /// scenes: `planes`' mist with ends where walls and ground would put them, and a
     /// ring of radial Gaussians seen from above, with their culls, rays aimed at and
-    /// between them, some ending short of a Gaussian's closest approach (those lanes of
-    /// that atmosphere then ray by ray). Every channel within 10⁻¹³ relative plus 10⁻¹³ absolute, as
-    /// above.
+    /// between them, some ending inside a Gaussian short of its closest approach, or
+    /// just past it (those lanes of that atmosphere then ray by ray). Every channel
+    /// within 10⁻¹³ relative plus 10⁻¹³ absolute, as above.
     #[test]
     fn the_one_run_kernel_matches_the_ray_by_ray_composition() {
         use aerial::density::ExponentialMist;
@@ -1627,9 +1660,13 @@ mod tests {
                         ("mist", _) if d.z < 0.0 => -eye.z / d.z,
                         ("mist", _) => (4.0 - eye.z) / d.z.max(1e-3),
                         // Beyond the ring's plane, or (one lane in six of one batch
-                        // in four) short of it, which the Gaussians' form in lanes
-                        // leaves and the kernel takes ray by ray.
-                        (_, 1) if batch % 4 == 0 => 10.0,
+                        // in four) inside the Gaussians' layer, 0.3 short of the plane
+                        // or 0.2 past it, which the Gaussians' form in lanes leaves and
+                        // the kernel takes ray by ray.
+                        (_, 1) if batch % 4 == 0 => {
+                            let to_plane = -eye.z / d.z;
+                            to_plane + [-0.3, 0.2][batch / 4 % 2] / -d.z
+                        }
                         _ => 30.0,
                     }
                 });

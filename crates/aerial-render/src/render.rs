@@ -212,7 +212,7 @@ impl Scene {
     /// An optical depth toward the light failed.
     // Always inlined, as `surface_counted`: left a call in the lanes' tile loop, its
     // result was read back through memory wider than written (a store-forwarding stall
-    // per sample, ~1 ms of `planes`' 9.5 ms frame with air).
+    // per sample; inlined, `planes` 9.6 → 9.2 ms with air, 7.56 → 7.3 ms without).
     #[inline(always)]
     fn shade(&self, hit: &Hit, counts: &mut Counts) -> Result<Rgb, DepthError> {
         if self.lights.is_empty() {
@@ -419,7 +419,8 @@ impl Scene {
                 batch.flush(&lanes, &air, &mut sums)?;
             }
             None => self.for_each_sample(camera, x0, y0, rows, cancel, |pixel, ray| {
-                // No call into an empty composition (4 % of a frame without air).
+                // No call into an empty composition: it was 18 % of `planes`' frame
+                // without air, 15 % of `mandala`'s.
                 sums[pixel] += if air.leaves_untouched(&ray) {
                     self.surface_counted(&ray, &mut counts)?.0
                 } else {
@@ -560,7 +561,9 @@ fn tile_air<'c, 'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::atmosphere::Atmosphere;
     use crate::scene::builtin;
+    use aerial::depth::Method;
     use proptest::prelude::*;
 
     /// A batch reused from tile to tile gives a partial batch the same bits as a fresh
@@ -695,52 +698,49 @@ mod tests {
         }
     }
 
-    /// Tiles that no atmosphere reaches skip the composition: their pixels are exactly
-    /// the ray-by-ray ones (an empty composition returns the surface colour), and the
-    /// others' within the tolerance of the test above, on
-    /// `mandala` with one small Gaussian of its outer ring left, whose reach misses most
-    /// tiles; and a scene without atmospheres gives the same film as with all of them at
-    /// density 0 is tested in `tests/render.rs`.
+    /// Tiles that no atmosphere reaches skip the composition, and those it reaches do
+    /// not: on `mandala` with one small Gaussian of its outer ring left (its reach misses
+    /// most tiles), taken by a 64-step trapezoid rather than its closed form so that no
+    /// tile takes the lanes, every pixel is exactly the ray-by-ray one (an empty
+    /// composition returns the surface colour; a composition skipped where the Gaussian
+    /// reaches would lose it). That a scene without atmospheres gives the film of one
+    /// with its atmospheres at density 0 is tested in `tests/render.rs`.
     #[test]
     fn tiles_no_atmosphere_reaches_are_the_ray_by_ray_film_exactly() {
         let mut scene = builtin::find("mandala").unwrap().scene().unwrap();
-        scene.atmospheres = vec![scene.atmospheres[9].clone()];
+        let one = &scene.atmospheres[9];
+        let by_steps = Method::Fixed { steps: 64 };
+        let by_steps = Atmosphere::new(one.model.clone(), by_steps, one.haze).unwrap();
+        scene.atmospheres = vec![by_steps];
         (scene.image.width, scene.image.height, scene.image.samples) = (96, 54, 2);
         let camera = scene.camera();
         let air = Composition::new(&scene.atmospheres, scene.view.position);
         let (film, _) = scene.render(&RenderOptions::default()).unwrap();
-        let (mut untouched, mut reached) = (0, 0);
+        let (mut untouched, mut reached, mut hazy) = (0, 0, 0);
         for ty in 0..54u32.div_ceil(TILE) {
             for tx in 0..96u32.div_ceil(TILE) {
                 let (x0, y0) = (tx * TILE, ty * TILE);
                 let (w, h) = (TILE.min(96 - x0), TILE.min(54 - y0));
                 let cone = tile_air(&camera, &air, x0, y0, f64::from(w), f64::from(h));
-                let exact = cone.candidates().is_empty();
+                assert!(cone.haze_lanes().is_none(), "no lanes");
+                let clear = cone.candidates().is_empty();
                 (untouched, reached) = (
-                    untouched + usize::from(exact),
-                    reached + usize::from(!exact),
+                    untouched + usize::from(clear),
+                    reached + usize::from(!clear),
                 );
                 for y in y0..y0 + h {
                     for x in x0..x0 + w {
-                        let (want, got) = (ray_by_ray_pixel(&scene, &camera, x, y), film.get(x, y));
-                        if exact {
-                            assert_eq!(got, want, "({x}, {y})");
-                        }
-                        for c in 0..3 {
-                            // The reached tiles: as in the test above.
-                            let tolerance = f32::EPSILON * want[c].abs().max(got[c].abs()) + 1e-13;
-                            assert!(
-                                (got[c] - want[c]).abs() <= tolerance,
-                                "({x}, {y}) channel {c}"
-                            );
-                        }
+                        let got = film.get(x, y);
+                        assert_eq!(got, ray_by_ray_pixel(&scene, &camera, x, y), "({x}, {y})");
+                        // Where the Gaussian shows over black space.
+                        hazy += usize::from(!clear && got[0] > 1e-3);
                     }
                 }
             }
         }
         assert!(
-            untouched > 5 && reached > 0,
-            "{untouched} untouched, {reached} reached"
+            untouched > 5 && reached > 0 && hazy > 20,
+            "{untouched} untouched, {reached} reached, {hazy} hazy pixels"
         );
     }
 

@@ -4,7 +4,7 @@
 //! ([`CommonBase::transmittance_lanes`](crate::scatter::CommonBase::transmittance_lanes),
 //! [`Haze::transmittance_lanes`](crate::scatter::Haze::transmittance_lanes)) and the radial
 //! Gaussian's depth in lanes, for the renderer's batches of samples; and [`estrin`], the
-//! polynomial evaluation these and the mist's ψ series share.
+//! polynomial evaluation these and the mist's ψ share.
 //!
 //! Written here because no stable-Rust crate does it well: SLEEF's Rust ports need the
 //! nightly `portable_simd`, and `wide`'s four-lane `exp` (its SIMD chosen when the crate is
@@ -13,8 +13,9 @@
 //!
 //! Cody–Waite reduction x = n·ln 2 + r, |r| ≤ ln 2/2 + 2⁻⁴⁰, with ln 2 split so that
 //! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a polynomial of
-//! degree 11 on r by Estrin's scheme, interpolating at the Chebyshev nodes (truncation
-//! ≤ 0.151 u relative, u = 2⁻⁵³; the Taylor polynomial would need degree 13), and
+//! degree 11 on r by Estrin's scheme, interpolating at the Chebyshev nodes (relative
+//! truncation error ~0.151 u, u = 2⁻⁵³, measured with the coefficients' rounding; the
+//! Taylor polynomial would need degree 13), and
 //! scaling by 2ⁿ, an exact power
 //! of two, for x in [−708, 709] (2ⁿ and the result normal); outside it, libm. No fused
 //! multiply–add is used, so every lane's result is bitwise the same whatever instructions
@@ -45,8 +46,10 @@ const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 
 /// eʳ on |r| ≤ ln 2/2 + 2⁻⁴⁰ by its interpolant of degree 11 at the Chebyshev nodes,
 /// coefficients of r⁰ … r¹¹ rounded to doubles (`tools/reference/polynomials.py`, at 50
-/// digits): truncation ≤ 0.151 u relative, where the Taylor polynomial needs degree 13 for
-/// as much; two multiply–adds fewer per lane (`mandala`'s air is mostly `exp`s).
+/// digits): relative truncation error 0.151 u, the largest over 20 001 points of the
+/// interval with the coefficients' rounding (the Taylor polynomial needs degree 13 for as
+/// little); two multiply–adds fewer per lane than that (`mandala`'s air is mostly
+/// `exp`s).
 const EXP_COEFFICIENTS: [f64; 12] = [
     1.0,
     1.0,

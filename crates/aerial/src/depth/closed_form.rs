@@ -186,8 +186,8 @@ impl MistFromOrigin {
     ///
     /// With x signed, one expression serves both directions: τ = σ_o·L·ψ(x), ψ(x) =
     /// expm1(x)/x (upward x = −u and ψ(−u) = φ(u); downward ψ(u)), ψ by a polynomial
-    /// of degree 12 ([`PSI_COEFFICIENTS`]), no `expm1` and no division. Unbounded
-    /// rays: σ_o/(B·z_d) upward, +∞ otherwise, the same bits as the scalar form. Within
+    /// of degree 12 (interpolating at the Chebyshev nodes), no `expm1` and no division.
+    /// Unbounded rays: σ_o/(B·z_d) upward, +∞ otherwise, the same bits as the scalar form. Within
     /// a few ulp of it for finite rays (tested), so the contract holds: relative error
     /// ≤ 1e−12 (tested against the same mpmath values).
     #[inline(always)]
@@ -336,8 +336,9 @@ impl Homogeneous {
 const PSI_DOMAIN: f64 = 0.5;
 
 /// ψ on [−½, ½] by its interpolant of degree 12 at the Chebyshev nodes, coefficients of
-/// x⁰ … x¹² rounded to doubles (`tools/reference/polynomials.py`, at 50 digits):
-/// truncation ≤ 0.075 u relative, where the Taylor series needs degree 14 for as much.
+/// x⁰ … x¹² rounded to doubles (`tools/reference/polynomials.py`, at 50 digits): relative
+/// truncation error 0.075 u, the largest over 20 001 points of the interval with the
+/// coefficients' rounding (the Taylor polynomial needs degree 14 for as little).
 const PSI_COEFFICIENTS: [f64; 13] = [
     1.0,
     0.5,
@@ -356,9 +357,9 @@ const PSI_COEFFICIENTS: [f64; 13] = [
 
 /// ψ(x) = expm1(x)/x = Σ xᵏ/(k + 1)!, ψ(0) = 1, for |x| ≤ [`PSI_DOMAIN`], by
 /// [`PSI_COEFFICIENTS`] and Estrin's scheme ([`estrin`](crate::lanes::estrin)):
-/// truncation ≤ 0.075 u, and as Σ|c_k·xᵏ| ≈ ψ(|x|) ≤ 1.65·ψ(x) (κ = ψ(½)/ψ(−½)) the
-/// roundings stay within a few ulp: ≤ 3 ulp of libm's `expm1(x)/x` measured (tested). No
-/// fused multiply–add: the same bits on every machine.
+/// truncation ~0.075 u, and as Σ|c_k·xᵏ| ≈ ψ(|x|) ≤ 1.65·ψ(x) (κ = ψ(½)/ψ(−½))
+/// the roundings stay within a few ulp: ≤ 3 ulp of libm's `expm1(x)/x` measured
+/// (tested). No fused multiply–add: the same bits on every machine.
 #[inline(always)]
 fn psi(x: f64) -> f64 {
     crate::lanes::estrin(x, &PSI_COEFFICIENTS)
@@ -485,10 +486,10 @@ mod tests {
         ((z ^ (z >> 31)) >> 11) as f64 * 2f64.powi(-52) - 1.0
     }
 
-    /// ψ's series against libm's `expm1(x)/x` (a different algorithm, itself within ~1.5
-    /// ulp):
-    /// within 3 ulp on 200 001 points of [−1/2, 1/2] and near 0 in every binade, exactly
-    /// 1 at 0. (Degree 12 instead of 14 fails: its first term left out is 2⁻¹³/14!.)
+    /// ψ's polynomial against libm's `expm1(x)/x` (a different algorithm, itself within
+    /// ~1.5 ulp): within 3 ulp on 200 001 points of [−1/2, 1/2] and near 0 in every
+    /// binade, exactly 1 at 0. (The Taylor polynomial of the same degree, 12, fails: its
+    /// first term left out is 2⁻¹³/14!.)
     #[test]
     fn psi_is_expm1_over_x_to_a_few_ulp() {
         assert_eq!(psi(0.0), 1.0);
