@@ -689,8 +689,8 @@ impl ClosedDepth {
 
 const NOT_PLAIN: usize = usize::MAX;
 
-/// Whether a ray from the origin along the unit direction (`dx`, `dy`, `dz`) fails the
-/// origin cull `[vx, vy, vz, w]` of an atmosphere ([`origin_cull`]): (d·v)² ≥ w. One
+/// Whether a ray from the origin along the unit direction (`dx`, `dy`, `dz`) is kept by
+/// the origin cull `[vx, vy, vz, w]` of an atmosphere ([`origin_cull`]): (d·v)² ≥ w. One
 /// expression for the ray-by-ray path and the lanes, so the same bits.
 #[inline(always)]
 fn seen_from_origin(&[vx, vy, vz, w]: &[f64; 4], dx: f64, dy: f64, dz: f64) -> bool {
@@ -889,9 +889,8 @@ impl<'a> Composition<'a> {
 /// ([`RayLanes`]: no call per ray), the lanes an atmosphere's form leaves ray by ray
 /// (that atmosphere only); several runs, or rays from elsewhere than the origin, by the
 /// depths ray by ray (each with its cull, as [`Composition::composite`]) and Beer's law
-/// in lanes
-/// ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The runs
-/// of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
+/// in lanes ([`CommonBase::transmittance_lanes`] or [`Haze::transmittance_lanes`]). The
+/// runs of equal hazes are the candidates' (an atmosphere culled on one ray adds τ = 0 to its
 /// run, where the ray-by-ray path leaves it out and may merge its neighbours' runs: the
 /// same composition by the merge identity), so each result is that of the ray alone to
 /// within rounding: a few ulp in τ, ~7n ulp in a transmittance taken as an n-th power
@@ -1041,14 +1040,9 @@ impl HazeLanes<'_> {
         {
             let mut tau = [0.0; LANES];
             for &(i, depth) in members {
-                if self.air.atmospheres[i].reach.is_none() {
-                    for (lane, sum) in tau.iter_mut().enumerate() {
-                        *sum += depth.optical_depth(&rays[lane], t_end[lane]);
-                    }
-                    continue;
-                }
+                let culled = self.air.atmospheres[i].reach.is_some();
                 for (lane, sum) in tau.iter_mut().enumerate() {
-                    if self.air.sees(&rays[lane], from_origin[lane], i) {
+                    if !culled || self.air.sees(&rays[lane], from_origin[lane], i) {
                         *sum += depth.optical_depth(&rays[lane], t_end[lane]);
                     }
                 }

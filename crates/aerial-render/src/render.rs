@@ -653,9 +653,10 @@ mod tests {
     /// every sample recomputed alone by [`Scene::radiance`] (the ray-by-ray composition,
     /// libm's `expm1` and `exp`) and summed in the same order: every channel of every
     /// pixel within one `f32` rounding plus 10⁻¹³ (the two paths' bounds on the
-    /// transmittance t, kept absolute in (1 − t)·haze colour where t ≈ 1), on the chapter's four scenes (mists, radial
-    /// Gaussians with their culls, lights and shadows) at several sample counts
-    /// (so batches straddle pixels and rows, and the last batch of a tile is partial).
+    /// transmittance t, kept absolute in (1 − t)·haze colour where t ≈ 1), on the
+    /// chapter's four scenes (mists, radial Gaussians with their culls, lights and
+    /// shadows) at several sample counts (so batches straddle pixels and rows, and the
+    /// last batch of a tile is partial).
     #[test]
     fn the_lanes_path_is_the_ray_by_ray_film_to_an_f32_rounding() {
         for (name, samples) in [

@@ -15,9 +15,8 @@
 //! n·ln2_hi is exact (ln2_hi has 32 significant bits, |n| ≤ 1100), then a polynomial of
 //! degree 11 on r by Estrin's scheme, interpolating at the Chebyshev nodes (relative
 //! truncation error ~0.151 u, u = 2⁻⁵³, measured with the coefficients' rounding; the
-//! Taylor polynomial would need degree 13), and
-//! scaling by 2ⁿ, an exact power
-//! of two, for x in [−708, 709] (2ⁿ and the result normal); outside it, libm. No fused
+//! Taylor polynomial would need degree 13), and scaling by 2ⁿ, an exact power of two,
+//! for x in [−708, 709] (2ⁿ and the result normal); outside it, libm. No fused
 //! multiply–add is used, so every lane's result is bitwise the same whatever instructions
 //! the compiler picks: renders do not depend on the machine's vector width.
 //!
@@ -30,9 +29,9 @@
 /// The lane count of [`exp`] and of the renderer's batches: eight AVX2 registers, sixteen
 /// SSE2 ones. Measured on `planes`, the atmosphere's cost over the frame without it fell
 /// from +28 % to +14 % to +10 % from 8 to 16 to 32 lanes (CLI timer, BENCHMARKS.md; the
-/// renderer's kernel built for AVX-512 then, for AVX2 since): the
-/// fixed work per batch is shared by more samples, and each operation has independent
-/// registers to interleave where one would wait on its own latency.
+/// renderer's kernel built for AVX-512 then, for AVX2 since): the fixed work per batch is
+/// shared by more samples, and each operation has independent registers to interleave
+/// where one would wait on its own latency.
 pub const LANES: usize = 32;
 
 /// 1.5·2⁵²: adding and subtracting it rounds a double of magnitude below 2⁵¹ to the

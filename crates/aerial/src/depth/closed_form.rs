@@ -187,9 +187,9 @@ impl MistFromOrigin {
     /// With x signed, one expression serves both directions: τ = σ_o·L·ψ(x), ψ(x) =
     /// expm1(x)/x (upward x = −u and ψ(−u) = φ(u); downward ψ(u)), ψ by a polynomial
     /// of degree 12 (interpolating at the Chebyshev nodes), no `expm1` and no division.
-    /// Unbounded rays: σ_o/(B·z_d) upward, +∞ otherwise, the same bits as the scalar form. Within
-    /// a few ulp of it for finite rays (tested), so the contract holds: relative error
-    /// ≤ 1e−12 (tested against the same mpmath values).
+    /// Unbounded rays: σ_o/(B·z_d) upward, +∞ otherwise, the same bits as the scalar
+    /// form. Within a few ulp of it for finite rays (tested), so the contract holds:
+    /// relative error ≤ 1e−12 (tested against the same mpmath values).
     #[inline(always)]
     pub fn optical_depth_lanes(
         &self,
@@ -199,7 +199,7 @@ impl MistFromOrigin {
         let sigma_o = self.sigma_origin;
         let b = self.mist.falloff();
         let z_d = dot_lanes(self.mist.up(), directions);
-        // The domain first, so that a batch outside it costs no series.
+        // The domain first, so that a batch outside it costs no polynomial.
         let mut x = [0.0; LANES];
         let mut quick = sigma_o >= f64::MIN_POSITIVE;
         let mut unbounded = false;
@@ -330,7 +330,7 @@ impl Homogeneous {
     }
 }
 
-/// The |x| up to which [`psi`] is taken by its series: 1/2. A camera ray to a surface
+/// The |x| up to which [`psi`] is taken by its polynomial: 1/2. A camera ray to a surface
 /// has |x| = B·|Δh|, the falloff times the height it climbs or falls: 0.33 at most in
 /// `planes`.
 const PSI_DOMAIN: f64 = 0.5;
