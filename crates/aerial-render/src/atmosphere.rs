@@ -1165,6 +1165,12 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
 /// `depths` ← the scalar form's depth in the `left` lanes (left as they are elsewhere):
 /// the lanes an atmosphere's form in lanes leaves (a `mandala` ray ending on a sphere
 /// inside a Gaussian, every lane of a mist batch with one outside its form's domain).
+///
+/// The rays are rebuilt first, all of them, and only then is the first depth taken: a
+/// ray rebuilt just before its call is read back (16 bytes at a time) while its 8-byte
+/// stores are still in flight, which cannot be forwarded and stalls each call (`planet`,
+/// whose rays ending on the planet are all left here, +10 → +15 % over the frame without
+/// air when each ray was rebuilt at its call).
 #[cold]
 #[inline(never)]
 fn fill_ray_by_ray(
@@ -1173,9 +1179,11 @@ fn fill_ray_by_ray(
     lanes: &RayLanes,
     depths: &mut [f64; LANES],
 ) {
-    for (lane, depth_in_lane) in depths.iter_mut().enumerate() {
-        if left[lane] {
-            *depth_in_lane = depth.optical_depth(&lanes.ray(lane), lanes.t_end[lane]);
+    let rays: [Option<Ray>; LANES] =
+        std::array::from_fn(|lane| left[lane].then(|| lanes.ray(lane)));
+    for ((depth_in_lane, ray), &t_end) in depths.iter_mut().zip(&rays).zip(&lanes.t_end) {
+        if let Some(ray) = ray {
+            *depth_in_lane = depth.optical_depth(ray, t_end);
         }
     }
 }
