@@ -59,3 +59,37 @@ def psi(x):
 R = mp.log(2) / 2 + mp.mpf(2) ** -40
 report("exp", mp.exp, -R, R, 11)
 report("psi", psi, mp.mpf(-0.5), mp.mpf(0.5), 12)
+
+
+def erfcx(x):
+    return mp.exp(x * x) * mp.erfc(x)
+
+
+def report_erfcx_table(intervals, width, degree):
+    """erfcx on [0, intervals*width) by one interpolant per interval [j*w, (j+1)*w), in
+    t = x - (j + 1/2)*w (exact for j >= 1 by Sterbenz's lemma), coefficients rounded to
+    doubles; the truncation error with their rounding over 201 points of each interval."""
+    worst = mp.mpf(0)
+    rows = []
+    for j in range(intervals):
+        a, b = j * width, (j + 1) * width
+        centre = (a + b) / 2
+        shifted = lambda t, centre=centre: erfcx(centre + t)
+        rounded = [float(v) for v in chebyshev_interpolant(shifted, -width / 2, width / 2, degree)]
+        for x in mp.linspace(a, b, 201):
+            t = x - centre
+            p = sum(mp.mpf(cv) * t**i for i, cv in enumerate(rounded))
+            worst = max(worst, abs(p - erfcx(x)) / erfcx(x))
+        rows.append(rounded)
+    print(f"// erfcx: {intervals} intervals of width {mp.nstr(width, 5)}, degree {degree},")
+    print(f"// truncation <= {mp.nstr(worst / mp.mpf(2) ** -53, 3)} u")
+    print("[")
+    for row in rows:
+        print("    [")
+        for v in row:
+            print(f"        {v!r},")
+        print("    ],")
+    print("]")
+
+
+report_erfcx_table(32, mp.mpf(1) / 4, 11)

@@ -1120,13 +1120,16 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// per ray otherwise. Returns for how many atmospheres some lane was taken ray by ray
 /// (for the tests).
 ///
-/// Compiled also for AVX2, taken where the processor has it (a lane's operation is then
-/// one instruction for four lanes, against two for SSE2): the same operations in the same
-/// order and no fused multiply–add, so the same bits on every machine. Not for AVX-512:
+/// Compiled also for AVX2 with FMA, taken where the processor has them (a lane's
+/// operation is then one instruction for four lanes, against two for SSE2): the same
+/// operations in the same order, so the same bits on every machine. No multiply–add is
+/// fused but the explicit `mul_add`s (the radial Gaussian's r_n², as its scalar form),
+/// which are correctly rounded everywhere (one instruction here, libm's `fma` in the
+/// baseline build). Not for AVX-512:
 /// its 512-bit arithmetic lowers the core's clock for a while after, and with it the
 /// whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
 /// paired; BENCHMARKS.md).
-#[multiversion::multiversion(targets("x86_64+avx2"))]
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) -> usize {
     let (directions, t_end) = (&lanes.directions, &lanes.t_end);
     let mut tau = [0.0; LANES];

@@ -248,13 +248,22 @@ impl MistFromOrigin {
 impl GaussianRadial {
     /// [`ClosedForm::optical_depth`] over [0, `t_end`] for the `active` ones of
     /// [`LANES`] rays from `origin` along the unit `directions` at once, without a call or
-    /// a branch per ray, in the lanes whose ray crosses the Gaussian whole: its closest
-    /// approach lies inside the segment and both ends are ≥ 6/√B from it, so that both
-    /// erfs are exactly 1 and τ = (A·√π/(2√B)·e^(−B·r_c²))·2, one `exp` in lanes
-    /// ([`lanes::exp`](crate::lanes::exp), within 2 ulp of libm's: within 4 ulp of the
-    /// scalar form, tested). Returns those depths, and the active lanes it leaves to the
-    /// scalar form (the others, or where the result is not a number), which hold 0 as the
-    /// inactive ones do. A lane's result does not depend on the other lanes.
+    /// a branch per ray, in the lanes the scalar form takes by one of two of its forms:
+    /// - the ray crosses the Gaussian whole: its closest approach lies inside the segment
+    ///   and both ends are ≥ 6/√B from it, so that both erfs are exactly 1 and
+    ///   τ = (A·√π/(2√B)·e^(−B·r_c²))·2, one `exp`;
+    /// - both ends lie on one side of the closest approach (a ray that ends on a surface
+    ///   inside the Gaussian before reaching it: the planet's, the mandala's spheres),
+    ///   the segment not short and the far end's term dropped by the scalar form
+    ///   (x_f² − x_n² > 42), x_n < 8: τ = A·√π/(2√B)·e^(−B·r_n²)·erfcx(x_n), one `exp`
+    ///   and one [`lanes::erfcx`](crate::lanes::erfcx), with r_n² = q_n² + r_c² by a fused
+    ///   multiply–add as there (correctly rounded on every machine, so the same bits).
+    ///
+    /// By [`lanes::exp`](crate::lanes::exp) (within 2 ulp of libm's) and `lanes::erfcx`
+    /// (within 3 ulp of `puruspe`'s): within 4 ulp of the scalar form for the first and 8
+    /// for the second (tested). Returns those depths, and the active lanes it leaves to
+    /// the scalar form (the others, or where the result is not a number), which hold 0 as
+    /// the inactive ones do. A lane's result does not depend on the other lanes.
     #[inline(always)]
     pub fn optical_depth_lanes(
         &self,
@@ -270,16 +279,50 @@ impl GaussianRadial {
         }
         let v = origin - self.center();
         let beta = dot_lanes(v, directions);
-        // The domain first, so that a batch with no lane in it costs no exp.
-        let mut taken = [false; LANES];
+        // The forms first, so that a batch with no lane in them costs no exp; the one-side
+        // form's test only for batches with an active lane that does not cross whole (in
+        // `mandala` most cross whole).
+        let mut whole = [false; LANES];
+        let mut one_side = [false; LANES];
+        let mut q_near = [0.0; LANES];
+        let mut any_not_whole = false;
+        for lane in 0..LANES {
+            let (p_start, p_end) = (beta[lane], beta[lane] + t_end[lane]);
+            // p_start = β ≤ −6/√B and p_end = β + t_end ≥ 6/√B (t_end = +∞ included).
+            let crosses = (k * p_end >= ERF_IS_ONE) & (-k * p_start >= ERF_IS_ONE);
+            whole[lane] = active[lane] & crosses;
+            any_not_whole |= active[lane] & !crosses;
+        }
+        let mut any_one_side = false;
+        if any_not_whole {
+            for lane in 0..LANES {
+                let (p_start, p_end) = (beta[lane], beta[lane] + t_end[lane]);
+                // The scalar form's one-side branch, as it computes it (length = t_end).
+                let same_side = !((p_start < 0.0) & (p_end > 0.0));
+                let (near, far) = if p_start >= 0.0 {
+                    (p_start, p_end)
+                } else {
+                    (-p_end, -p_start)
+                };
+                let (x_near, x_far) = (k * near, k * far);
+                let k_len = k * t_end[lane];
+                let long = !(k_len * (1.13 + 2.0 * x_near) <= 0.05);
+                let far_dropped = !(k_len * (x_near + x_far) <= 42.0);
+                one_side[lane] = active[lane]
+                    & !whole[lane]
+                    & same_side
+                    & long
+                    & far_dropped
+                    & (x_near < crate::lanes::ERFCX_DOMAIN);
+                q_near[lane] = near;
+                any_one_side |= one_side[lane];
+            }
+        }
         let mut any = false;
         for lane in 0..LANES {
-            let beta = beta[lane];
-            // p_start = β ≤ −6/√B and p_end = β + t_end ≥ 6/√B (t_end = +∞ included).
-            let whole = (k * (beta + t_end[lane]) >= ERF_IS_ONE) & (-k * beta >= ERF_IS_ONE);
-            taken[lane] = active[lane] & whole;
-            left[lane] = active[lane] & !whole;
-            any |= taken[lane];
+            let taken = whole[lane] | one_side[lane];
+            left[lane] = active[lane] & !taken;
+            any |= taken;
         }
         if !any {
             return ([0.0; LANES], left);
@@ -293,19 +336,39 @@ impl GaussianRadial {
                 directions[2][lane],
             );
             let rc2 = (v - beta * d).length_squared();
+            let q = q_near[lane];
             // A lane not taken computes e⁰ = 1 and drops it (−∞ would send the batch to
             // libm's subnormal results).
-            *exponent = if taken[lane] { -b * rc2 } else { 0.0 };
+            *exponent = if whole[lane] {
+                -b * rc2
+            } else if one_side[lane] {
+                -b * q.mul_add(q, rc2)
+            } else {
+                0.0
+            };
         }
         let lead = crate::lanes::exp(exponent);
+        // erfcx(x_n) where a lane takes the one-side form (1 elsewhere, unused).
+        let bracket = if any_one_side {
+            let mut x = [0.0; LANES];
+            for ((x, &q), &one_side) in x.iter_mut().zip(&q_near).zip(&one_side) {
+                *x = if one_side { k * q } else { 0.0 };
+            }
+            crate::lanes::erfcx(x)
+        } else {
+            [1.0; LANES]
+        };
         let scale = self.scale();
         let mut tau = [0.0; LANES];
         for lane in 0..LANES {
-            // As the scalar form: 0 where the Gaussian underflows (not ∞·0).
-            let t = if !taken[lane] || lead[lane] == 0.0 {
+            // As the scalar form: 0 where the Gaussian underflows (not ∞·0); the one-side
+            // bracket less its dropped far term, 0.
+            let factor = if whole[lane] { 2.0 } else { bracket[lane] };
+            let taken = whole[lane] | one_side[lane];
+            let t = if !taken || lead[lane] == 0.0 {
                 0.0
             } else {
-                scale * lead[lane] * 2.0
+                scale * lead[lane] * factor
             };
             let number = !t.is_nan();
             tau[lane] = if number { t } else { 0.0 };
@@ -573,18 +636,21 @@ mod tests {
         );
     }
 
-    /// The radial Gaussian's form in lanes against its scalar form, on rays from outside
-    /// through it at every offset, some lanes inactive: it takes exactly the active lanes
-    /// that cross the Gaussian whole (a closest approach at least 6/√B from both ends),
-    /// within 4 ulp (the lanes' `exp`); it leaves the other active lanes to the scalar
-    /// form, and those and the inactive ones hold 0.
+    /// The radial Gaussian's form in lanes against its scalar form (libm's `exp`,
+    /// `puruspe`'s erfcx), on rays from outside through it at every offset, some ending
+    /// before their closest approach (on a surface inside the Gaussian), some lanes
+    /// inactive: it takes exactly the active lanes that cross the Gaussian whole (a
+    /// closest approach at least 6/√B from both ends), within 4 ulp, and those whose ends
+    /// lie on one side of the closest approach with the scalar form's far term dropped
+    /// and x_n < 8, within 8 ulp; it leaves the other active lanes to the scalar form,
+    /// and those and the inactive ones hold 0.
     #[test]
     fn the_gaussian_in_lanes_is_its_scalar_form() {
         let gaussian = GaussianRadial::new(0.5, 6.0, DVec3::new(3.0, 0.0, 0.0)).unwrap();
         let origin = DVec3::new(0.0, 0.0, 16.0);
         let k = gaussian.sqrt_falloff();
         let mut state = 11;
-        let (mut taken, mut left) = (0, 0);
+        let (mut whole_lanes, mut one_side_lanes, mut left) = (0, 0, 0);
         for batch in 0..4000 {
             let rays: [Ray; LANES] = std::array::from_fn(|_| {
                 let aim = gaussian.center()
@@ -596,42 +662,65 @@ mod tests {
                         );
                 Ray::new(origin, aim - origin).unwrap()
             });
+            let beta = |lane: usize| rays[lane].direction().dot(origin - gaussian.center());
             let t_end: [f64; LANES] = std::array::from_fn(|lane| match (batch + lane) % 5 {
                 0 => f64::INFINITY,
-                // Mostly beyond the centre; in some batches one lane stops short of it.
-                1 if batch % 3 == 0 => 15.0,
+                // Up to 0.6 past the closest approach: the scalar form's erfs.
+                1 => -beta(lane) + 0.3 * (uniform(&mut state) + 1.0),
+                // Up to 1.5 before the closest approach, on a surface inside.
+                2 | 3 => -beta(lane) - 0.75 * (uniform(&mut state) + 1.0),
                 _ => 40.0 * (uniform(&mut state) + 1.5),
             });
             let active: [bool; LANES] = std::array::from_fn(|lane| (batch * 7 + lane) % 4 != 0);
             let directions = std::array::from_fn(|c| rays.map(|r| r.direction()[c]));
             let crosses = |lane: usize| {
-                let beta = rays[lane].direction().dot(origin - gaussian.center());
-                k * (beta + t_end[lane]) >= ERF_IS_ONE && -k * beta >= ERF_IS_ONE
+                k * (beta(lane) + t_end[lane]) >= ERF_IS_ONE && -k * beta(lane) >= ERF_IS_ONE
+            };
+            // The scalar form's one-side branch with its far term dropped, x_n < 8.
+            let one_side = |lane: usize| {
+                let (p_start, p_end) = (beta(lane), beta(lane) + t_end[lane]);
+                let (near, far) = if p_start >= 0.0 {
+                    (p_start, p_end)
+                } else if p_end <= 0.0 {
+                    (-p_end, -p_start)
+                } else {
+                    return false;
+                };
+                let k_len = k * t_end[lane];
+                k_len * (1.13 + 2.0 * k * near) > 0.05
+                    && k_len * (k * near + k * far) > 42.0
+                    && k * near < 8.0
             };
             let (lanes, leaves) =
                 gaussian.optical_depth_lanes(origin, &directions, &t_end, &active);
             for lane in 0..LANES {
                 let got = lanes[lane];
                 let whole = active[lane] && crosses(lane);
+                let side = active[lane] && !whole && one_side(lane);
                 assert_eq!(
                     leaves[lane],
-                    active[lane] && !whole,
+                    active[lane] && !whole && !side,
                     "batch {batch} lane {lane}"
                 );
-                if !whole {
+                if !whole && !side {
                     assert_eq!(got, 0.0);
                     left += usize::from(active[lane]);
                     continue;
                 }
-                taken += 1;
                 let want = gaussian.optical_depth(&rays[lane], t_end[lane]);
+                let tolerance = if whole { 4 } else { 8 };
+                whole_lanes += usize::from(whole);
+                one_side_lanes += usize::from(side);
                 assert!(
-                    ulps(got, want) <= 4 || got.max(want) < 1e-300,
+                    ulps(got, want) <= tolerance || got.max(want) < 1e-300,
                     "batch {batch} lane {lane}: {got:e} vs {want:e}"
                 );
             }
         }
-        assert!(taken > 20_000 && left > 500, "{taken} taken, {left} left");
+        assert!(
+            whole_lanes > 10_000 && one_side_lanes > 10_000 && left > 500,
+            "{whole_lanes} whole, {one_side_lanes} one side, {left} left"
+        );
     }
 
     /// The shortcut against the call it skips: `libm::erf` is exactly 1.0 from 6 on (a

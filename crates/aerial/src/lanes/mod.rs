@@ -20,11 +20,16 @@
 //! multiply–add is used, so every lane's result is bitwise the same whatever instructions
 //! the compiler picks: renders do not depend on the machine's vector width.
 //!
+//! [`erfcx`], the scaled complementary error function e^(x²)·erfc(x) on [0, 8), by a
+//! table of polynomials (the radial Gaussian's depth for rays that end inside it).
+//!
 //! Accuracy (tested against libm, which is within 1 ulp, on a sweep of 10⁶ points):
 //! [`exp`] within 2 ulp of libm; NaN for NaN, 0 below −746 and +∞ above 710, as libm's.
 //! No arithmetic on subnormal numbers for arguments of magnitude above ~10⁻²⁹⁸ (x86 takes
 //! a microcode assist of ~100 cycles for each such operation): results below e^(−708) are
 //! left to libm.
+
+mod erfcx_table;
 
 /// The lane count of [`exp`] and of the renderer's batches: eight AVX2 registers, sixteen
 /// SSE2 ones. Measured on `planes`, the atmosphere's cost over the frame without it fell
@@ -153,6 +158,33 @@ fn exp_out_of_range(x: &[f64; LANES], out: &mut [f64; LANES]) {
     }
 }
 
+/// The end of [`erfcx`]'s domain: [0, 8).
+pub const ERFCX_DOMAIN: f64 = 8.0;
+
+/// erfcx(x) = e^(x²)·erfc(x) in each lane, for x in [0, [`ERFCX_DOMAIN`]) (other lanes
+/// give NaN; callers take only lanes inside it): on [j/4, (j + 1)/4) the interpolant of
+/// degree 11 in t = x − (j + ½)/4 (exact for j ≥ 1, within u/8 for j = 0), coefficients
+/// looked up per lane (`erfcx_table`; truncation ≤ 0.852 u with their rounding), by
+/// Estrin's scheme: within 3 ulp of erfcx (tested against mpmath on 2200 points, and
+/// against `puruspe::erfcx`, a different algorithm, on 10⁶). No fused multiply–add.
+#[inline(always)]
+pub fn erfcx<const N: usize>(x: [f64; N]) -> [f64; N] {
+    let mut out = [0.0; N];
+    for (out, &x) in out.iter_mut().zip(&x) {
+        // `as` saturates, and NaN gives 0: an index in range whatever x.
+        let scaled = 4.0 * x;
+        let j = (scaled as usize).min(erfcx_table::ERFCX_COEFFICIENTS.len() - 1);
+        let t = x - (j as f64 + 0.5) * 0.25;
+        let value = estrin(t, &erfcx_table::ERFCX_COEFFICIENTS[j]);
+        *out = if (0.0..ERFCX_DOMAIN).contains(&x) {
+            value
+        } else {
+            f64::NAN
+        };
+    }
+    out
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -232,6 +264,60 @@ pub(crate) mod tests {
                 assert_eq!(got.to_bits(), x.exp().to_bits(), "e^{x:e}");
             }
         }
+    }
+
+    /// Against mpmath's e^(x²)·erfc(x) at 50 digits (`tools/reference/erfcx_reference.py`:
+    /// 2001 evenly spaced points of [0, 8], every interval end and its neighbours, tiny
+    /// arguments): within 3 ulp; NaN outside [0, 8).
+    #[test]
+    fn erfcx_is_within_three_ulp_of_mpmath() {
+        let mut xs = Vec::new();
+        let mut want = Vec::new();
+        for line in include_str!("erfcx_reference.txt").lines() {
+            let (x, value) = line.split_once(' ').expect("two fields");
+            let x: f64 = x.parse().unwrap();
+            if x < ERFCX_DOMAIN {
+                xs.push(x);
+                want.push(value.parse::<f64>().unwrap());
+            }
+        }
+        assert!(xs.len() > 2000, "{} points", xs.len());
+        let mut worst = 0;
+        for (chunk, want) in xs.chunks(LANES).zip(want.chunks(LANES)) {
+            let mut lanes = [0.0; LANES];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = erfcx(lanes);
+            for ((&x, &got), &want) in chunk.iter().zip(&got).zip(want) {
+                let error = ulps(got, want);
+                assert!(error <= 3, "erfcx({x:e}) = {got:e}, mpmath {want:e}");
+                worst = worst.max(error);
+            }
+        }
+        eprintln!("erfcx: worst {worst} ulp from mpmath");
+        let outside = erfcx([-1e-300, -1.0, 8.0, 1e300, f64::INFINITY, f64::NAN]);
+        assert!(outside.iter().all(|v| v.is_nan()), "{outside:?}");
+    }
+
+    /// Against `puruspe::erfcx` (Chebyshev fits of another form, within ~2 ulp of
+    /// mpmath on the points above): within 4 ulp on 10⁶ points of [0, 8).
+    #[test]
+    fn erfcx_is_within_four_ulp_of_puruspe() {
+        let xs: Vec<f64> = (0..1_000_000).map(|i| f64::from(i) * 8e-6).collect();
+        let mut worst = 0;
+        for chunk in xs.chunks(LANES) {
+            let mut lanes = [0.0; LANES];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            for (&x, &got) in chunk.iter().zip(&erfcx(lanes)) {
+                let error = ulps(got, puruspe::erfcx(x));
+                assert!(
+                    error <= 4,
+                    "erfcx({x:e}) = {got:e}, puruspe {:e}",
+                    puruspe::erfcx(x)
+                );
+                worst = worst.max(error);
+            }
+        }
+        eprintln!("erfcx: worst {worst} ulp from puruspe");
     }
 
     #[test]
