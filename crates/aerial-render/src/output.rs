@@ -4,6 +4,7 @@
 
 use crate::render::Film;
 use crate::sampler::PixelRng;
+use rayon::prelude::*;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -100,25 +101,34 @@ pub fn srgb_decode(encoded: f32) -> f32 {
 
 /// 8-bit sRGB bytes of the film, row-major RGB, with a triangular (TPDF) dither of ±1 code
 /// value seeded per pixel, so that smooth haze gradients do not band and the result is the
-/// same on every run.
+/// same on every run. Rows in parallel on rayon's pool (each pixel's bytes depend on that
+/// pixel alone, so the threads change no byte): one thread took ~0.1 s for 2560 × 1440,
+/// a third of `planes`' whole command at one sample per pixel.
 pub fn to_srgb8(film: &Film) -> Vec<u8> {
-    let mut out = Vec::with_capacity(film.pixels.len() * 3);
-    for y in 0..film.height {
-        for x in 0..film.width {
-            let mut rng = PixelRng::new(0x5EED_D17E, x, y, 1);
-            for c in film.get(x, y) {
-                let v = srgb_encode(c) * 255.0;
-                let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
-                // Exact black and white stay exact: no dither at the ends of the range.
-                let q = if v <= 0.0 || v >= 255.0 {
-                    v
-                } else {
-                    v + dither
-                };
-                out.push(q.round().clamp(0.0, 255.0) as u8);
-            }
-        }
+    let width = film.width as usize;
+    let mut out = vec![0u8; film.pixels.len() * 3];
+    if width == 0 {
+        return out;
     }
+    out.par_chunks_mut(width * 3)
+        .zip(film.pixels.par_chunks(width))
+        .enumerate()
+        .for_each(|(y, (bytes, row))| {
+            for ((x, pixel), bytes) in (0u32..).zip(row).zip(bytes.chunks_exact_mut(3)) {
+                let mut rng = PixelRng::new(0x5EED_D17E, x, y as u32, 1);
+                for (&c, byte) in pixel.iter().zip(bytes) {
+                    let v = srgb_encode(c) * 255.0;
+                    let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
+                    // Exact black and white stay exact: no dither at the ends of the range.
+                    let q = if v <= 0.0 || v >= 255.0 {
+                        v
+                    } else {
+                        v + dither
+                    };
+                    *byte = q.round().clamp(0.0, 255.0) as u8;
+                }
+            }
+        });
     out
 }
 
