@@ -927,7 +927,7 @@ struct HazeRun {
 /// origin and the direction with the direction's bits ([`Ray::with_unit_direction`]).
 /// Storing each ray, and comparing its origin with the batch's, cost `planes` ~5 % of
 /// its frame (25 → 20 % over the frame without air, paired, BENCHMARKS.md); the camera's
-/// samples are set by [`RayLanes::set_from_origin`], which does neither.
+/// samples are set by `RayLanes::set_from_origin` (the crate's own), which does neither.
 #[derive(Clone, Debug)]
 pub struct RayLanes {
     directions: DirectionLanes,
@@ -972,7 +972,7 @@ impl RayLanes {
     /// ray [`RayLanes::new`] was given), which is not compared (only in debug builds): the
     /// lane is the ray from there along `ray`'s direction.
     #[inline(always)]
-    pub fn set_from_origin(&mut self, lane: usize, ray: Ray, t_end: f64, color: Rgb) {
+    pub(crate) fn set_from_origin(&mut self, lane: usize, ray: Ray, t_end: f64, color: Rgb) {
         debug_assert_eq!(ray.origin(), self.origin, "a ray from the batch's origin");
         self.from_origin[lane] = true;
         self.set_values(lane, ray.direction(), t_end, color);
@@ -1018,7 +1018,8 @@ impl RayLanes {
         )
     }
 
-    /// The ray of lane `lane`, the bits of the one it was set to (and of its direction).
+    /// The ray of lane `lane`: its direction's bits, and its origin's (the batch's where
+    /// the two compare equal, so +0 for a −0 component).
     pub fn ray(&self, lane: usize) -> Ray {
         let origin = if self.from_origin[lane] {
             self.origin
@@ -1124,8 +1125,8 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// operation is then one instruction for four lanes, against two for SSE2): the same
 /// operations in the same order, so the same bits on every machine. No multiply–add is
 /// fused but the explicit `mul_add`s (the radial Gaussian's r_n², as its scalar form),
-/// which are correctly rounded everywhere (one instruction here, libm's `fma` in the
-/// baseline build). Not for AVX-512:
+/// which are correctly rounded everywhere (one instruction here; in the baseline build
+/// the `fma` of Rust's compiler-builtins, linked statically, not the system's libm). Not for AVX-512:
 /// its 512-bit arithmetic lowers the core's clock for a while after, and with it the
 /// whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
 /// paired; BENCHMARKS.md).
@@ -1169,7 +1170,7 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
 /// the lanes an atmosphere's form in lanes leaves (a `mandala` ray ending on a sphere
 /// inside a Gaussian, every lane of a mist batch with one outside its form's domain).
 ///
-/// The rays are rebuilt first, all of them, and only then is the first depth taken: a
+/// Every left lane's ray is rebuilt first, and only then is the first depth taken: a
 /// ray rebuilt just before its call is read back (16 bytes at a time) while its 8-byte
 /// stores are still in flight, which cannot be forwarded and stalls each call (`planet`,
 /// whose rays ending on the planet are all left here, +10 → +15 % over the frame without

@@ -306,13 +306,13 @@ impl GaussianRadial {
                 };
                 let (x_near, x_far) = (k * near, k * far);
                 let k_len = k * t_end[lane];
-                let long = !(k_len * (1.13 + 2.0 * x_near) <= 0.05);
-                let far_dropped = !(k_len * (x_near + x_far) <= 42.0);
+                // (The scalar form returns 0 unless t_end > 0: a NaN end is left to it.)
                 one_side[lane] = active[lane]
                     & !whole[lane]
+                    & (t_end[lane] > 0.0)
                     & same_side
-                    & long
-                    & far_dropped
+                    & !one_side_is_short(k_len, x_near)
+                    & !far_term_kept(k_len * (x_near + x_far))
                     & (x_near < crate::lanes::ERFCX_DOMAIN);
                 q_near[lane] = near;
                 any_one_side |= one_side[lane];
@@ -441,6 +441,20 @@ fn length_phi(length: f64, slope: f64, u: f64) -> f64 {
     }
 }
 
+/// Whether the radial Gaussian's one-side segment is short enough for the 4-point rule:
+/// g ≈ √B·L·(1.13 + 2·x_n) ≤ 0.05 (`k_len` = √B·L). NaN is not short.
+#[inline(always)]
+fn one_side_is_short(k_len: f64, x_near: f64) -> bool {
+    k_len * (1.13 + 2.0 * x_near) <= 0.05
+}
+
+/// Whether the radial Gaussian's one-side far term is kept: x_f² − x_n² = `exponent_gap`
+/// ≤ 42 (beyond, it is below 2⁻⁶⁰ of the near one). NaN is not kept.
+#[inline(always)]
+fn far_term_kept(exponent_gap: f64) -> bool {
+    exponent_gap <= 42.0
+}
+
 /// erf(x) rounds to 1 for x ≥ 5.93 (1 − erf(6) = 2.2·10⁻¹⁷ < u/4); from 6 on `libm::erf`
 /// returns exactly 1.0 (tested), which this returns without the call. Rays that cross a
 /// whole Gaussian (most of them in a scene such as `mandala`) have both ends there.
@@ -513,7 +527,7 @@ impl ClosedForm for GaussianRadial {
         };
         let (x_near, x_far) = (k * q_near, k * q_far);
         let k_len = k * length;
-        if k_len * (1.13 + 2.0 * x_near) <= 0.05 {
+        if one_side_is_short(k_len, x_near) {
             let mid = 0.5 * (q_near + q_far);
             return a * gauss_legendre::integrate4(mid, 0.5 * length, |q| {
                 (-b * q.mul_add(q, rc2)).exp()
@@ -525,7 +539,7 @@ impl ClosedForm for GaussianRadial {
         if lead == 0.0 {
             return 0.0;
         }
-        let far = if exponent_gap <= 42.0 {
+        let far = if far_term_kept(exponent_gap) {
             (-exponent_gap).exp() * erfcx(x_far)
         } else {
             0.0
@@ -720,6 +734,77 @@ mod tests {
         assert!(
             whole_lanes > 10_000 && one_side_lanes > 10_000 && left > 500,
             "{whole_lanes} whole, {one_side_lanes} one side, {left} left"
+        );
+    }
+
+    /// The same from origins inside the Gaussian, rays leaving its centre or passing it
+    /// (so both one-side cases, x_n up to the table's end at 8), with ends at +∞, finite,
+    /// 0, negative and NaN: it takes exactly the lanes its rule names, within 4 ulp
+    /// (whole) and 8 ulp (one side) of the scalar form; every other lane, those with a
+    /// bad end among them, is left to the scalar form and holds 0.
+    #[test]
+    fn the_gaussian_in_lanes_from_inside_is_its_scalar_form() {
+        let gaussian = GaussianRadial::new(0.5, 6.0, DVec3::new(3.0, 0.0, 0.0)).unwrap();
+        let k = gaussian.sqrt_falloff();
+        let mut state = 29;
+        let (mut leaving, mut far_out, mut whole_lanes) = (0, 0, 0);
+        for batch in 0..3000 {
+            let mut offset = || {
+                DVec3::new(
+                    uniform(&mut state),
+                    uniform(&mut state),
+                    uniform(&mut state),
+                )
+            };
+            let origin = gaussian.center() + 4.0 * offset();
+            let rays: [Ray; LANES] = std::array::from_fn(|_| Ray::new(origin, offset()).unwrap());
+            let t_end: [f64; LANES] = std::array::from_fn(|lane| match (batch + lane) % 8 {
+                0 | 1 => f64::INFINITY,
+                2 => f64::NAN,
+                3 => 0.0,
+                4 => -1.0,
+                _ => 10.0 * (uniform(&mut state) + 1.0),
+            });
+            let active = [true; LANES];
+            let directions = std::array::from_fn(|c| rays.map(|r| r.direction()[c]));
+            let (lanes, leaves) =
+                gaussian.optical_depth_lanes(origin, &directions, &t_end, &active);
+            for lane in 0..LANES {
+                let beta = rays[lane].direction().dot(origin - gaussian.center());
+                let (p_start, p_end) = (beta, beta + t_end[lane]);
+                let whole = k * p_end >= ERF_IS_ONE && -k * p_start >= ERF_IS_ONE;
+                let (near, far) = if p_start >= 0.0 {
+                    (p_start, p_end)
+                } else {
+                    (-p_end, -p_start)
+                };
+                let k_len = k * t_end[lane];
+                let side = !whole
+                    && t_end[lane] > 0.0
+                    && !(p_start < 0.0 && p_end > 0.0)
+                    && k_len * (1.13 + 2.0 * k * near) > 0.05
+                    && k_len * (k * near + k * far) > 42.0
+                    && k * near < 8.0;
+                assert_eq!(leaves[lane], !whole && !side, "batch {batch} lane {lane}");
+                if !whole && !side {
+                    assert_eq!(lanes[lane], 0.0, "batch {batch} lane {lane}");
+                    continue;
+                }
+                let want = gaussian.optical_depth(&rays[lane], t_end[lane]);
+                let tolerance = if whole { 4 } else { 8 };
+                assert!(
+                    ulps(lanes[lane], want) <= tolerance || lanes[lane].max(want) < 1e-300,
+                    "batch {batch} lane {lane}: {:e} vs {want:e}",
+                    lanes[lane]
+                );
+                whole_lanes += usize::from(whole);
+                leaving += usize::from(side && p_start >= 0.0);
+                far_out += usize::from(side && k * near > 7.0);
+            }
+        }
+        assert!(
+            leaving > 10_000 && far_out > 100 && whole_lanes > 100,
+            "{leaving} leaving, {far_out} with x_n > 7, {whole_lanes} whole"
         );
     }
 
