@@ -917,19 +917,15 @@ struct HazeRun {
     members: Vec<(usize, ClosedDepth)>,
 }
 
-/// [`LANES`] camera rays waiting for their air ([`HazeLanes::composite`]): each ray's
-/// unit direction and its colour as lanes (one array per component, indexed by lane, so
-/// that the lanes' arithmetic transposes nothing), where it ends, and where it starts:
-/// at the origin of the ray [`RayLanes::new`] was given, or elsewhere (its own origin
-/// kept).
-///
-/// No [`Ray`] is kept per lane: the rays the scalar fallbacks need are rebuilt from the
-/// origin and the direction with the direction's bits ([`Ray::with_unit_direction`]).
-/// Storing each ray, and comparing its origin with the batch's, cost `planes` ~5 % of
-/// its frame (25 → 20 % over the frame without air, paired, BENCHMARKS.md); the camera's
-/// samples are set by `RayLanes::set_from_origin` (the crate's own), which does neither.
+/// [`LANES`] camera rays waiting for their air ([`HazeLanes::composite`]): each ray, its
+/// unit direction and its colour also as lanes (one array per component, indexed by lane,
+/// so that the lanes' arithmetic transposes nothing), where it ends, and whether it
+/// starts at the origin of the ray [`RayLanes::new`] was given (compared as each lane is
+/// set, where the ray is at hand: compared per batch, reading the rays back, it cost
+/// `mandala` ~1 % of its frame).
 #[derive(Clone, Debug)]
 pub struct RayLanes {
+    rays: [Ray; LANES],
     directions: DirectionLanes,
     t_end: [f64; LANES],
     color: [[f64; LANES]; 3],
@@ -937,8 +933,6 @@ pub struct RayLanes {
     origin: DVec3,
     /// Whether each lane's ray starts at `origin`.
     from_origin: [bool; LANES],
-    /// Each lane's origin where it is not `origin` (stale elsewhere).
-    origins: [DVec3; LANES],
 }
 
 impl RayLanes {
@@ -949,7 +943,7 @@ impl RayLanes {
         Self {
             origin: ray.origin(),
             from_origin: [true; LANES],
-            origins: [ray.origin(); LANES],
+            rays: [ray; LANES],
             directions: ray
                 .direction()
                 .to_array()
@@ -963,24 +957,9 @@ impl RayLanes {
     /// where `color` is seen.
     #[inline]
     pub fn set(&mut self, lane: usize, ray: Ray, t_end: f64, color: Rgb) {
+        self.rays[lane] = ray;
         self.from_origin[lane] = ray.origin() == self.origin;
-        self.origins[lane] = ray.origin();
-        self.set_values(lane, ray.direction(), t_end, color);
-    }
-
-    /// [`RayLanes::set`] for a ray that starts at the batch's origin (the origin of the
-    /// ray [`RayLanes::new`] was given), which is not compared (only in debug builds): the
-    /// lane is the ray from there along `ray`'s direction.
-    #[inline(always)]
-    pub(crate) fn set_from_origin(&mut self, lane: usize, ray: Ray, t_end: f64, color: Rgb) {
-        debug_assert_eq!(ray.origin(), self.origin, "a ray from the batch's origin");
-        self.from_origin[lane] = true;
-        self.set_values(lane, ray.direction(), t_end, color);
-    }
-
-    /// Lane `lane`'s direction `d`, end and colour.
-    #[inline(always)]
-    fn set_values(&mut self, lane: usize, d: DVec3, t_end: f64, color: Rgb) {
+        let d = ray.direction();
         (
             self.directions[0][lane],
             self.directions[1][lane],
@@ -997,15 +976,8 @@ impl RayLanes {
     /// Lane `to` becomes a copy of lane `from`.
     #[inline]
     pub fn copy_lane(&mut self, from: usize, to: usize) {
-        for component in &mut self.directions {
-            component[to] = component[from];
-        }
-        for channel in &mut self.color {
-            channel[to] = channel[from];
-        }
-        self.t_end[to] = self.t_end[from];
-        self.from_origin[to] = self.from_origin[from];
-        self.origins[to] = self.origins[from];
+        let (ray, t_end) = (self.rays[from], self.t_end[from]);
+        self.set(to, ray, t_end, self.color(from));
     }
 
     /// The colour of lane `lane`: as set, or seen through the air once composited.
@@ -1018,27 +990,9 @@ impl RayLanes {
         )
     }
 
-    /// The ray of lane `lane`: its direction's bits, and its origin's (the batch's where
-    /// the two compare equal, so +0 for a −0 component).
-    pub fn ray(&self, lane: usize) -> Ray {
-        let origin = if self.from_origin[lane] {
-            self.origin
-        } else {
-            self.origins[lane]
-        };
-        let d = &self.directions;
-        let direction = DVec3::new(d[0][lane], d[1][lane], d[2][lane]);
-        Ray::with_unit_direction(origin, direction).expect("a lane's direction is a ray's")
-    }
-
-    /// Whether lane `lane`'s ray starts at `origin`.
-    #[inline]
-    fn starts_at(&self, lane: usize, origin: DVec3) -> bool {
-        if self.from_origin[lane] {
-            self.origin == origin
-        } else {
-            self.origins[lane] == origin
-        }
+    /// The ray of lane `lane`.
+    pub fn ray(&self, lane: usize) -> &Ray {
+        &self.rays[lane]
     }
 
     /// Where the ray of lane `lane` ends.
@@ -1064,7 +1018,7 @@ impl HazeLanes<'_> {
         let from_origin = if lanes.origin == self.air.origin {
             lanes.from_origin
         } else {
-            std::array::from_fn(|lane| lanes.starts_at(lane, self.air.origin))
+            lanes.rays.each_ref().map(|r| r.origin() == self.air.origin)
         };
         let all_from_origin = from_origin.iter().fold(true, |all, &from| all & from);
         if !all_from_origin && !self.all {
@@ -1076,8 +1030,7 @@ impl HazeLanes<'_> {
             let _ray_by_ray = composite_run_in_lanes(self.air, run, lanes);
             return true;
         }
-        let rays: [Ray; LANES] = std::array::from_fn(|lane| lanes.ray(lane));
-        let t_end = &lanes.t_end;
+        let (rays, t_end) = (&lanes.rays, &lanes.t_end);
         for HazeRun {
             haze,
             common_base,
@@ -1169,12 +1122,6 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
 /// `depths` ← the scalar form's depth in the `left` lanes (left as they are elsewhere):
 /// the lanes an atmosphere's form in lanes leaves (a `mandala` ray ending on a sphere
 /// inside a Gaussian, every lane of a mist batch with one outside its form's domain).
-///
-/// Every left lane's ray is rebuilt first, and only then is the first depth taken: a
-/// ray rebuilt just before its call is read back (16 bytes at a time) while its 8-byte
-/// stores are still in flight, which cannot be forwarded and stalls each call (`planet`,
-/// whose rays ending on the planet are all left here, +10 → +15 % over the frame without
-/// air when each ray was rebuilt at its call).
 #[cold]
 #[inline(never)]
 fn fill_ray_by_ray(
@@ -1183,11 +1130,9 @@ fn fill_ray_by_ray(
     lanes: &RayLanes,
     depths: &mut [f64; LANES],
 ) {
-    let rays: [Option<Ray>; LANES] =
-        std::array::from_fn(|lane| left[lane].then(|| lanes.ray(lane)));
-    for ((depth_in_lane, ray), &t_end) in depths.iter_mut().zip(&rays).zip(&lanes.t_end) {
-        if let Some(ray) = ray {
-            *depth_in_lane = depth.optical_depth(ray, t_end);
+    for (lane, depth_in_lane) in depths.iter_mut().enumerate() {
+        if left[lane] {
+            *depth_in_lane = depth.optical_depth(&lanes.rays[lane], lanes.t_end[lane]);
         }
     }
 }
@@ -1551,41 +1496,6 @@ mod tests {
         );
         // A cone of half a right angle or more keeps everything.
         assert_eq!(air.within_cone(DVec3::Z, 1.6).candidates().len(), 70);
-    }
-
-    /// A lane gives back the ray it was set to, bit for bit, whichever way it was set
-    /// and after a copy: rays from the batch's origin ([`RayLanes::set_from_origin`], and
-    /// by [`RayLanes::set`]) and from elsewhere, with random directions.
-    #[test]
-    fn a_lane_gives_back_the_ray_it_was_set_to() {
-        let origin = DVec3::new(0.3, -8.0, 2.2);
-        let mut rng = PixelRng::new(11, 2, 3, 0);
-        let mut lanes = RayLanes::new(Ray::new(origin, DVec3::Y).unwrap());
-        let mut rays = Vec::new();
-        for lane in 0..LANES {
-            let direction = random_unit(&mut rng);
-            let from = if lane % 3 == 2 {
-                origin + direction
-            } else {
-                origin
-            };
-            let ray = Ray::new(from, direction).unwrap();
-            match lane % 3 {
-                0 => lanes.set_from_origin(lane, ray, lane as f64, Rgb::splat(0.5)),
-                _ => lanes.set(lane, ray, lane as f64, Rgb::splat(0.5)),
-            }
-            rays.push(ray);
-        }
-        let bits = |r: Ray| [r.origin(), r.direction()].map(|v| v.to_array().map(f64::to_bits));
-        for (lane, &ray) in rays.iter().enumerate() {
-            assert_eq!(bits(lanes.ray(lane)), bits(ray), "lane {lane}");
-            assert_eq!(lanes.starts_at(lane, origin), lane % 3 != 2, "lane {lane}");
-        }
-        lanes.copy_lane(2, 0);
-        lanes.copy_lane(1, 5);
-        assert_eq!(bits(lanes.ray(0)), bits(rays[2]));
-        assert_eq!(bits(lanes.ray(5)), bits(rays[1]));
-        assert_eq!((lanes.t_end(0), lanes.t_end(5)), (2.0, 1.0));
     }
 
     /// These rays, ends and colours as lanes.

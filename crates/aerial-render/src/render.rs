@@ -492,7 +492,7 @@ impl Batch {
     /// Adds a sample; whether the batch is now full.
     fn push(&mut self, ray: Ray, t_end: f64, surface: Rgb, pixel: usize) -> bool {
         let i = self.filled;
-        self.lanes.set_from_origin(i, ray, t_end, surface);
+        self.lanes.set(i, ray, t_end, surface);
         self.pixel[i] = pixel;
         self.filled += 1;
         self.filled == LANES
@@ -525,7 +525,7 @@ impl Batch {
             // `haze_lanes` admits only plain hazes, which do not use them.
             for (lane, &pixel) in self.pixel.iter().enumerate().take(filled) {
                 let (ray, t_end) = (self.lanes.ray(lane), self.lanes.t_end(lane));
-                sums[pixel] += air.composite(&ray, t_end, self.lanes.color(lane), &|_, _| {})?;
+                sums[pixel] += air.composite(ray, t_end, self.lanes.color(lane), &|_, _| {})?;
             }
         }
         Ok(())

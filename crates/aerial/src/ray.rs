@@ -19,9 +19,6 @@ pub enum RayError {
     /// The direction is the zero vector (or so small that it cannot be normalised).
     #[error("ray direction must be non-zero, got {0:?}")]
     ZeroDirection([f64; 3]),
-    /// [`Ray::with_unit_direction`] was given a direction that is not of unit length.
-    #[error("ray direction must be a unit vector, got {0:?}")]
-    NotUnitDirection([f64; 3]),
 }
 
 impl Ray {
@@ -40,33 +37,6 @@ impl Ray {
         })?;
         Ok(Self { origin, direction })
     }
-
-    /// A ray from `origin` along `direction` taken as it is, not normalised again: for a
-    /// direction that is already a unit vector to rounding, such as another ray's (whose
-    /// bits it keeps, where [`Ray::new`] may move them by an ulp).
-    ///
-    /// # Errors
-    /// [`RayError`] when a component is not finite, or when | |`direction`|² − 1 | exceeds
-    /// [`Ray::UNIT_TOLERANCE`].
-    #[inline]
-    pub fn with_unit_direction(origin: DVec3, direction: DVec3) -> Result<Self, RayError> {
-        if !origin.is_finite() {
-            return Err(RayError::NonFiniteOrigin(origin.to_array()));
-        }
-        if !direction.is_finite() {
-            return Err(RayError::NonFiniteDirection(direction.to_array()));
-        }
-        if !((direction.length_squared() - 1.0).abs() <= Self::UNIT_TOLERANCE) {
-            return Err(RayError::NotUnitDirection(direction.to_array()));
-        }
-        Ok(Self { origin, direction })
-    }
-
-    /// How far from 1 [`Ray::with_unit_direction`] accepts |d|², 16u (u = 2⁻⁵³): twice
-    /// the ~8u by which a direction [`Ray::new`] returns may miss it (|v| off by ~2u,
-    /// each quotient rounded, doubled in the square; |d|² rounded on the way), 5u the
-    /// most measured on 10⁵ random directions.
-    pub const UNIT_TOLERANCE: f64 = 8.0 * f64::EPSILON;
 
     /// The ray's origin.
     #[inline]
@@ -179,49 +149,6 @@ mod tests {
             let error = (direct - scaled).abs().max_element();
             assert!(error <= 4.5e-16, "{v}: {direct} vs {scaled}");
         }
-    }
-
-    /// Every direction [`Ray::new`] returns is taken by [`Ray::with_unit_direction`] with
-    /// its bits (10⁵ random directions of scales 10⁻¹⁴⁰ to 10¹⁴⁰, whose |d|² is within
-    /// 6u of 1, under half the tolerance); directions off unit length by 10⁻¹⁴ are not.
-    #[test]
-    fn a_normalised_direction_is_taken_as_a_unit_one_with_its_bits() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut worst = 0.0f64;
-        for _ in 0..100_000 {
-            let scale = 10f64.powf(280.0 * next() - 140.0);
-            let mut component = || (2.0 * next() - 1.0) * 10f64.powf(-6.0 * next());
-            let v = DVec3::new(component(), component(), component()) * scale;
-            let ray = Ray::new(DVec3::ONE, v).unwrap();
-            let d = ray.direction();
-            worst = worst.max((d.length_squared() - 1.0).abs());
-            assert_eq!(Ray::with_unit_direction(DVec3::ONE, d), Ok(ray), "{v}");
-        }
-        assert!(
-            worst <= 6.0 * f64::EPSILON / 2.0,
-            "|d|² − 1 up to {worst:e}"
-        );
-        for off in [1.0 + 1e-14, 1.0 - 1e-14, 2.0, 0.0] {
-            let d = DVec3::new(0.6, 0.0, 0.8) * off;
-            assert_eq!(
-                Ray::with_unit_direction(DVec3::ZERO, d),
-                Err(RayError::NotUnitDirection(d.to_array()))
-            );
-        }
-        assert!(matches!(
-            Ray::with_unit_direction(DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 1.0)),
-            Err(RayError::NonFiniteDirection(_))
-        ));
-        assert!(matches!(
-            Ray::with_unit_direction(DVec3::new(0.0, f64::NAN, 0.0), DVec3::X),
-            Err(RayError::NonFiniteOrigin(_))
-        ));
     }
 
     #[test]
