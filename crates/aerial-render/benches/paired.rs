@@ -14,7 +14,8 @@
 //! - atmosphere: (one-thread frame) / (the same without its atmospheres) − 1.
 //!
 //! `cargo bench -p aerial-render --bench paired` (~3 min; scene names filter, e.g.
-//! `-- planes`)
+//! `-- planes`; `AERIAL_SPP=4` renders 4 samples per pixel instead of 1: a change can win
+//! at one and lose at the other, as one did on 13 Dec, BENCHMARKS.md)
 
 use aerial_render::render::RenderOptions;
 use aerial_render::scene::{Scene, builtin};
@@ -22,10 +23,17 @@ use std::time::Instant;
 
 /// Pairs per ratio: 60, or `AERIAL_PAIRS` from the environment (more for a noisier host).
 fn pairs() -> usize {
-    std::env::var("AERIAL_PAIRS")
-        .ok()
-        .and_then(|p| p.parse().ok())
-        .unwrap_or(60)
+    from_environment("AERIAL_PAIRS").unwrap_or(60)
+}
+
+/// Samples per pixel: 1 (the setting), or `AERIAL_SPP` from the environment.
+fn samples() -> u32 {
+    from_environment("AERIAL_SPP").unwrap_or(1)
+}
+
+/// The variable `name` parsed, if set and well formed.
+fn from_environment<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok().and_then(|v| v.parse().ok())
 }
 
 fn main() {
@@ -41,7 +49,7 @@ fn main() {
             let mut scene = builtin::find(name).unwrap().scene().unwrap();
             scene.image.width = 640;
             scene.image.height = 360;
-            scene.image.samples = 1;
+            scene.image.samples = samples();
             scene
         };
         let scene = at_640x360();
