@@ -285,6 +285,50 @@ mod tests {
         }
     }
 
+    /// The rows in parallel against the encoding written out pixel by pixel in order (the
+    /// pixel's sRGB value plus its own (x, y)-seeded dither, rounded): the same bytes for
+    /// films whose width does not divide their size, in both orientations, and none for
+    /// an empty film.
+    #[test]
+    fn the_rows_in_parallel_are_the_pixels_in_order() {
+        for (width, height) in [(7u32, 5u32), (5, 7), (1, 9), (33, 2)] {
+            let pixels: Vec<[f32; 3]> = (0..width * height)
+                .map(|i| {
+                    let v = i as f32 / (width * height) as f32;
+                    [v, 1.0 - v, (7.0 * v).fract()]
+                })
+                .collect();
+            let film = Film {
+                width,
+                height,
+                pixels,
+            };
+            let mut want = Vec::new();
+            for y in 0..height {
+                for x in 0..width {
+                    let mut rng = PixelRng::new(0x5EED_D17E, x, y, 1);
+                    for c in film.get(x, y) {
+                        let v = srgb_encode(c) * 255.0;
+                        let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
+                        let q = if v <= 0.0 || v >= 255.0 {
+                            v
+                        } else {
+                            v + dither
+                        };
+                        want.push(q.round().clamp(0.0, 255.0) as u8);
+                    }
+                }
+            }
+            assert_eq!(to_srgb8(&film), want, "{width}×{height}");
+        }
+        let empty = Film {
+            width: 0,
+            height: 4,
+            pixels: Vec::new(),
+        };
+        assert!(to_srgb8(&empty).is_empty());
+    }
+
     #[test]
     fn rejects_unknown_extensions() {
         assert!(matches!(
