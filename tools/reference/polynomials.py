@@ -1,5 +1,7 @@
-"""Coefficients of the polynomials hard-coded in crates/aerial/src/lanes.rs (e^r on the
-reduced range) and crates/aerial/src/depth/closed_form.rs (psi(x) = expm1(x)/x), by
+"""Coefficients of the polynomials hard-coded in crates/aerial/src/lanes/mod.rs (e^r on
+the reduced range), crates/aerial/src/lanes/erfcx_table.rs (erfcx on [0, 8), one per
+interval of width 1/4) and crates/aerial/src/depth/closed_form.rs (psi(x) =
+expm1(x)/x), by
 interpolation at the Chebyshev nodes of the interval, at 50 digits with mpmath, each
 coefficient rounded to the nearest double; with the truncation error of the rounded
 polynomial, relative, in units of u = 2^-53, the largest over 20001 points of the

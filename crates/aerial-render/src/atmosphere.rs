@@ -660,8 +660,8 @@ impl ClosedDepth {
     /// [`GaussianRadial::optical_depth_lanes`], [`Homogeneous::optical_depth_lanes`]):
     /// the depths of the lanes it takes, 0 in the others, and the active lanes it leaves
     /// to the scalar form (the mist leaves all of them when one is outside its domain, the
-    /// Gaussian each lane that does not cross it whole). Only culled models (the radial
-    /// Gaussian) have inactive lanes.
+    /// Gaussian each lane that neither of its forms in lanes takes). Only culled models
+    /// (the radial Gaussian) have inactive lanes.
     #[inline(always)]
     fn optical_depth_lanes(
         &self,
@@ -1079,9 +1079,9 @@ fn blend_lanes(haze: &Haze, t: &[[f64; LANES]; 3], color: &mut [[f64; LANES]; 3]
 /// operations in the same order, so the same bits on every machine. No multiply–add is
 /// fused but the explicit `mul_add`s (the radial Gaussian's r_n², as its scalar form),
 /// which are correctly rounded everywhere (one instruction here; in the baseline build
-/// the `fma` of Rust's compiler-builtins, linked statically, not the system's libm). Not for AVX-512:
-/// its 512-bit arithmetic lowers the core's clock for a while after, and with it the
-/// whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
+/// the `fma` of Rust's compiler-builtins, linked statically, not the system's libm). Not
+/// for AVX-512: its 512-bit arithmetic lowers the core's clock for a while after, and
+/// with it the whole frame's (`landscape` +1 → +7 %, `planet` +8 → +13 % over the frame without air,
 /// paired; BENCHMARKS.md).
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayLanes) -> usize {
@@ -1120,8 +1120,9 @@ fn composite_run_in_lanes(air: &Composition<'_>, run: &HazeRun, lanes: &mut RayL
 }
 
 /// `depths` ← the scalar form's depth in the `left` lanes (left as they are elsewhere):
-/// the lanes an atmosphere's form in lanes leaves (a `mandala` ray ending on a sphere
-/// inside a Gaussian, every lane of a mist batch with one outside its form's domain).
+/// the lanes an atmosphere's form in lanes leaves (a `mandala` ray ending past the
+/// closest approach of another sphere's Gaussian, every lane of a mist batch with one
+/// outside its form's domain).
 #[cold]
 #[inline(never)]
 fn fill_ray_by_ray(

@@ -298,12 +298,8 @@ impl GaussianRadial {
             for lane in 0..LANES {
                 let (p_start, p_end) = (beta[lane], beta[lane] + t_end[lane]);
                 // The scalar form's one-side branch, as it computes it (length = t_end).
-                let same_side = !((p_start < 0.0) & (p_end > 0.0));
-                let (near, far) = if p_start >= 0.0 {
-                    (p_start, p_end)
-                } else {
-                    (-p_end, -p_start)
-                };
+                let same_side = !closest_approach_inside(p_start, p_end);
+                let (near, far) = one_side_ends(p_start, p_end);
                 let (x_near, x_far) = (k * near, k * far);
                 let k_len = k * t_end[lane];
                 // (The scalar form returns 0 unless t_end > 0: a NaN end is left to it.)
@@ -441,6 +437,24 @@ fn length_phi(length: f64, slope: f64, u: f64) -> f64 {
     }
 }
 
+/// Whether the radial Gaussian's closest approach lies inside the segment, p_start < 0 <
+/// p_end (p measured from it along the ray); else both ends lie on one side.
+#[inline(always)]
+fn closest_approach_inside(p_start: f64, p_end: f64) -> bool {
+    (p_start < 0.0) & (p_end > 0.0)
+}
+
+/// The distances q_near ≤ q_far of a one-side segment's ends from the radial Gaussian's
+/// closest approach.
+#[inline(always)]
+fn one_side_ends(p_start: f64, p_end: f64) -> (f64, f64) {
+    if p_start >= 0.0 {
+        (p_start, p_end)
+    } else {
+        (-p_end, -p_start)
+    }
+}
+
 /// Whether the radial Gaussian's one-side segment is short enough for the 4-point rule:
 /// g ≈ √B·L·(1.13 + 2·x_n) ≤ 0.05 (`k_len` = √B·L). NaN is not short.
 #[inline(always)]
@@ -501,7 +515,7 @@ impl ClosedForm for GaussianRadial {
         let (p_start, p_end) = (beta + t_start, beta + t_end);
         let scale = self.scale();
 
-        if p_start < 0.0 && p_end > 0.0 {
+        if closest_approach_inside(p_start, p_end) {
             let lead = (-b * rc2).exp();
             // As below: not ∞·0 = NaN when A/√B overflows and the Gaussian underflows.
             if lead == 0.0 {
@@ -520,11 +534,7 @@ impl ClosedForm for GaussianRadial {
             return tau;
         }
         // Same side: q_near ≤ q_far are the distances from the closest approach.
-        let (q_near, q_far) = if p_start >= 0.0 {
-            (p_start, p_end)
-        } else {
-            (-p_end, -p_start)
-        };
+        let (q_near, q_far) = one_side_ends(p_start, p_end);
         let (x_near, x_far) = (k * q_near, k * q_far);
         let k_len = k * length;
         if one_side_is_short(k_len, x_near) {
@@ -650,6 +660,29 @@ mod tests {
         );
     }
 
+    /// The forms the lanes must take for a ray with β = d·(o − c) ending at `t_end`, by the
+    /// scalar form's rules written out here: whether it crosses whole (both ends ≥ 6/√B
+    /// from the closest approach), whether it takes the one-side form (not whole, a
+    /// positive end, the closest approach outside the segment, not short, the far term
+    /// dropped, x_n below 8), and q_n, the near end's distance from the closest approach.
+    fn lane_forms(k: f64, beta: f64, t_end: f64) -> (bool, bool, f64) {
+        let (p_start, p_end) = (beta, beta + t_end);
+        let whole = k * p_end >= ERF_IS_ONE && -k * p_start >= ERF_IS_ONE;
+        let (near, far) = if p_start >= 0.0 {
+            (p_start, p_end)
+        } else {
+            (-p_end, -p_start)
+        };
+        let k_len = k * t_end;
+        let one_side = !whole
+            && t_end > 0.0
+            && !(p_start < 0.0 && p_end > 0.0)
+            && k_len * (1.13 + 2.0 * k * near) > 0.05
+            && k_len * (k * near + k * far) > 42.0
+            && k * near < 8.0;
+        (whole, one_side, near)
+    }
+
     /// The radial Gaussian's form in lanes against its scalar form (libm's `exp`,
     /// `puruspe`'s erfcx), on rays from outside through it at every offset, some ending
     /// before their closest approach (on a surface inside the Gaussian), some lanes
@@ -687,30 +720,12 @@ mod tests {
             });
             let active: [bool; LANES] = std::array::from_fn(|lane| (batch * 7 + lane) % 4 != 0);
             let directions = std::array::from_fn(|c| rays.map(|r| r.direction()[c]));
-            let crosses = |lane: usize| {
-                k * (beta(lane) + t_end[lane]) >= ERF_IS_ONE && -k * beta(lane) >= ERF_IS_ONE
-            };
-            // The scalar form's one-side branch with its far term dropped, x_n < 8.
-            let one_side = |lane: usize| {
-                let (p_start, p_end) = (beta(lane), beta(lane) + t_end[lane]);
-                let (near, far) = if p_start >= 0.0 {
-                    (p_start, p_end)
-                } else if p_end <= 0.0 {
-                    (-p_end, -p_start)
-                } else {
-                    return false;
-                };
-                let k_len = k * t_end[lane];
-                k_len * (1.13 + 2.0 * k * near) > 0.05
-                    && k_len * (k * near + k * far) > 42.0
-                    && k * near < 8.0
-            };
             let (lanes, leaves) =
                 gaussian.optical_depth_lanes(origin, &directions, &t_end, &active);
             for lane in 0..LANES {
                 let got = lanes[lane];
-                let whole = active[lane] && crosses(lane);
-                let side = active[lane] && !whole && one_side(lane);
+                let (crosses, one_side, _) = lane_forms(k, beta(lane), t_end[lane]);
+                let (whole, side) = (active[lane] && crosses, active[lane] && one_side);
                 assert_eq!(
                     leaves[lane],
                     active[lane] && !whole && !side,
@@ -771,20 +786,7 @@ mod tests {
                 gaussian.optical_depth_lanes(origin, &directions, &t_end, &active);
             for lane in 0..LANES {
                 let beta = rays[lane].direction().dot(origin - gaussian.center());
-                let (p_start, p_end) = (beta, beta + t_end[lane]);
-                let whole = k * p_end >= ERF_IS_ONE && -k * p_start >= ERF_IS_ONE;
-                let (near, far) = if p_start >= 0.0 {
-                    (p_start, p_end)
-                } else {
-                    (-p_end, -p_start)
-                };
-                let k_len = k * t_end[lane];
-                let side = !whole
-                    && t_end[lane] > 0.0
-                    && !(p_start < 0.0 && p_end > 0.0)
-                    && k_len * (1.13 + 2.0 * k * near) > 0.05
-                    && k_len * (k * near + k * far) > 42.0
-                    && k * near < 8.0;
+                let (whole, side, near) = lane_forms(k, beta, t_end[lane]);
                 assert_eq!(leaves[lane], !whole && !side, "batch {batch} lane {lane}");
                 if !whole && !side {
                     assert_eq!(lanes[lane], 0.0, "batch {batch} lane {lane}");
@@ -798,7 +800,7 @@ mod tests {
                     lanes[lane]
                 );
                 whole_lanes += usize::from(whole);
-                leaving += usize::from(side && p_start >= 0.0);
+                leaving += usize::from(side && beta >= 0.0);
                 far_out += usize::from(side && k * near > 7.0);
             }
         }

@@ -163,10 +163,11 @@ pub const ERFCX_DOMAIN: f64 = 8.0;
 
 /// erfcx(x) = e^(x²)·erfc(x) in each lane, for x in [0, [`ERFCX_DOMAIN`]) (other lanes
 /// give NaN; callers take only lanes inside it): on [j/4, (j + 1)/4) the interpolant of
-/// degree 11 in t = x − (j + ½)/4 (exact for j ≥ 1 by Sterbenz's lemma, within u/16 for j = 0), coefficients
-/// looked up per lane (`erfcx_table`; truncation ≤ 0.852 u with their rounding), by
-/// Estrin's scheme: within 3 ulp of erfcx (tested against mpmath on 2200 points, and
-/// against `puruspe::erfcx`, a different algorithm, on 10⁶). No fused multiply–add.
+/// degree 11 in t = x − (j + ½)/4 (exact for j ≥ 1 by Sterbenz's lemma, within u/16 for
+/// j = 0), coefficients looked up per lane (`erfcx_table`; truncation ≤ 0.852 u with
+/// their rounding), by Estrin's scheme: within 3 ulp of erfcx (tested against mpmath on
+/// 2232 points, and against `puruspe::erfcx`, a different algorithm, on 10⁶). No fused
+/// multiply–add.
 #[inline(always)]
 pub fn erfcx<const N: usize>(x: [f64; N]) -> [f64; N] {
     let mut out = [0.0; N];
