@@ -9,9 +9,14 @@ use std::process::ExitCode;
 
 /// Atmospheric models after Musgrave, Gritz & Worley: optical depths and pictures.
 #[derive(Parser)]
-#[command(name = "aerial", version, about)]
+#[command(
+    name = "aerial",
+    version,
+    about,
+    after_help = "With no command at all, `aerial` renders the default built-in scene \
+                  (landscape) to aerial.png, as `aerial render` does."
+)]
 struct Cli {
-    /// With no command at all, `aerial` renders the default built-in scene to `aerial.png`.
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -25,6 +30,7 @@ enum Command {
     ///          "method": "closed_form", "epsilon": number}
     /// Output: {"tau": number|null, "transmittance": number, "evaluations": n}
     ///         or {"error": "line N: ..."}; exit status 1 if any line was an error.
+    #[command(verbatim_doc_comment)]
     Depth,
     /// Render a scene (a TOML file or a built-in name) to PNG or EXR.
     Render(render::RenderArgs),

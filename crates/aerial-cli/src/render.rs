@@ -17,6 +17,10 @@ pub const MAX_RAYS: u64 = 10_000_000_000;
 /// Set by SIGINT/SIGTERM/SIGHUP; the render checks it before every pixel.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
+/// Whether the scene is still being read and prepared (its tables built), which checks no
+/// flag: a signal then ends the process at once (nothing is written yet).
+static PREPARING: AtomicBool = AtomicBool::new(true);
+
 /// Exit status of a usage or input error (bad flags, bad scene file, a request over a limit).
 pub const EXIT_USAGE: u8 = 2;
 /// Exit status of a render stopped by a signal.
@@ -95,14 +99,38 @@ pub fn run(args: RenderArgs) -> ExitCode {
     }
 }
 
-/// Stops the render at the first signal; a second one ends the process at once.
+/// Stops the render at the first signal; a second one, or one while the scene is being
+/// prepared, ends the process at once.
 fn install_interrupt_handler() {
     // Failing to install it (a handler already set) only loses clean interruption.
     let _ = ctrlc::set_handler(|| {
+        if PREPARING.load(Ordering::SeqCst) {
+            eprintln!("\naerial render: interrupted; no picture written");
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
         if INTERRUPTED.swap(true, Ordering::SeqCst) {
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
     });
+}
+
+/// The scene read and prepared, with a spinner on a terminal while that takes long (a
+/// fine transmittance table takes seconds to minutes), and how long it took.
+fn open_scene(name: &str) -> Result<(Scene, std::time::Duration), Failure> {
+    let start = std::time::Instant::now();
+    let spinner = if std::io::stderr().is_terminal() {
+        let spinner = ProgressBar::new_spinner();
+        spinner.set_message(format!("reading and preparing {name}"));
+        spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+        spinner
+    } else {
+        ProgressBar::hidden()
+    };
+    let scene = Scene::open(name);
+    spinner.finish_and_clear();
+    PREPARING.store(false, Ordering::SeqCst);
+    let scene = scene.map_err(|e| Failure::Input(e.to_string()))?;
+    Ok((scene, start.elapsed()))
 }
 
 fn output_failure(e: OutputError) -> Failure {
@@ -115,7 +143,7 @@ fn output_failure(e: OutputError) -> Failure {
 
 fn render(args: RenderArgs) -> Result<(), Failure> {
     install_interrupt_handler();
-    let mut scene = Scene::open(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
+    let (mut scene, prepared_in) = open_scene(&args.scene)?;
     if let Some(w) = args.width {
         scene.image.width = w;
     }
@@ -188,5 +216,12 @@ fn render(args: RenderArgs) -> Result<(), Failure> {
         stats.rays_per_second() / 1e6,
         output.display()
     );
+    // Reading the scene is quick unless it builds a table; then say what that cost.
+    if prepared_in.as_secs_f64() >= 0.5 {
+        eprintln!(
+            "(reading and preparing the scene took {:.2} s more)",
+            prepared_in.as_secs_f64()
+        );
+    }
     Ok(())
 }

@@ -24,7 +24,12 @@ pub fn run(command: Option<ScenesCommand>) -> ExitCode {
             } else {
                 ""
             };
-            writeln!(out, "{:<10} {}{default}", s.name, s.about)
+            let width = builtin::SCENES
+                .iter()
+                .map(|s| s.name.len())
+                .max()
+                .unwrap_or(0);
+            writeln!(out, "{:<width$}  {}{default}", s.name, s.about)
         }),
         Some(ScenesCommand::Show { name }) => match builtin::find(&name) {
             Some(s) => out.write_all(s.toml.as_bytes()),

@@ -41,7 +41,8 @@ impl Film {
 pub struct RenderStats {
     /// Primary rays traced (width·height·samples).
     pub camera_rays: u64,
-    /// Shadow rays traced toward lights.
+    /// Shadow rays traced toward lights: from surface hits and from points in the air
+    /// (the single-scattering and physical-sky marches).
     pub shadow_rays: u64,
     /// Wall-clock time of the render.
     pub elapsed: Duration,
@@ -271,15 +272,20 @@ impl Scene {
         counts: &mut Counts,
     ) -> Result<Rgb, DepthError> {
         let (surface, t_end) = self.surface_counted(ray, counts)?;
+        // The shadow rays from points in the air (single scattering, the physical sky).
+        let air_shadows = std::cell::Cell::new(0);
         let lights = |p: aerial::DVec3, visit: &mut dyn FnMut(aerial::DVec3, Rgb)| {
             for light in &self.lights {
+                air_shadows.set(air_shadows.get() + 1);
                 // A point in the air: no surface normal, so the shadow ray starts at p.
                 if !self.in_shadow(p, aerial::DVec3::ZERO, light.direction()) {
                     visit(light.direction(), light.radiance());
                 }
             }
         };
-        air.composite(ray, t_end, surface, &lights)
+        let seen = air.composite(ray, t_end, surface, &lights);
+        counts.shadow += air_shadows.get();
+        seen
     }
 
     /// The camera for this scene's image size.

@@ -326,3 +326,102 @@ fn errors_in_array_entries_name_their_index() {
         "bad.toml:7:43: `atmosphere[1].model.density`: `density` must be ≥ 0, got -1 (in homogeneous)"
     );
 }
+
+/// Inside a table tagged by `kind` serde's error names no field (it reads the table
+/// whole); the reader finds the one value the message names in the source, and points at
+/// it by its key. Where two values match, it keeps the whole table rather than guess.
+#[test]
+fn wrong_types_inside_tagged_tables_point_at_their_field() {
+    check(
+        "[atmosphere]\nmodel = { kind = \"homogeneous\", density = \"thick\" }\n",
+        5,
+        43,
+        "atmosphere.model.density",
+        "invalid type: string \"thick\", expected a number",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"sum\", layers = [{ kind = \"homogeneous\", density = 0.1 }, { kind = \"homogeneous\", density = \"x\" }] }\n",
+        5,
+        110,
+        "atmosphere.model.layers[1].density",
+        "expected a number",
+    );
+    check(
+        "[[object]]\nkind = \"terrain\"\nfractal = { kind = \"ridged\", octaves = \"many\" }\n",
+        6,
+        40,
+        "object[0].fractal.octaves",
+        "expected a number",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 0.1 }\nmethod = { kind = \"fixed\", steps = 1.5 }\n",
+        6,
+        36,
+        "atmosphere.method.steps",
+        "expected a whole number",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"exponential_mist\", density = \"x\", falloff = \"x\" }\n",
+        5,
+        9,
+        "atmosphere.model",
+        "invalid type",
+    );
+}
+
+#[test]
+fn a_duplicate_key_or_table_is_named() {
+    check(
+        "[image]\nwidth = 4\nwidth = 5\n",
+        6,
+        1,
+        "",
+        "duplicate key `width`",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 0.1 }\n[[atmosphere]]\nmodel = { kind = \"homogeneous\", density = 0.1 }\n",
+        6,
+        3,
+        "",
+        "duplicate table `atmosphere`",
+    );
+}
+
+#[test]
+fn single_scattering_and_table_errors_point_at_their_key() {
+    const MIST: &str = "model = { kind = \"exponential_mist\", density = 0.02, falloff = 0.5 }\n";
+    check(
+        &format!(
+            "[atmosphere]\n{MIST}method = {{ kind = \"bounded\" }}\nscattering = {{ kind = \"single_scattering\", exposure = -1 }}\n"
+        ),
+        7,
+        55,
+        "atmosphere.scattering.exposure",
+        "must be finite and ≥ 0",
+    );
+    check(
+        &format!(
+            "[atmosphere]\n{MIST}method = {{ kind = \"bounded\" }}\nscattering = {{ kind = \"single_scattering\", step = {{ kind = \"adaptive\", tolerance = 1.0 }} }}\n"
+        ),
+        7,
+        84,
+        "atmosphere.scattering.step.tolerance",
+        "must be in [1e-8, 0.5]",
+    );
+    check(
+        &format!("[atmosphere]\n{MIST}transmittance = \"table\"\n"),
+        6,
+        17,
+        "atmosphere.transmittance",
+        "a `haze` has none",
+    );
+    // The table `auto` builds for the physical sky: its error is the sky's `epsilon`'s,
+    // foreseen from the error's fall (in about a second), not after minutes of building.
+    check(
+        "[atmosphere]\nscattering = { kind = \"physical\", epsilon = 1e-5 }\n",
+        5,
+        45,
+        "atmosphere.scattering.epsilon",
+        "the transmittance table cannot meet epsilon = 1e-5",
+    );
+}

@@ -55,7 +55,7 @@ pub const SCENES: &[Builtin] = &[
     },
     Builtin {
         name: "sunset",
-        about: "The physical sky (Rayleigh + Mie + ozone, preset earth) from the ground, sun on the horizon: blue zenith, reddened sun and horizon",
+        about: "The physical sky (Rayleigh + Mie + ozone, preset earth) from 50 m up, the sun 2° above the horizon: blue zenith, reddened sun and horizon",
         toml: include_str!("../../scenes/sunset.toml"),
     },
     Builtin {
@@ -65,7 +65,7 @@ pub const SCENES: &[Builtin] = &[
     },
     Builtin {
         name: "godrays",
-        about: "a low sun behind fractal mountains: shafts of light and shadow in the mist (shadowed single scattering with error-controlled steps)",
+        about: "A low sun behind fractal mountains: shafts of light and shadow in the mist (shadowed single scattering with error-controlled steps)",
         toml: include_str!("../../scenes/godrays.toml"),
     },
 ];

@@ -94,10 +94,25 @@ impl Ctx<'_> {
         prefix: &str,
         value: Option<&Spanned<DeValue<'_>>>,
     ) -> SceneError {
-        let message = e.message().to_owned();
+        let mut message = e.message().to_owned();
+        if message == "duplicate key"
+            && let Some(span) = e.span()
+            && let Some(text) = self.src.get(span.clone())
+        {
+            // The parser names no key: its span is the key's text (in a header, a table's).
+            let name = text.trim().trim_matches(['"', '\'']);
+            let header = self.src[..span.start].trim_end().ends_with('[');
+            message = if header {
+                format!(
+                    "duplicate table `{name}`: a table is written once, and `[{name}]` and `[[{name}]]` do not mix"
+                )
+            } else {
+                format!("duplicate key `{name}`: a key is written once in its table")
+            };
+        }
         let keys = e.to_string();
         let keys = keys
-            .strip_prefix(&message)
+            .strip_prefix(e.message())
             .and_then(|rest| rest.trim().strip_prefix("in `"))
             .and_then(|rest| rest.strip_suffix('`'))
             .unwrap_or("");
@@ -106,16 +121,78 @@ impl Ctx<'_> {
             .span()
             .or_else(|| value.map(Spanned::span))
             .unwrap_or(0..0);
-        if let Some(v) = value
-            && keys.is_empty()
-            && span == v.span()
+        // The value the error points at as a whole (the one read, or the key it names).
+        let whole = value
+            .and_then(|v| find_node(v, keys))
+            .filter(|node| node.span() == span);
+        if let Some(v) = whole
             && let Some((path, inner)) =
                 backquoted(&message).find_map(|p| find_path(v, p).map(|s| (p, s)))
         {
             key = join(&key, path);
             span = inner;
+        } else if let Some(v) = whole
+            && let Some((path, inner)) = self.the_unexpected_value(v, &message)
+        {
+            // A wrong type inside a tagged table names no key: find the value it names.
+            key = join(&key, &path);
+            span = inner;
         }
-        self.error(span, &key, message)
+        self.error(span, &key, in_scene_terms(&message))
+    }
+
+    /// For an "invalid type: string \"thick\", expected f64" message about `root`, the path
+    /// and span of the one leaf inside `root` written as that value (`None` if none or
+    /// several are).
+    fn the_unexpected_value(
+        &self,
+        root: &Spanned<DeValue<'_>>,
+        message: &str,
+    ) -> Option<(String, Range<usize>)> {
+        let unexpected = message
+            .strip_prefix("invalid type: ")?
+            .split(", expected")
+            .next()?;
+        let literal = match unexpected.split_once(' ') {
+            Some(("string", quoted)) => quoted.strip_prefix('"')?.strip_suffix('"')?,
+            _ => backquoted(unexpected).next()?,
+        };
+        let mut found = Vec::new();
+        self.leaves_written_as(root, "", literal, &mut found);
+        (found.len() == 1).then(|| found.remove(0))
+    }
+
+    /// Every leaf under `node` whose source text is `literal` (a string's without its
+    /// quotes), with its path below `path`.
+    fn leaves_written_as(
+        &self,
+        node: &Spanned<DeValue<'_>>,
+        path: &str,
+        literal: &str,
+        found: &mut Vec<(String, Range<usize>)>,
+    ) {
+        match node.get_ref() {
+            DeValue::Table(table) => {
+                for (k, v) in table {
+                    self.leaves_written_as(v, &join(path, k.get_ref()), literal, found);
+                }
+            }
+            DeValue::Array(items) => {
+                for (i, v) in items.iter().enumerate() {
+                    self.leaves_written_as(v, &format!("{path}[{i}]"), literal, found);
+                }
+            }
+            leaf => {
+                let text = self.src.get(node.span()).unwrap_or("").trim();
+                let text = match leaf {
+                    DeValue::String(_) => text.get(1..text.len().saturating_sub(1)).unwrap_or(text),
+                    _ => text,
+                };
+                if text == literal {
+                    found.push((path.to_owned(), node.span()));
+                }
+            }
+        }
     }
 
     fn read<'de, T: Deserialize<'de>>(
@@ -128,6 +205,32 @@ impl Ctx<'_> {
     }
 }
 
+/// `message` with serde's Rust type names in the words of a scene file: "expected f64" →
+/// "expected a number", "expected struct CameraSpec" → "expected a table", and so on.
+fn in_scene_terms(message: &str) -> String {
+    let mut out = message
+        .replace("expected f64", "expected a number")
+        .replace("expected u32", "expected a whole number in [0, 4294967295]")
+        .replace("expected u64", "expected a whole number ≥ 0")
+        .replace("expected usize", "expected a whole number ≥ 0");
+    for (rust, scene) in [
+        (
+            "expected internally tagged enum ",
+            "expected a table with a `kind`",
+        ),
+        ("expected struct ", "expected a table"),
+    ] {
+        while let Some(at) = out.find(rust) {
+            // The type's name runs to the next space, comma or the end.
+            let name_end = out[at + rust.len()..]
+                .find([' ', ','])
+                .map_or(out.len(), |n| at + rust.len() + n);
+            out.replace_range(at..name_end, scene);
+        }
+    }
+    out
+}
+
 /// The `backquoted` pieces of a message.
 fn backquoted(message: &str) -> impl Iterator<Item = &str> {
     message.split('`').skip(1).step_by(2)
@@ -135,7 +238,18 @@ fn backquoted(message: &str) -> impl Iterator<Item = &str> {
 
 /// The span of the value at `path` (`layers[1].falloff`) inside `root`.
 fn find_path(root: &Spanned<DeValue<'_>>, path: &str) -> Option<Range<usize>> {
+    find_node(root, path).map(Spanned::span)
+}
+
+/// The value at `path` (`layers[1].falloff`; empty: `root` itself) inside `root`.
+fn find_node<'a, 'i>(
+    root: &'a Spanned<DeValue<'i>>,
+    path: &str,
+) -> Option<&'a Spanned<DeValue<'i>>> {
     let mut node = root;
+    if path.is_empty() {
+        return Some(node);
+    }
     for part in path.split('.') {
         let (name, indices) = match part.find('[') {
             Some(i) => (&part[..i], &part[i..]),
@@ -151,7 +265,7 @@ fn find_path(root: &Spanned<DeValue<'_>>, path: &str) -> Option<Range<usize>> {
                 .get(index.parse::<usize>().ok()?)?;
         }
     }
-    Some(node.span())
+    Some(node)
 }
 
 // ---- The fixed sections, read by serde. ----------------------------------------------
@@ -530,9 +644,10 @@ fn read_atmosphere(
     let mut model: Option<(DensityModel, Range<usize>)> = None;
     let mut method: Option<(Method, Spanned<DeValue<'_>>)> = None;
     let mut haze = Haze::default();
-    let mut single: Option<(SingleScattering, Range<usize>)> = None;
+    let mut single: Option<(SingleScattering, Spanned<DeValue<'_>>)> = None;
     let mut physical: Option<(PhysicalSky, Spanned<DeValue<'_>>)> = None;
-    let mut transmittance = (Transmittance::default(), span.clone());
+    // With its span where written: an error of the table `auto` builds is the ε's.
+    let mut transmittance: (Transmittance, Option<Range<usize>>) = (Transmittance::default(), None);
     for (k, v) in table {
         let name = k.get_ref().as_ref();
         let field = join(key, name);
@@ -548,14 +663,16 @@ fn read_atmosphere(
             }
             "transmittance" => {
                 let s = v.span();
-                transmittance = (ctx.read(v, &field)?, s);
+                transmittance = (ctx.read(v, &field)?, Some(s));
             }
             "scattering" => {
-                let s = v.span();
                 let (kind, kind_span, rest) = untag(ctx, v, &field, Some("haze"))?;
                 match kind.as_str() {
                     "haze" => haze = ctx.read::<Haze>(rest, &field)?,
-                    "single_scattering" => single = Some((ctx.read(rest, &field)?, s)),
+                    "single_scattering" => {
+                        let copy = rest.clone();
+                        single = Some((ctx.read(rest, &field)?, copy));
+                    }
                     "physical" => {
                         let copy = rest.clone();
                         physical = Some((ctx.read(rest, &field)?, copy));
@@ -602,7 +719,14 @@ fn read_atmosphere(
             Ok(sky) => Atmosphere::physical(sky)
                 .with_transmittance(transmittance.0)
                 .map_err(|e| {
-                    ctx.error(transmittance.1, &join(key, "transmittance"), e.to_string())
+                    let (k, s) = match transmittance.1 {
+                        Some(s) => (join(key, "transmittance"), s),
+                        None => find_path(&spec, "epsilon").map_or_else(
+                            || (scattering.clone(), spec.span()),
+                            |s| (join(&scattering, "epsilon"), s),
+                        ),
+                    };
+                    ctx.error(s, &k, e.to_string())
                 }),
             Err(e) => {
                 let (k, s) = match &e {
@@ -619,6 +743,13 @@ fn read_atmosphere(
     let Some((model, model_span)) = model else {
         return Err(ctx.error(span, key, "missing field `model`"));
     };
+    if let (Transmittance::Table, Some(s), None) = (transmittance.0, &transmittance.1, &single) {
+        return Err(ctx.error(
+            s.clone(),
+            &join(key, "transmittance"),
+            "`table` is for the light's way through the air, used only by the `single_scattering` and `physical` scatterings; a `haze` has none",
+        ));
+    }
     let (method, method_value) = match method {
         Some((m, v)) => (m, Some(v)),
         None => (Method::default(), None),
@@ -640,14 +771,37 @@ fn read_atmosphere(
         })
         .and_then(|atmosphere| match single {
             None => Ok(atmosphere),
-            Some((shader, span)) => atmosphere
-                .with_single_scattering(shader)
-                .map_err(|e| ctx.error(span, &join(key, "scattering"), e.to_string())),
+            Some((shader, spec)) => atmosphere.with_single_scattering(shader).map_err(|e| {
+                // A parameter's own key where it was written (the step rule's flat or
+                // under `step`), else the whole table.
+                let scattering = join(key, "scattering");
+                let written = match &e {
+                    DepthError::BadParameter { field, .. } => {
+                        [field.to_string(), format!("step.{field}")]
+                            .into_iter()
+                            .find_map(|path| {
+                                find_path(&spec, &path).map(|s| (join(&scattering, &path), s))
+                            })
+                    }
+                    _ => None,
+                };
+                let (k, s) = written.unwrap_or_else(|| (scattering.clone(), spec.span()));
+                ctx.error(s, &k, e.to_string())
+            }),
         })
         .and_then(|atmosphere| {
-            atmosphere
-                .with_transmittance(transmittance.0)
-                .map_err(|e| ctx.error(transmittance.1, &join(key, "transmittance"), e.to_string()))
+            atmosphere.with_transmittance(transmittance.0).map_err(|e| {
+                // Unwritten (`auto`), the table's ε is the method's.
+                let (k, s) = match (transmittance.1, &method_value) {
+                    (Some(s), _) => (join(key, "transmittance"), s),
+                    (None, Some(v)) => find_path(v, "epsilon").map_or_else(
+                        || (join(key, "method"), v.span()),
+                        |s| (join(key, "method.epsilon"), s),
+                    ),
+                    (None, None) => (join(key, "scattering"), span.clone()),
+                };
+                ctx.error(s, &k, e.to_string())
+            })
         })
 }
 

@@ -56,6 +56,25 @@ pub enum DepthError {
         /// The smallest certified error reached.
         achieved: f64,
     },
+    /// A transmittance table would need more nodes than it may hold for its ε: measured at
+    /// the largest grid built, or foreseen from a smaller one (see
+    /// [`TransmittanceTable::build`](crate::scatter::TransmittanceTable::build)).
+    #[error(
+        "the transmittance table cannot meet epsilon = {epsilon:e} within its {max_nodes} nodes (interpolation error {measured:.2e} at {nodes} nodes{}); raise epsilon or take transmittance = \"exact\"",
+        if *.foreseen { ", falling with the nodes' spacing squared" } else { "" }
+    )]
+    TableTooFine {
+        /// The tolerance asked for.
+        epsilon: f64,
+        /// The largest interpolation error measured on the last grid built.
+        measured: f64,
+        /// That grid's nodes.
+        nodes: usize,
+        /// The most nodes a table may hold.
+        max_nodes: usize,
+        /// Whether the failure was foreseen before the largest grid was built.
+        foreseen: bool,
+    },
     /// The transmittance table was asked for a model it cannot tabulate.
     #[error(
         "model `{model}` has no transmittance table: it needs exponential_radial, radial_profile or a sum of them about one centre; use `exact`"

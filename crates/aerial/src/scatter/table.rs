@@ -32,7 +32,8 @@
 //! points; [`TransmittanceTable::measured_error`] reports the largest difference found and
 //! the tests measure it again against the `reference` integrator at random (r, μ). The grid
 //! is capped at [`MAX_NODES`] nodes; an ε that needs more fails with
-//! [`DepthError::EpsilonNotMet`].
+//! [`DepthError::TableTooFine`], as soon as the measured convergence shows that no grid
+//! within the cap can meet it (see [`TransmittanceTable::build`]).
 
 use super::{LightPath, Rgb};
 use crate::DVec3;
@@ -75,6 +76,40 @@ fn node_ray(center: DVec3, r: f64, mu: f64) -> (DVec3, DVec3) {
     (center + DVec3::new(0.0, 0.0, r), DVec3::new(sin, 0.0, mu))
 }
 
+/// Whether the worst errors along x_r and along x_μ (`worst[0]`, `worst[1]`) fell by at
+/// most 4 along each axis the last refinement halved (`refined`, from `before`): the
+/// regime where bilinear interpolation errs as the spacing squared.
+fn falls_squared(before: [f64; 3], worst: [f64; 3], (r, mu): (bool, bool)) -> bool {
+    let falls = |axis: usize| before[axis] <= 4.0 * worst[axis];
+    (!r || falls(0)) && (!mu || falls(1))
+}
+
+/// Whether an n_r × n_μ grid refined i times along x_r and j along x_μ, within
+/// [`MAX_NODES`], could bring the worst errors along each axis within `budget` if each
+/// halving divided its axis's error by 4 (the most it does in that regime): the least such
+/// i and j, (2ⁱ·(n_r − 1) + 1)·(2ʲ·(n_μ − 1) + 1) nodes within the cap.
+fn within_cap_at_squared_rate(n_r: usize, n_mu: usize, worst: [f64; 3], budget: f64) -> bool {
+    let halvings = |error: f64| {
+        let mut count = 0u32;
+        while error / 4f64.powi(count as i32) > budget {
+            count += 1;
+        }
+        count
+    };
+    let refined = |n: usize, times: u32| {
+        (n - 1)
+            .checked_mul(1usize.checked_shl(times)?)?
+            .checked_add(1)
+    };
+    match (
+        refined(n_r, halvings(worst[0])),
+        refined(n_mu, halvings(worst[1])),
+    ) {
+        (Some(rows), Some(cols)) => rows.checked_mul(cols).is_some_and(|n| n <= MAX_NODES),
+        _ => false,
+    }
+}
+
 impl TransmittanceTable {
     /// Builds the table of the shell about `center` from `ground` to `top` (scene units,
     /// 0 ≤ `ground` < `top`), refining until the measured interpolation error is within
@@ -84,10 +119,20 @@ impl TransmittanceTable {
     /// `direction` to the top of the atmosphere, ignoring the ground; it must be within
     /// ε/16 in transmittance of the truth in every channel, finite and ≥ 0.
     ///
+    /// Each refinement halves the spacing along x_r, x_μ or both, and each node costs a
+    /// call of `tau` (a [`LightPath`] integration for [`TransmittanceTable::for_model`],
+    /// ~50 µs for the physical sky), so the last grids cost most: the largest within the
+    /// cap, 2²⁰ nodes and ~4·2²⁰ checked points, takes minutes. Once τ is resolved,
+    /// bilinear interpolation errs as the spacing squared, so halving the spacing along
+    /// an axis divides the error along it (at the midpoints between nodes on it) by at
+    /// most 4. When the last refinement divided each refined axis's error by no more than
+    /// 4 (that regime reached), the build stops as soon as even that rate would need more
+    /// halvings than the cap allows.
+    ///
     /// # Errors
     /// [`DepthError::BadParameter`] for a shell or ε out of range ([1e−9, 0.5]) or a `tau`
-    /// that is negative or NaN; [`DepthError::EpsilonNotMet`] if more than [`MAX_NODES`]
-    /// nodes would be needed; any error of `tau`.
+    /// that is negative or NaN; [`DepthError::TableTooFine`] if more than [`MAX_NODES`]
+    /// nodes would be needed, measured or foreseen as above; any error of `tau`.
     pub fn build(
         center: DVec3,
         ground: f64,
@@ -122,6 +167,8 @@ impl TransmittanceTable {
         // The check grid: every node, every edge midpoint and every cell centre.
         let (mut rows, mut cols) = (2 * START.0 - 1, 2 * START.1 - 1);
         let mut fine: Vec<Rgb> = Vec::new();
+        // The last grid's worst errors and which axes were refined since.
+        let mut previous: Option<([f64; 3], (bool, bool))> = None;
         let mut evaluate = |table: &mut Self, i: usize, j: usize, rows: usize, cols: usize| {
             let x_r = i as f64 / (rows - 1) as f64;
             let x_mu = j as f64 / (cols - 1) as f64;
@@ -168,18 +215,38 @@ impl TransmittanceTable {
             if table.measured <= budget {
                 return Ok(table);
             }
+            let too_fine = |foreseen| DepthError::TableTooFine {
+                epsilon,
+                measured: table.measured,
+                nodes: table.n_r * table.n_mu,
+                max_nodes: MAX_NODES,
+                foreseen,
+            };
+            if let Some((before, refined)) = previous
+                && falls_squared(before, worst, refined)
+                && !within_cap_at_squared_rate(table.n_r, table.n_mu, worst, budget)
+            {
+                return Err(too_fine(true));
+            }
             let (mut more_r, mut more_mu) = (worst[0] > budget / 2.0, worst[1] > budget / 2.0);
             if !more_r && !more_mu {
                 (more_r, more_mu) = (true, true);
             }
+            let nodes_after = |r: bool, mu: bool| {
+                let rows = if r { 2 * rows - 1 } else { rows };
+                let cols = if mu { 2 * cols - 1 } else { cols };
+                rows.div_ceil(2) * cols.div_ceil(2)
+            };
+            // At the cap, halve only the axis that errs most, where that still fits.
+            if more_r && more_mu && nodes_after(true, true) > MAX_NODES {
+                (more_r, more_mu) = (worst[0] >= worst[1], worst[0] < worst[1]);
+            }
+            if nodes_after(more_r, more_mu) > MAX_NODES {
+                return Err(too_fine(false));
+            }
             let new_rows = if more_r { 2 * rows - 1 } else { rows };
             let new_cols = if more_mu { 2 * cols - 1 } else { cols };
-            if new_rows.div_ceil(2) * new_cols.div_ceil(2) > MAX_NODES {
-                return Err(DepthError::EpsilonNotMet {
-                    epsilon,
-                    achieved: table.measured,
-                });
-            }
+            previous = Some((worst, (more_r, more_mu)));
             // The new check grid contains the old one: reuse its values.
             let mut next = Vec::with_capacity(new_rows * new_cols);
             for i in 0..new_rows {
@@ -453,6 +520,40 @@ mod tests {
         let entry = DVec3::new(0.0, 0.0, 30.0) + t_enter * w;
         let inside = table.optical_depth(entry, w).unwrap();
         assert!((outside - inside).abs().max_element() < 1e-9 * inside.max_element());
+    }
+
+    /// τ = x_r² (ρ²/H², from the node's radius) and nothing along μ: bilinear
+    /// interpolation of a quadratic errs by exactly h²/4 in τ at every cell's midpoint
+    /// (closed form), so the measured error is h²/4 to O(h⁴) (the first cell, T ≈ 1), it
+    /// falls by 4 with each refinement, and only the rows refine: 9, 17, …, 16 385 rows
+    /// of 33 within the cap (32 769 × 33 is over 2²⁰). The finest grid errs by
+    /// 16384⁻²/4 = 9.31·10⁻¹⁰, within 7ε/8 for ε = 1.1·10⁻⁹ (built, nothing foreseen
+    /// wrongly) and not for ε = 10⁻⁹. That failure is foreseen as soon as the rate is seen,
+    /// at 17 rows (ΔT = 9.75·10⁻⁴ there, 3.98 times less than at 9: 11 halvings to reach
+    /// 8.75·10⁻¹⁰ at ÷4 each, 32 769 rows), not after the finest grid's 2·10⁶ evaluations.
+    #[test]
+    fn a_table_finer_than_its_cap_allows_is_foreseen_and_one_within_it_is_built() {
+        let (ground, top) = (1.0, 2.0);
+        let h2 = (top - ground) * (top + ground);
+        let tau = |p: DVec3, _: DVec3| Ok(Rgb::splat((p.length_squared() - ground * ground) / h2));
+        let finest = TransmittanceTable::build(DVec3::ZERO, ground, top, 1.1e-9, tau).unwrap();
+        assert_eq!(finest.resolution(), (16385, 33));
+        let h = 1.0 / 16384.0;
+        assert!((finest.measured_error() / (h * h / 4.0) - 1.0).abs() < 1e-6);
+        let failed = TransmittanceTable::build(DVec3::ZERO, ground, top, 1e-9, tau);
+        match failed {
+            Err(DepthError::TableTooFine {
+                measured,
+                nodes,
+                foreseen: true,
+                ..
+            }) => {
+                assert_eq!(nodes, 17 * 33);
+                let h = 1.0 / 16.0;
+                assert!((measured / (h * h / 4.0) - 1.0).abs() < 2e-3, "{measured}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
