@@ -26,7 +26,9 @@ pub enum CameraError {
     #[error("`look_at` must differ from `position`")]
     NoViewDirection,
     /// `up` is zero or parallel to the view direction.
-    #[error("`up` must be non-zero and not parallel to the view direction (look_at − position)")]
+    #[error(
+        "`up` must be non-zero and not parallel to the view direction (look_at − position); `up` is [0, 0, 1] unless written: a camera looking straight up or down needs another, e.g. [0, 1, 0]"
+    )]
     BadUp,
     /// `fov` outside (0, 180) degrees.
     #[error("`fov` must be in (0, 180) degrees, got {0}")]

@@ -425,3 +425,15 @@ fn single_scattering_and_table_errors_point_at_their_key() {
         "the transmittance table cannot meet epsilon = 1e-5",
     );
 }
+
+/// Rust writes 1e300 as 301 digits and −1e−30 with 29 zeros; messages write them short.
+#[test]
+fn extreme_values_are_written_short_in_messages() {
+    let e = error("[[object]]\nkind = \"sphere\"\nradius = -1e-30\n");
+    assert!(e.message.ends_with("got -1e-30"), "{e}");
+    let e = error("[[object]]\nkind = \"terrain\"\nheight_scale = 1e300\n");
+    assert!(e.message.ends_with("got 1e300"), "{e}");
+    // Ordinary numbers stay as they are.
+    let e = error("[[object]]\nkind = \"sphere\"\nradius = -1.5\n");
+    assert!(e.message.ends_with("got -1.5"), "{e}");
+}

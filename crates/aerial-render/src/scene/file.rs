@@ -80,7 +80,7 @@ impl Ctx<'_> {
             line,
             column,
             key: key.to_owned(),
-            message: message.into(),
+            message: with_short_numbers(&message.into()),
         }
     }
 
@@ -203,6 +203,27 @@ impl Ctx<'_> {
         let copy = value.clone();
         T::deserialize(ValueDeserializer::from(value)).map_err(|e| self.serde(e, key, Some(&copy)))
     }
+}
+
+/// `message` with every number written in more than 24 characters (Rust writes 1e300 as
+/// 301 digits) in scientific notation instead.
+fn with_short_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        let end = rest[start..]
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .map_or(rest.len(), |n| start + n);
+        let number = &rest[start..end];
+        out.push_str(&rest[..start]);
+        match number.parse::<f64>() {
+            Ok(x) if number.len() > 24 => out.push_str(&format!("{x:e}")),
+            _ => out.push_str(number),
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// `message` with serde's Rust type names in the words of a scene file: "expected f64" →
