@@ -143,7 +143,13 @@ fn output_failure(e: OutputError) -> Failure {
 
 fn render(args: RenderArgs) -> Result<(), Failure> {
     install_interrupt_handler();
-    let (mut scene, prepared_in) = open_scene(&args.scene)?;
+    // Tables are built on rayon's pool: on `--threads` threads where asked.
+    let (mut scene, prepared_in) = match args.threads {
+        Some(threads) => aerial_render::render::thread_pool(threads as usize)
+            .map_err(|e| Failure::Running(e.to_string()))?
+            .install(|| open_scene(&args.scene))?,
+        None => open_scene(&args.scene)?,
+    };
     if let Some(w) = args.width {
         scene.image.width = w;
     }

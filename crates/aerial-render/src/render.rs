@@ -137,7 +137,7 @@ fn zeroed_frame(pixels: usize, width: u32, height: u32) -> Result<Vec<[f32; 3]>,
 /// different threads get pools of their own (a render started from inside another's
 /// pool, while that one waits, may share it: still correct, only slower). The last two
 /// counts asked for are kept; an older pool's threads end with its last user.
-fn thread_pool(threads: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, RenderError> {
+pub fn thread_pool(threads: usize) -> Result<std::sync::Arc<rayon::ThreadPool>, RenderError> {
     type Pools = Vec<(usize, std::sync::Arc<rayon::ThreadPool>)>;
     thread_local! {
         static POOLS: std::cell::RefCell<Pools> = const { std::cell::RefCell::new(Vec::new()) };

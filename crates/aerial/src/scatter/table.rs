@@ -39,6 +39,7 @@ use super::{LightPath, Rgb};
 use crate::DVec3;
 use crate::density::DensityModel;
 use crate::depth::{DepthError, Method};
+use rayon::prelude::*;
 
 /// The most nodes a table may hold (n_r·n_μ); 2²⁰ RGB nodes take 24 MiB.
 pub const MAX_NODES: usize = 1 << 20;
@@ -117,7 +118,9 @@ impl TransmittanceTable {
     ///
     /// `tau(point, direction)` is the per-channel optical depth from `point` along the unit
     /// `direction` to the top of the atmosphere, ignoring the ground; it must be within
-    /// ε/16 in transmittance of the truth in every channel, finite and ≥ 0.
+    /// ε/16 in transmittance of the truth in every channel, finite and ≥ 0. It is called
+    /// on rayon's current pool, in no set order (the nodes are independent): the table,
+    /// and which error is returned, are the same whatever the threads.
     ///
     /// Each refinement halves the spacing along x_r, x_μ or both, and each node costs a
     /// call of `tau` (a [`LightPath`] integration for [`TransmittanceTable::for_model`],
@@ -138,7 +141,7 @@ impl TransmittanceTable {
         ground: f64,
         top: f64,
         epsilon: f64,
-        mut tau: impl FnMut(DVec3, DVec3) -> Result<Rgb, DepthError>,
+        tau: impl Fn(DVec3, DVec3) -> Result<Rgb, DepthError> + Sync,
     ) -> Result<Self, DepthError> {
         Method::Bounded { epsilon }.validate()?;
         if !center.is_finite() {
@@ -169,24 +172,32 @@ impl TransmittanceTable {
         let mut fine: Vec<Rgb> = Vec::new();
         // The last grid's worst errors and which axes were refined since.
         let mut previous: Option<([f64; 3], (bool, bool))> = None;
-        let mut evaluate = |table: &mut Self, i: usize, j: usize, rows: usize, cols: usize| {
-            let x_r = i as f64 / (rows - 1) as f64;
-            let x_mu = j as f64 / (cols - 1) as f64;
-            let (r, mu) = table.unmap(x_r, x_mu);
-            let (p, w) = node_ray(center, r, mu);
-            table.evaluations += 1;
-            let t = tau(p, w)?;
-            if !(t.min_element() >= 0.0) {
-                return Err(bad("tau", "must be ≥ 0 and not NaN", t.min_element()));
-            }
-            Ok(t)
+        // τ at the check points (i, j) of a rows × cols grid, on rayon's pool (each an
+        // integration: nearly all of the build's time), in order; the first error in that
+        // order, whatever the threads.
+        let evaluate = |table: &mut Self, points: &[(usize, usize)], rows: usize, cols: usize| {
+            table.evaluations += points.len() as u64;
+            let shell = &*table;
+            let values: Vec<Result<Rgb, DepthError>> = points
+                .par_iter()
+                .map(|&(i, j)| {
+                    let x_r = i as f64 / (rows - 1) as f64;
+                    let x_mu = j as f64 / (cols - 1) as f64;
+                    let (r, mu) = shell.unmap(x_r, x_mu);
+                    let (p, w) = node_ray(center, r, mu);
+                    let t = tau(p, w)?;
+                    if !(t.min_element() >= 0.0) {
+                        return Err(bad("tau", "must be ≥ 0 and not NaN", t.min_element()));
+                    }
+                    Ok(t)
+                })
+                .collect();
+            values.into_iter().collect::<Result<Vec<Rgb>, DepthError>>()
         };
-        for i in 0..rows {
-            for j in 0..cols {
-                let t = evaluate(&mut table, i, j, rows, cols)?;
-                fine.push(t);
-            }
-        }
+        let everywhere: Vec<(usize, usize)> = (0..rows)
+            .flat_map(|i| (0..cols).map(move |j| (i, j)))
+            .collect();
+        fine.extend(evaluate(&mut table, &everywhere, rows, cols)?);
         loop {
             // The coarse grid is the fine one's even rows and columns.
             table.n_r = rows.div_ceil(2);
@@ -247,23 +258,31 @@ impl TransmittanceTable {
             let new_rows = if more_r { 2 * rows - 1 } else { rows };
             let new_cols = if more_mu { 2 * cols - 1 } else { cols };
             previous = Some((worst, (more_r, more_mu)));
-            // The new check grid contains the old one: reuse its values.
+            // The new check grid contains the old one: reuse its values, evaluate the rest.
+            let old_index = |i: usize, j: usize| {
+                let old_i = if more_r {
+                    i.is_multiple_of(2).then_some(i / 2)
+                } else {
+                    Some(i)
+                };
+                let old_j = if more_mu {
+                    j.is_multiple_of(2).then_some(j / 2)
+                } else {
+                    Some(j)
+                };
+                Some(old_i? * cols + old_j?)
+            };
+            let new_points: Vec<(usize, usize)> = (0..new_rows)
+                .flat_map(|i| (0..new_cols).map(move |j| (i, j)))
+                .filter(|&(i, j)| old_index(i, j).is_none())
+                .collect();
+            let mut new_values = evaluate(&mut table, &new_points, new_rows, new_cols)?.into_iter();
             let mut next = Vec::with_capacity(new_rows * new_cols);
             for i in 0..new_rows {
                 for j in 0..new_cols {
-                    let old_i = if more_r {
-                        (i % 2 == 0).then_some(i / 2)
-                    } else {
-                        Some(i)
-                    };
-                    let old_j = if more_mu {
-                        (j % 2 == 0).then_some(j / 2)
-                    } else {
-                        Some(j)
-                    };
-                    next.push(match (old_i, old_j) {
-                        (Some(a), Some(b)) => fine[a * cols + b],
-                        _ => evaluate(&mut table, i, j, new_rows, new_cols)?,
+                    next.push(match old_index(i, j) {
+                        Some(k) => fine[k],
+                        None => new_values.next().expect("one value per new point"),
                     });
                 }
             }
@@ -554,6 +573,43 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// The nodes are integrated on rayon's pool: one thread (the nodes in order) and
+    /// three give the same table, and the same error where several nodes fail.
+    #[test]
+    fn the_table_and_its_errors_do_not_depend_on_the_threads() {
+        let on =
+            |threads: usize,
+             build: &(dyn Fn() -> Result<TransmittanceTable, DepthError> + Sync)| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(build)
+            };
+        let model: DensityModel = ExponentialRadial::new(1.0, 1.0, 10.0, 12.0, DVec3::ZERO)
+            .unwrap()
+            .into();
+        let table = || TransmittanceTable::for_model(&model, Rgb::new(1.0, 2.0, 4.0), 1.0 / 256.0);
+        let serial = on(1, &table).unwrap();
+        assert!(serial.evaluations() > 1000, "{}", serial.evaluations());
+        assert_eq!(on(3, &table).unwrap(), serial);
+        // Every node above radius 11 fails, each with its own radius: the first in the
+        // check grid's order is reported.
+        let failing = || {
+            TransmittanceTable::build(DVec3::ZERO, 10.0, 12.0, 0.01, |p: DVec3, _| {
+                let r = p.length();
+                if r > 11.0 {
+                    Err(bad("tau", "fails above 11", r))
+                } else {
+                    Ok(Rgb::ZERO)
+                }
+            })
+        };
+        let first = on(1, &failing).unwrap_err();
+        assert!(matches!(first, DepthError::BadParameter { value, .. } if value > 11.0));
+        assert_eq!(on(3, &failing).unwrap_err(), first);
     }
 
     #[test]
