@@ -1270,3 +1270,69 @@ proptest! {
         }
     }
 }
+
+/// The physical sky's phase functions take the cosine between unit directions; a light
+/// direction of another length is normalised first (it gave NaN colours: the
+/// Cornette–Shanks phase of a "cosine" of 2), and a zero or NaN one is an error, not a NaN
+/// colour. Against the same march with the unit direction given.
+#[test]
+fn the_physical_sky_takes_a_light_direction_of_any_length() {
+    use aerial::scatter::PhysicalSky;
+    let sky = PhysicalSky::default().build().unwrap();
+    let eye = DVec3::new(0.0, 0.0, 6_360_050.0);
+    let ray = Ray::new(eye, DVec3::new(0.0, 1.0, 0.2).normalize()).unwrap();
+    let sun = DVec3::new(0.0, 1.0, 0.05).normalize();
+    let march =
+        |toward: DVec3| sky.march(&ray, f64::INFINITY, |_, visit| visit(toward, DVec3::ONE));
+    let unit = march(sun).unwrap();
+    assert!(unit.color.min_element() > 0.0, "{:?}", unit.color);
+    let long = march(10.0 * sun).unwrap();
+    let relative = (long.color / unit.color - DVec3::ONE).abs().max_element();
+    assert!(relative < 1e-12, "{:?} {:?}", long.color, unit.color);
+    for bad in [DVec3::ZERO, DVec3::splat(f64::NAN)] {
+        assert!(
+            matches!(
+                march(bad),
+                Err(DepthError::BadParameter {
+                    field: "toward",
+                    ..
+                })
+            ),
+            "{bad}"
+        );
+    }
+}
+
+/// Every public integrator checks its parameters and `t_end` as `DensityModel::
+/// optical_depth` does (`Method::validate`): they panicked in `clamp` (a NaN or reversed
+/// step range), or returned τ < 0 for t_end < 0, τ = ∞ for 0 steps, τ = 0 for k < 0.
+#[test]
+fn every_integrator_refuses_what_its_method_refuses() {
+    use aerial::depth::{bounded, chapter, march, reference};
+    let m = DensityModel::from(ExponentialMist::new(0.5, 0.3).unwrap());
+    let ray = Ray::new(DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.0, 0.8, 0.6)).unwrap();
+    let refused = |r: Result<aerial::depth::Estimate, DepthError>| {
+        matches!(r, Err(DepthError::BadParameter { .. }))
+    };
+    assert!(refused(march::march(&m, &ray, 10.0, 35.0, f64::NAN, 1.0)));
+    assert!(refused(march::march(&m, &ray, 10.0, 35.0, 2.0, 1.0)));
+    assert!(refused(march::march(&m, &ray, 10.0, -1.0, 0.001, 1.0)));
+    assert!(refused(march::fixed(&m, &ray, -1.0, 10)));
+    assert!(refused(march::fixed(&m, &ray, 10.0, 0)));
+    assert!(refused(bounded::optical_depth(&m, &ray, -1.0, 1e-3)));
+    assert!(refused(bounded::optical_depth(&m, &ray, f64::NAN, 1e-3)));
+    assert!(refused(bounded::optical_depth(&m, &ray, 10.0, 0.0)));
+    assert!(refused(chapter::optical_depth(&m, &ray, 10.0, 0.9)));
+    assert!(refused(reference::optical_depth(&m, &ray, 10.0, 0.0)));
+    assert!(matches!(
+        m.closed_form_optical_depth(&ray, -1.0),
+        Err(DepthError::BadParameter { field: "t_end", .. })
+    ));
+    // And they agree with each other where the parameters are good (the closed form as
+    // the reference).
+    let exact = m.closed_form_optical_depth(&ray, 10.0).unwrap();
+    let fixed = march::fixed(&m, &ray, 10.0, 10_000).unwrap().tau;
+    assert!((fixed / exact - 1.0).abs() < 1e-6, "{fixed} {exact}");
+    let certified = bounded::optical_depth(&m, &ray, 10.0, 1e-6).unwrap().tau;
+    assert!(((-certified).exp() - (-exact).exp()).abs() <= 1e-6);
+}

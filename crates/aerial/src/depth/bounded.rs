@@ -252,6 +252,7 @@ pub fn optical_depth_within(
     epsilon: f64,
     max_evaluations: u64,
 ) -> Result<Estimate, DepthError> {
+    super::method::checked(t_end, &super::Method::Bounded { epsilon })?;
     let groups = groups_of(model, ray, Grouping::ByCoordinate)?;
     let mut pieces = ArrayVec::<Piece, PIECES>::new();
     let mut overflow = false;

@@ -1,5 +1,5 @@
 //! The chapter's bounded-error quadrature, as printed with its misprints corrected
-//! (DESIGN.md): fold at the closest approach, trapezoid estimate per region, the Euler
+//! (`docs/errata.md`): fold at the closest approach, trapezoid estimate per region, the Euler
 //! bound δ_R = w·|σ_l − σ_r|·h, stop when e^(−τ)·(e^(δτ) − 1) ≤ ε, else bisect the region
 //! of largest δ_R. Kept beside [`bounded`](super::bounded) so the two can be compared.
 //!
@@ -42,6 +42,7 @@ pub fn optical_depth(
     t_end: f64,
     epsilon: f64,
 ) -> Result<Estimate, DepthError> {
+    super::method::checked(t_end, &super::Method::BoundedChapter { epsilon })?;
     let groups = groups_of(model, ray, Grouping::Monotone)?;
     let mut regions = ArrayVec::<Region, REGIONS>::new();
     let mut evaluations = 0u64;

@@ -12,7 +12,7 @@ use super::along::GAUSSIAN_TAIL_EXPONENT;
 /// where σ has fallen by e^(−this) from the base (the part left out is below
 /// 4·10⁻¹⁸ of the base density's depth over one length scale, 1/B).
 pub const MIST_TAIL_EXPONENT: f64 = 40.0;
-use super::{DepthError, Estimate};
+use super::{DepthError, Estimate, Method};
 use crate::Ray;
 use crate::density::{Density, DensityModel};
 
@@ -107,6 +107,14 @@ pub fn march(
     min_step: f64,
     max_step: f64,
 ) -> Result<Estimate, DepthError> {
+    super::method::checked(
+        t_end,
+        &Method::March {
+            k,
+            min_step,
+            max_step,
+        },
+    )?;
     let (t_in, t_out) = match support(model, ray, t_end) {
         Support::Empty => return Ok(NOTHING),
         Support::Infinite => return Ok(INFINITE),
@@ -144,10 +152,16 @@ pub fn march(
 }
 
 /// The `steps`-step trapezoid rule over the support.
-pub fn fixed(model: &DensityModel, ray: &Ray, t_end: f64, steps: u64) -> Estimate {
+pub fn fixed(
+    model: &DensityModel,
+    ray: &Ray,
+    t_end: f64,
+    steps: u64,
+) -> Result<Estimate, DepthError> {
+    super::method::checked(t_end, &Method::Fixed { steps })?;
     let (t_in, t_out) = match support(model, ray, t_end) {
-        Support::Empty => return NOTHING,
-        Support::Infinite => return INFINITE,
+        Support::Empty => return Ok(NOTHING),
+        Support::Infinite => return Ok(INFINITE),
         // A support radius or altitude that overflows (falloff below ~1e−307) would make
         // the interval infinite and the steps NaN: stop at a quarter of the largest float
         // (points on the ray stay finite).
@@ -159,7 +173,7 @@ pub fn fixed(model: &DensityModel, ray: &Ray, t_end: f64, steps: u64) -> Estimat
         .map(|i| model.density(ray.at(t_in + h * i as f64)))
         .sum();
     let sum = ends + inner;
-    Estimate {
+    Ok(Estimate {
         // σ that overflowed stays ∞ even where the step underflowed to 0.
         tau: if sum == f64::INFINITY {
             f64::INFINITY
@@ -167,5 +181,5 @@ pub fn fixed(model: &DensityModel, ray: &Ray, t_end: f64, steps: u64) -> Estimat
             h * sum
         },
         evaluations: steps + 1,
-    }
+    })
 }

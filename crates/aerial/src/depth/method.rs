@@ -205,14 +205,7 @@ impl DensityModel {
         method: &Method,
         max_evaluations: u64,
     ) -> Result<Estimate, DepthError> {
-        method.validate()?;
-        if !(t_end >= 0.0) {
-            return Err(DepthError::BadParameter {
-                field: "t_end",
-                rule: "must be ≥ 0",
-                value: t_end,
-            });
-        }
+        checked(t_end, method)?;
         match *method {
             Method::ClosedForm => Ok(Estimate {
                 tau: self.closed_form_optical_depth(ray, t_end)?,
@@ -233,7 +226,7 @@ impl DensityModel {
                 min_step,
                 max_step,
             } => super::march::march(self, ray, t_end, k, min_step, max_step),
-            Method::Fixed { steps } => Ok(super::march::fixed(self, ray, t_end, steps)),
+            Method::Fixed { steps } => super::march::fixed(self, ray, t_end, steps),
             Method::Reference { rel_tol } => super::reference::optical_depth_within(
                 self,
                 ray,
@@ -243,4 +236,18 @@ impl DensityModel {
             ),
         }
     }
+}
+
+/// The checks every entry point makes before integrating: `method`'s parameters
+/// ([`Method::validate`]) and `t_end` ≥ 0 or +∞ (not NaN).
+pub(crate) fn checked(t_end: f64, method: &Method) -> Result<(), DepthError> {
+    method.validate()?;
+    if !(t_end >= 0.0) {
+        return Err(DepthError::BadParameter {
+            field: "t_end",
+            rule: "must be ≥ 0",
+            value: t_end,
+        });
+    }
+    Ok(())
 }

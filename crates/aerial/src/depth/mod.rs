@@ -108,8 +108,10 @@ impl DensityModel {
     ///
     /// # Errors
     /// [`DepthError::NoClosedForm`] for `exponential_radial`, `radial_profile` and sums that
-    /// contain them.
+    /// contain them; [`DepthError::BadParameter`] for a `t_end` that is NaN or < 0 (as
+    /// every method's entry point).
     pub fn closed_form_optical_depth(&self, ray: &Ray, t_end: f64) -> Result<f64, DepthError> {
+        method::checked(t_end, &Method::ClosedForm)?;
         self.closed_form_optical_depth_between(ray, 0.0, t_end)
     }
 

@@ -102,6 +102,7 @@ pub fn optical_depth_within(
     rel_tol: f64,
     max_evaluations: u64,
 ) -> Result<Estimate, DepthError> {
+    super::method::checked(t_end, &super::Method::Reference { rel_tol })?;
     let groups = groups_of(model, ray, Grouping::ByCoordinate)?;
     let mut evaluations = 0u64;
     let mut tau = 0.0;

@@ -782,10 +782,12 @@ impl Sky {
 
     /// Single scattering along `ray` over [0, `t_end`] (`f64::INFINITY`: to space or the
     /// ground). `lights(p, visit)` calls `visit(direction toward, colour·intensity)` for each
-    /// light not blocked by an object at p; the ground is handled here.
+    /// light not blocked by an object at p (the direction of any length: normalised here);
+    /// the ground is handled here.
     ///
     /// # Errors
-    /// As [`DensityModel::optical_depth`].
+    /// As [`DensityModel::optical_depth`]; [`DepthError::BadParameter`] (`toward`) for a
+    /// light direction that is zero or not finite.
     pub fn march(
         &self,
         ray: &Ray,
@@ -851,6 +853,21 @@ impl Sky {
                 lights(p, &mut |toward, radiance| {
                     // After a failure, not the point's other lights either.
                     if failure.is_some() {
+                        return;
+                    }
+                    // The phase functions need the cosine of a unit direction (one that is
+                    // unit to rounding is taken as it is, bits unchanged).
+                    let toward = if (toward.length_squared() - 1.0).abs() <= 4.0 * f64::EPSILON {
+                        toward
+                    } else {
+                        toward.normalize_or_zero()
+                    };
+                    if toward == DVec3::ZERO {
+                        failure = Some(DepthError::BadParameter {
+                            field: "toward",
+                            rule: "must be a finite, non-zero direction",
+                            value: f64::NAN,
+                        });
                         return;
                     }
                     match self.transmittance_to_space(p, toward) {

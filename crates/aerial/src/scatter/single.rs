@@ -1,5 +1,5 @@
 //! Shadowed single scattering: the chapter's ray-marched volume shader (Figure 18.6), as
-//! corrected in DESIGN.md, with the chapter's step rule or an error-controlled one.
+//! corrected in `docs/errata.md`, with the chapter's step rule or an error-controlled one.
 //!
 //! Along the view ray, with the light I_c(p) reaching each sample p (per colour channel c:
 //! the caller's Σ over lights of colour·intensity·visibility·e^(−k_c·τ_light(p)), see
