@@ -44,3 +44,8 @@ pub mod special;
 
 pub use glam::DVec3;
 pub use ray::{Ray, RayError};
+
+/// The README's library example, compiled and run as a doctest so that it stays true.
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

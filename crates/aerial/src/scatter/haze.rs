@@ -77,7 +77,10 @@ impl Haze {
         )
     }
 
-    /// The colour seen through a path of optical depth `tau` in front of `surface`.
+    /// The colour seen through a path of optical depth `tau` ≥ 0 (or +∞) in front of
+    /// `surface`. (A τ < 0 or NaN is no optical depth: every integrator of
+    /// [`depth`](crate::depth) returns τ ≥ 0, and the result of another would exceed the
+    /// surface's and the air's colours, or be NaN.)
     pub fn composite(&self, surface: Rgb, tau: f64) -> Rgb {
         self.blend(self.transmittance(tau), surface)
     }
