@@ -8,7 +8,10 @@ pub struct Sum {
 }
 
 impl Sum {
-    /// The sum of `layers` (already validated models).
+    /// The sum of `layers` (already validated models). Any number of layers has a closed
+    /// form where each does; the numerical methods (`bounded`, `bounded_chapter`,
+    /// `reference`) take at most [`MAX_LAYERS`](crate::depth::MAX_LAYERS) leaves (nested
+    /// sums flattened) and return [`DepthError::TooManyLayers`](crate::depth::DepthError::TooManyLayers) beyond.
     ///
     /// # Errors
     /// `layers` is empty.

@@ -20,6 +20,7 @@ pub(crate) use march::{Support, support};
 pub(crate) mod method;
 pub mod reference;
 
+pub use along::MAX_LAYERS;
 pub use closed_form::{ClosedForm, DirectionLanes, MistFromOrigin};
 pub use method::{Estimate, Method};
 
@@ -60,7 +61,7 @@ pub enum DepthError {
     /// the largest grid built, or foreseen from a smaller one (see
     /// [`TransmittanceTable::build`](crate::scatter::TransmittanceTable::build)).
     #[error(
-        "the transmittance table cannot meet epsilon = {epsilon:e} within its {max_nodes} nodes (interpolation error {measured:.2e} at {nodes} nodes{}); raise epsilon or take transmittance = \"exact\"",
+        "the transmittance table cannot meet epsilon = {epsilon:e} within its {max_nodes} nodes (interpolation error {measured:.2e} at {nodes} nodes{}); raise epsilon, or integrate the light's path instead of tabulating it (transmittance = \"exact\" in a scene)",
         if *.foreseen { ", falling with the nodes' spacing squared" } else { "" }
     )]
     TableTooFine {

@@ -181,7 +181,9 @@ pub struct PhysicalSky {
     pub preset: Preset,
     /// Metres per scene unit (1: the scene is in metres).
     pub meters_per_unit: f64,
-    /// Centre of the planet, scene units.
+    /// Centre of the planet, scene units. A ray starting below the ground sphere sees
+    /// nothing (colour 0, transmittance 0): for a scene in metres with the ground at z = 0,
+    /// put the centre at [0, 0, −6 360 000].
     pub center: DVec3,
     /// Ground radius, m (6 360 km).
     pub ground_radius: f64,
@@ -414,12 +416,18 @@ impl PhysicalSky {
             ));
         }
         let o = self.ozone;
-        if !(o.bottom >= 0.0 && o.bottom < o.peak && o.peak < o.top && o.top.is_finite()) {
-            return Err(bad(
-                "ozone.peak",
-                "must satisfy 0 ≤ bottom < peak < top, finite",
-                o.peak,
-            ));
+        // The bound that fails is the one named, with its own value.
+        if !(o.bottom >= 0.0 && o.bottom.is_finite()) {
+            return Err(bad("ozone.bottom", "must be finite and ≥ 0", o.bottom));
+        }
+        if !(o.bottom < o.peak) {
+            return Err(bad("ozone.bottom", "must be below ozone.peak", o.bottom));
+        }
+        if !(o.peak < o.top) {
+            return Err(bad("ozone.peak", "must be below ozone.top", o.peak));
+        }
+        if !o.top.is_finite() {
+            return Err(bad("ozone.top", "must be finite", o.top));
         }
         let a = self.sun_angular_radius;
         if !(1e-9..PI / 2.0).contains(&a) {
@@ -1082,5 +1090,26 @@ mod tests {
             params.build(),
             Err(DepthError::BadParameter { field: "mie.g", .. })
         ));
+        // The ozone tent's bounds: the key that was moved past its neighbour is named.
+        let ozone = |bottom, peak, top| PhysicalSky {
+            ozone: Ozone {
+                bottom,
+                peak,
+                top,
+                ..Ozone::default()
+            },
+            ..PhysicalSky::default()
+        };
+        for (sky, field) in [
+            (ozone(30e3, 25e3, 40e3), "ozone.bottom"),
+            (ozone(10e3, 45e3, 40e3), "ozone.peak"),
+            (ozone(10e3, 25e3, f64::INFINITY), "ozone.top"),
+            (ozone(-1.0, 25e3, 40e3), "ozone.bottom"),
+        ] {
+            match sky.build() {
+                Err(DepthError::BadParameter { field: got, .. }) => assert_eq!(got, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
     }
 }
