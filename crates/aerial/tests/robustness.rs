@@ -1289,6 +1289,12 @@ fn the_physical_sky_takes_a_light_direction_of_any_length() {
     let long = march(10.0 * sun).unwrap();
     let relative = (long.color / unit.color - DVec3::ONE).abs().max_element();
     assert!(relative < 1e-12, "{:?} {:?}", long.color, unit.color);
+    for t_end in [f64::NAN, -1.0] {
+        assert!(matches!(
+            sky.march(&ray, t_end, |_, visit| visit(sun, DVec3::ONE)),
+            Err(DepthError::BadParameter { field: "t_end", .. })
+        ));
+    }
     for bad in [DVec3::ZERO, DVec3::splat(f64::NAN)] {
         assert!(
             matches!(

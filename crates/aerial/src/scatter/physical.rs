@@ -794,14 +794,17 @@ impl Sky {
     /// the ground is handled here.
     ///
     /// # Errors
-    /// As [`DensityModel::optical_depth`]; [`DepthError::BadParameter`] (`toward`) for a
-    /// light direction that is zero or not finite.
+    /// As [`DensityModel::optical_depth`]; [`DepthError::BadParameter`] for a `t_end` that
+    /// is NaN or < 0, or (`toward`) a light direction that is zero or not finite.
     pub fn march(
         &self,
         ray: &Ray,
         t_end: f64,
         mut lights: impl FnMut(DVec3, &mut dyn FnMut(DVec3, Rgb)),
     ) -> Result<Inscatter, DepthError> {
+        if !(t_end >= 0.0) {
+            return Err(bad("t_end", "must be ≥ 0", t_end));
+        }
         let mut result = Inscatter {
             color: Rgb::ZERO,
             transmittance: Rgb::ONE,
