@@ -385,6 +385,13 @@ fn a_duplicate_key_or_table_is_named() {
         "",
         "duplicate table `atmosphere`",
     );
+    check(
+        "[atmosphere]\n[atmosphere.model]\nkind = \"homogeneous\"\ndensity = 0.1\n[atmosphere.model]\nkind = \"homogeneous\"\n",
+        8,
+        13,
+        "",
+        "duplicate table `atmosphere.model`",
+    );
 }
 
 #[test]

@@ -1286,9 +1286,16 @@ fn the_physical_sky_takes_a_light_direction_of_any_length() {
         |toward: DVec3| sky.march(&ray, f64::INFINITY, |_, visit| visit(toward, DVec3::ONE));
     let unit = march(sun).unwrap();
     assert!(unit.color.min_element() > 0.0, "{:?}", unit.color);
-    let long = march(10.0 * sun).unwrap();
-    let relative = (long.color / unit.color - DVec3::ONE).abs().max_element();
-    assert!(relative < 1e-12, "{:?} {:?}", long.color, unit.color);
+    for scale in [10.0, 1e-170, 1e200] {
+        let scaled = march(scale * sun).unwrap();
+        let relative = (scaled.color / unit.color - DVec3::ONE).abs().max_element();
+        assert!(
+            relative < 1e-12,
+            "{scale:e}: {:?} {:?}",
+            scaled.color,
+            unit.color
+        );
+    }
     for t_end in [f64::NAN, -1.0] {
         assert!(matches!(
             sky.march(&ray, t_end, |_, visit| visit(sun, DVec3::ONE)),

@@ -101,10 +101,19 @@ impl Ctx<'_> {
         {
             // The parser names no key: its span is the key's text (in a header, a table's).
             let name = text.trim().trim_matches(['"', '\'']);
-            let header = self.src[..span.start].trim_end().ends_with('[');
+            // A header when its line starts with `[` (`[[atmosphere]]`, `[a.model]`).
+            let line_start = self.src[..span.start].rfind('\n').map_or(0, |n| n + 1);
+            let header = self.src[line_start..span.start]
+                .trim_start()
+                .starts_with('[');
             message = if header {
+                // The header's whole dotted path, as written up to the key.
+                let path = self.src[line_start..span.end]
+                    .trim_start()
+                    .trim_start_matches('[');
+                let path = path.trim().trim_matches(['"', '\'']);
                 format!(
-                    "duplicate table `{name}`: a table is written once, and `[{name}]` and `[[{name}]]` do not mix"
+                    "duplicate table `{path}`: a table is written once, and `[{path}]` and `[[{path}]]` do not mix"
                 )
             } else {
                 format!("duplicate key `{name}`: a key is written once in its table")
@@ -206,24 +215,71 @@ impl Ctx<'_> {
 }
 
 /// `message` with every number written in more than 24 characters (Rust writes 1e300 as
-/// 301 digits) in scientific notation instead.
+/// 301 digits) in scientific notation instead: a run of digits with at most one inner
+/// point, standing alone (not inside a word, a `quoted` key or a "string"), a sentence's
+/// full stop left out.
 fn with_short_numbers(message: &str) -> String {
     let mut out = String::with_capacity(message.len());
-    let mut rest = message;
-    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
-        let end = rest[start..]
-            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
-            .map_or(rest.len(), |n| start + n);
-        let number = &rest[start..end];
-        out.push_str(&rest[..start]);
+    let (mut in_backquotes, mut in_quotes) = (false, false);
+    let mut chars = message.char_indices().peekable();
+    while let Some((start, c)) = chars.next() {
+        match c {
+            '`' if !in_quotes => in_backquotes = !in_backquotes,
+            '"' if !in_backquotes => in_quotes = !in_quotes,
+            _ => {}
+        }
+        let after_word = message[..start]
+            .chars()
+            .next_back()
+            .is_some_and(|p| p.is_alphanumeric() || p == '_');
+        if !c.is_ascii_digit() || in_backquotes || in_quotes || after_word {
+            out.push(c);
+            continue;
+        }
+        let mut end = start + 1;
+        while let Some(&(i, d)) = chars.peek() {
+            let point_then_digit =
+                d == '.' && message[i + 1..].starts_with(|n: char| n.is_ascii_digit());
+            if d.is_ascii_digit() || point_then_digit {
+                end = i + 1;
+                chars.next();
+            } else {
+                break;
+            }
+        }
+        let number = &message[start..end];
+        let in_word = message[end..].starts_with(|n: char| n.is_alphanumeric() || n == '_');
         match number.parse::<f64>() {
-            Ok(x) if number.len() > 24 => out.push_str(&format!("{x:e}")),
+            Ok(x) if number.len() > 24 && !in_word => out.push_str(&format!("{x:e}")),
             _ => out.push_str(number),
         }
-        rest = &rest[end..];
     }
-    out.push_str(rest);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_short_numbers;
+
+    #[test]
+    fn only_numbers_standing_alone_are_shortened() {
+        let huge = "1".to_owned() + &"0".repeat(300);
+        assert_eq!(with_short_numbers(&format!("got {huge}")), "got 1e300");
+        assert_eq!(with_short_numbers(&format!("got {huge}.")), "got 1e300.");
+        assert_eq!(
+            with_short_numbers("got -0.000000000000000000000000000001"),
+            "got -1e-30"
+        );
+        for kept in [
+            "unknown field `widthx1234567890123456789012345`",
+            "invalid type: string \"12345678901234567890123456789\"",
+            "key x1234567890123456789012345 here",
+            "got 1.5, expected 2",
+            "version 1.2.3",
+        ] {
+            assert_eq!(with_short_numbers(kept), kept);
+        }
+    }
 }
 
 /// `message` with serde's Rust type names in the words of a scene file: "expected f64" →
@@ -771,6 +827,9 @@ fn read_atmosphere(
             "`table` is for the light's way through the air, used only by the `single_scattering` and `physical` scatterings; a `haze` has none",
         ));
     }
+    let scattering_span = single
+        .as_ref()
+        .map_or(span.clone(), |(_, spec)| spec.span());
     let (method, method_value) = match method {
         Some((m, v)) => (m, Some(v)),
         None => (Method::default(), None),
@@ -819,7 +878,7 @@ fn read_atmosphere(
                         || (join(key, "method"), v.span()),
                         |s| (join(key, "method.epsilon"), s),
                     ),
-                    (None, None) => (join(key, "scattering"), span.clone()),
+                    (None, None) => (join(key, "scattering"), scattering_span.clone()),
                 };
                 ctx.error(s, &k, e.to_string())
             })

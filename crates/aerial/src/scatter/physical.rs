@@ -416,18 +416,25 @@ impl PhysicalSky {
             ));
         }
         let o = self.ozone;
-        // The bound that fails is the one named, with its own value.
-        if !(o.bottom >= 0.0 && o.bottom.is_finite()) {
-            return Err(bad("ozone.bottom", "must be finite and ≥ 0", o.bottom));
+        // The bound that fails is the one named, with its own value: each finite first, so
+        // that a NaN is not blamed on its neighbour.
+        for (field, value) in [
+            ("ozone.bottom", o.bottom),
+            ("ozone.peak", o.peak),
+            ("ozone.top", o.top),
+        ] {
+            if !value.is_finite() {
+                return Err(bad(field, "must be finite", value));
+            }
+        }
+        if !(o.bottom >= 0.0) {
+            return Err(bad("ozone.bottom", "must be ≥ 0", o.bottom));
         }
         if !(o.bottom < o.peak) {
             return Err(bad("ozone.bottom", "must be below ozone.peak", o.bottom));
         }
         if !(o.peak < o.top) {
             return Err(bad("ozone.peak", "must be below ozone.top", o.peak));
-        }
-        if !o.top.is_finite() {
-            return Err(bad("ozone.top", "must be finite", o.top));
         }
         let a = self.sun_angular_radius;
         if !(1e-9..PI / 2.0).contains(&a) {
@@ -867,20 +874,23 @@ impl Sky {
                         return;
                     }
                     // The phase functions need the cosine of a unit direction (one that is
-                    // unit to rounding is taken as it is, bits unchanged).
+                    // unit to rounding is taken as it is, bits unchanged; any other finite,
+                    // non-zero one normalised without overflow or underflow).
                     let toward = if (toward.length_squared() - 1.0).abs() <= 4.0 * f64::EPSILON {
                         toward
                     } else {
-                        toward.normalize_or_zero()
+                        match crate::ray::unit_vector(toward) {
+                            Ok(unit) => unit,
+                            Err(_) => {
+                                failure = Some(DepthError::BadParameter {
+                                    field: "toward",
+                                    rule: "must be a finite, non-zero direction",
+                                    value: crate::ray::length(toward),
+                                });
+                                return;
+                            }
+                        }
                     };
-                    if toward == DVec3::ZERO {
-                        failure = Some(DepthError::BadParameter {
-                            field: "toward",
-                            rule: "must be a finite, non-zero direction",
-                            value: f64::NAN,
-                        });
-                        return;
-                    }
                     match self.transmittance_to_space(p, toward) {
                         Ok(t) => {
                             let mu = view.dot(toward);
@@ -1107,6 +1117,8 @@ mod tests {
             (ozone(30e3, 25e3, 40e3), "ozone.bottom"),
             (ozone(10e3, 45e3, 40e3), "ozone.peak"),
             (ozone(10e3, 25e3, f64::INFINITY), "ozone.top"),
+            (ozone(10e3, f64::NAN, 40e3), "ozone.peak"),
+            (ozone(10e3, 25e3, f64::NAN), "ozone.top"),
             (ozone(-1.0, 25e3, 40e3), "ozone.bottom"),
         ] {
             match sky.build() {

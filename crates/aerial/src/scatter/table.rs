@@ -40,6 +40,8 @@ use crate::DVec3;
 use crate::density::DensityModel;
 use crate::depth::{DepthError, Method};
 use rayon::prelude::*;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The most nodes a table may hold (n_r·n_μ); 2²⁰ RGB nodes take 24 MiB.
 pub const MAX_NODES: usize = 1 << 20;
@@ -77,22 +79,31 @@ fn node_ray(center: DVec3, r: f64, mu: f64) -> (DVec3, DVec3) {
     (center + DVec3::new(0.0, 0.0, r), DVec3::new(sin, 0.0, mu))
 }
 
-/// Whether the worst errors along x_r and along x_μ (`worst[0]`, `worst[1]`) fell by at
-/// most 4 along each axis the last refinement halved (`refined`, from `before`): the
-/// regime where bilinear interpolation errs as the spacing squared.
+/// The least and the most an axis's worst error may have fallen by in its last halving for
+/// the build to take it as the regime where bilinear interpolation errs as the spacing
+/// squared (a fall of 4). A fall outside (an error that stalled, say, at a kink of τ
+/// between nodes that the next grid may put on a node) foresees nothing.
+const SQUARED_FALL: (f64, f64) = (3.0, 4.5);
+
+/// Whether the worst errors along x_r and along x_μ (`worst[0]`, `worst[1]`) fell by
+/// [`SQUARED_FALL`] along each axis the last refinement halved (`refined`, from `before`).
 fn falls_squared(before: [f64; 3], worst: [f64; 3], (r, mu): (bool, bool)) -> bool {
-    let falls = |axis: usize| before[axis] <= 4.0 * worst[axis];
+    let falls = |axis: usize| {
+        let fall = before[axis] / worst[axis];
+        (SQUARED_FALL.0..=SQUARED_FALL.1).contains(&fall)
+    };
     (!r || falls(0)) && (!mu || falls(1))
 }
 
 /// Whether an n_r × n_μ grid refined i times along x_r and j along x_μ, within
 /// [`MAX_NODES`], could bring the worst errors along each axis within `budget` if each
-/// halving divided its axis's error by 4 (the most it does in that regime): the least such
-/// i and j, (2ⁱ·(n_r − 1) + 1)·(2ʲ·(n_μ − 1) + 1) nodes within the cap.
+/// halving divided its axis's error by 4.5 (more than the regime's 4, a margin for falls
+/// measured slightly above it): the least such i and j,
+/// (2ⁱ·(n_r − 1) + 1)·(2ʲ·(n_μ − 1) + 1) nodes within the cap.
 fn within_cap_at_squared_rate(n_r: usize, n_mu: usize, worst: [f64; 3], budget: f64) -> bool {
     let halvings = |error: f64| {
         let mut count = 0u32;
-        while error / 4f64.powi(count as i32) > budget {
+        while error / SQUARED_FALL.1.powi(count as i32) > budget {
             count += 1;
         }
         count
@@ -127,10 +138,10 @@ impl TransmittanceTable {
     /// ~50 µs for the physical sky), so the last grids cost most: the largest within the
     /// cap, 2²⁰ nodes and ~4·2²⁰ checked points, takes minutes. Once τ is resolved,
     /// bilinear interpolation errs as the spacing squared, so halving the spacing along
-    /// an axis divides the error along it (at the midpoints between nodes on it) by at
-    /// most 4. When the last refinement divided each refined axis's error by no more than
-    /// 4 (that regime reached), the build stops as soon as even that rate would need more
-    /// halvings than the cap allows.
+    /// an axis divides the error along it (at the midpoints between nodes on it) by about
+    /// 4. When the last refinement divided each refined axis's error by 3 to 4.5 (that
+    /// regime reached), the build stops as soon as even a fall of 4.5 per halving would
+    /// need more halvings than the cap allows.
     ///
     /// # Errors
     /// [`DepthError::BadParameter`] for a shell or ε out of range ([1e−9, 0.5]) or a `tau`
@@ -173,26 +184,50 @@ impl TransmittanceTable {
         // The last grid's worst errors and which axes were refined since.
         let mut previous: Option<([f64; 3], (bool, bool))> = None;
         // τ at the check points (i, j) of a rows × cols grid, on rayon's pool (each an
-        // integration: nearly all of the build's time), in order; the first error in that
-        // order, whatever the threads.
+        // integration: nearly all of the build's time), in order. On failure, the first
+        // error in that order, whatever the threads: the points after the first failure
+        // found so far are skipped, those before it are all evaluated.
         let evaluate = |table: &mut Self, points: &[(usize, usize)], rows: usize, cols: usize| {
             table.evaluations += points.len() as u64;
             let shell = &*table;
-            let values: Vec<Result<Rgb, DepthError>> = points
-                .par_iter()
-                .map(|&(i, j)| {
-                    let x_r = i as f64 / (rows - 1) as f64;
-                    let x_mu = j as f64 / (cols - 1) as f64;
-                    let (r, mu) = shell.unmap(x_r, x_mu);
-                    let (p, w) = node_ray(center, r, mu);
-                    let t = tau(p, w)?;
-                    if !(t.min_element() >= 0.0) {
-                        return Err(bad("tau", "must be ≥ 0 and not NaN", t.min_element()));
+            let mut values = vec![Rgb::ZERO; points.len()];
+            let first_failure = AtomicUsize::new(usize::MAX);
+            let failure: Mutex<Option<DepthError>> = Mutex::new(None);
+            values.par_iter_mut().enumerate().for_each(|(k, value)| {
+                if k > first_failure.load(Ordering::Relaxed) {
+                    return;
+                }
+                let (i, j) = points[k];
+                let x_r = i as f64 / (rows - 1) as f64;
+                let x_mu = j as f64 / (cols - 1) as f64;
+                let (r, mu) = shell.unmap(x_r, x_mu);
+                let (p, w) = node_ray(center, r, mu);
+                let t = tau(p, w).and_then(|t| {
+                    if t.min_element() >= 0.0 {
+                        Ok(t)
+                    } else {
+                        Err(bad("tau", "must be ≥ 0 and not NaN", t.min_element()))
                     }
-                    Ok(t)
-                })
-                .collect();
-            values.into_iter().collect::<Result<Vec<Rgb>, DepthError>>()
+                });
+                match t {
+                    Ok(t) => *value = t,
+                    Err(e) => {
+                        let mut failure =
+                            failure.lock().unwrap_or_else(|poison| poison.into_inner());
+                        if k < first_failure.load(Ordering::Relaxed) {
+                            first_failure.store(k, Ordering::Relaxed);
+                            *failure = Some(e);
+                        }
+                    }
+                }
+            });
+            match failure
+                .into_inner()
+                .unwrap_or_else(|poison| poison.into_inner())
+            {
+                Some(e) => Err(e),
+                None => Ok(values),
+            }
         };
         let everywhere: Vec<(usize, usize)> = (0..rows)
             .flat_map(|i| (0..cols).map(move |j| (i, j)))
@@ -541,38 +576,62 @@ mod tests {
         assert!((outside - inside).abs().max_element() < 1e-9 * inside.max_element());
     }
 
-    /// τ = x_r² (ρ²/H², from the node's radius) and nothing along μ: bilinear
-    /// interpolation of a quadratic errs by exactly h²/4 in τ at every cell's midpoint
-    /// (closed form), so the measured error is h²/4 to O(h⁴) (the first cell, T ≈ 1), it
-    /// falls by 4 with each refinement, and only the rows refine: 9, 17, …, 16 385 rows
-    /// of 33 within the cap (32 769 × 33 is over 2²⁰). The finest grid errs by
-    /// 16384⁻²/4 = 9.31·10⁻¹⁰, within 7ε/8 for ε = 1.1·10⁻⁹ (built, nothing foreseen
-    /// wrongly) and not for ε = 10⁻⁹. That failure is foreseen as soon as the rate is seen,
-    /// at 17 rows (ΔT = 9.75·10⁻⁴ there, 3.98 times less than at 9: 11 halvings to reach
-    /// 8.75·10⁻¹⁰ at ÷4 each, 32 769 rows), not after the finest grid's 2·10⁶ evaluations.
+    /// τ = c·x_r² (c·ρ²/H², from the node's radius) and nothing along μ: bilinear
+    /// interpolation of a quadratic errs by exactly c·h²/4 in τ at every cell's midpoint
+    /// (closed form), so the measured error is ΔT = e^(−a) − e^(−2a), a = c·h²/4, at the
+    /// first cell's midpoint (where T is largest), it falls by about 4 with each
+    /// refinement, and only the rows refine: 9, 17, …, 16 385 rows of 33 within the cap
+    /// (32 769 × 33 is over 2²⁰). With c = 100 the finest grid errs by 9.31·10⁻⁸, within
+    /// 7ε/8 for ε = 1.1·10⁻⁷ (built: nothing foreseen wrongly), and ε = 10⁻⁸ needs more
+    /// than the cap. That failure is foreseen at 33 rows, the first grid whose error fell by
+    /// 3 to 4.5 (3.56 from 17 rows; 2.6 from 9 to 17): 2.35·10⁻² there needs 10 halvings
+    /// even at ÷4.5 (32 769 rows), not after the finest grid's 2·10⁶ evaluations.
     #[test]
     fn a_table_finer_than_its_cap_allows_is_foreseen_and_one_within_it_is_built() {
-        let (ground, top) = (1.0, 2.0);
+        let (ground, top, c) = (1.0, 2.0, 100.0);
         let h2 = (top - ground) * (top + ground);
-        let tau = |p: DVec3, _: DVec3| Ok(Rgb::splat((p.length_squared() - ground * ground) / h2));
-        let finest = TransmittanceTable::build(DVec3::ZERO, ground, top, 1.1e-9, tau).unwrap();
+        let tau =
+            |p: DVec3, _: DVec3| Ok(Rgb::splat(c * (p.length_squared() - ground * ground) / h2));
+        let error = |h: f64| {
+            let a = c * h * h / 4.0;
+            (-a).exp() - (-2.0 * a).exp()
+        };
+        let finest = TransmittanceTable::build(DVec3::ZERO, ground, top, 1.1e-7, tau).unwrap();
         assert_eq!(finest.resolution(), (16385, 33));
-        let h = 1.0 / 16384.0;
-        assert!((finest.measured_error() / (h * h / 4.0) - 1.0).abs() < 1e-6);
-        let failed = TransmittanceTable::build(DVec3::ZERO, ground, top, 1e-9, tau);
-        match failed {
+        assert!((finest.measured_error() / error(1.0 / 16384.0) - 1.0).abs() < 1e-6);
+        match TransmittanceTable::build(DVec3::ZERO, ground, top, 1e-8, tau) {
             Err(DepthError::TableTooFine {
                 measured,
                 nodes,
                 foreseen: true,
                 ..
             }) => {
-                assert_eq!(nodes, 17 * 33);
-                let h = 1.0 / 16.0;
-                assert!((measured / (h * h / 4.0) - 1.0).abs() < 2e-3, "{measured}");
+                assert_eq!(nodes, 33 * 33);
+                assert!(
+                    (measured / error(1.0 / 32.0) - 1.0).abs() < 1e-9,
+                    "{measured}"
+                );
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// A kink of τ between nodes stalls the error (it fell by 1.0 from 9 to 17 rows for
+    /// τ = |x_r − 3/32|) until a grid puts a node on it, where it vanishes: no failure may
+    /// be foreseen from the stall. The table is built at 33 rows, as without foreseeing.
+    #[test]
+    fn a_stalled_error_foresees_nothing() {
+        let (ground, top) = (1.0, 2.0);
+        let h2 = (top - ground) * (top + ground);
+        let tau = |p: DVec3, _: DVec3| {
+            let x_r = ((p.length_squared() - ground * ground) / h2)
+                .max(0.0)
+                .sqrt();
+            Ok(Rgb::splat((x_r - 3.0 / 32.0).abs()))
+        };
+        let table = TransmittanceTable::build(DVec3::ZERO, ground, top, 1e-9, tau).unwrap();
+        assert_eq!(table.resolution(), (33, 33));
+        assert!(table.measured_error() < 1e-12, "{}", table.measured_error());
     }
 
     /// The nodes are integrated on rayon's pool: one thread (the nodes in order) and
