@@ -360,6 +360,15 @@ fn wrong_types_inside_tagged_tables_point_at_their_field() {
         "atmosphere.method.steps",
         "expected a whole number",
     );
+    // Matched by value and kind, not by spelling: the string "0.5" (escaped) is the
+    // falloff, not the number 0.5 beside it.
+    check(
+        "[atmosphere]\nmodel = { kind = \"exponential_mist\", density = 0.5, falloff = \"0\\u002E5\" }\n",
+        5,
+        63,
+        "atmosphere.model.falloff",
+        "invalid type: string \"0.5\"",
+    );
     check(
         "[atmosphere]\nmodel = { kind = \"exponential_mist\", density = \"x\", falloff = \"x\" }\n",
         5,

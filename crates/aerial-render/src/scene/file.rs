@@ -162,46 +162,18 @@ impl Ctx<'_> {
             .strip_prefix("invalid type: ")?
             .split(", expected")
             .next()?;
-        let literal = match unexpected.split_once(' ') {
-            Some(("string", quoted)) => quoted.strip_prefix('"')?.strip_suffix('"')?,
-            _ => backquoted(unexpected).next()?,
+        // serde writes the value as `string "…"` (Debug), `integer `5``,
+        // `floating point `1.5``, `boolean `true``.
+        let wanted = match unexpected.split_once(' ')? {
+            ("string", quoted) => Unexpected::String(quoted),
+            ("integer", _) => Unexpected::Integer(backquoted(unexpected).next()?.parse().ok()?),
+            ("floating", _) => Unexpected::Float(backquoted(unexpected).next()?.parse().ok()?),
+            ("boolean", _) => Unexpected::Boolean(backquoted(unexpected).next()?.parse().ok()?),
+            _ => return None,
         };
         let mut found = Vec::new();
-        self.leaves_written_as(root, "", literal, &mut found);
+        leaves_equal_to(root, "", &wanted, &mut found);
         (found.len() == 1).then(|| found.remove(0))
-    }
-
-    /// Every leaf under `node` whose source text is `literal` (a string's without its
-    /// quotes), with its path below `path`.
-    fn leaves_written_as(
-        &self,
-        node: &Spanned<DeValue<'_>>,
-        path: &str,
-        literal: &str,
-        found: &mut Vec<(String, Range<usize>)>,
-    ) {
-        match node.get_ref() {
-            DeValue::Table(table) => {
-                for (k, v) in table {
-                    self.leaves_written_as(v, &join(path, k.get_ref()), literal, found);
-                }
-            }
-            DeValue::Array(items) => {
-                for (i, v) in items.iter().enumerate() {
-                    self.leaves_written_as(v, &format!("{path}[{i}]"), literal, found);
-                }
-            }
-            leaf => {
-                let text = self.src.get(node.span()).unwrap_or("").trim();
-                let text = match leaf {
-                    DeValue::String(_) => text.get(1..text.len().saturating_sub(1)).unwrap_or(text),
-                    _ => text,
-                };
-                if text == literal {
-                    found.push((path.to_owned(), node.span()));
-                }
-            }
-        }
     }
 
     fn read<'de, T: Deserialize<'de>>(
@@ -306,6 +278,53 @@ fn in_scene_terms(message: &str) -> String {
         }
     }
     out
+}
+
+/// A value as serde's "invalid type" message names it.
+enum Unexpected<'m> {
+    /// A string as `{:?}` writes it, quotes included.
+    String(&'m str),
+    Integer(i128),
+    Float(f64),
+    Boolean(bool),
+}
+
+/// Every leaf under `node` that holds the value `wanted` (by kind and value, not by how
+/// the source spells it), with its path below `path`.
+fn leaves_equal_to(
+    node: &Spanned<DeValue<'_>>,
+    path: &str,
+    wanted: &Unexpected<'_>,
+    found: &mut Vec<(String, Range<usize>)>,
+) {
+    let equal = match (node.get_ref(), wanted) {
+        (DeValue::Table(table), _) => {
+            for (k, v) in table {
+                leaves_equal_to(v, &join(path, k.get_ref()), wanted, found);
+            }
+            return;
+        }
+        (DeValue::Array(items), _) => {
+            for (i, v) in items.iter().enumerate() {
+                leaves_equal_to(v, &format!("{path}[{i}]"), wanted, found);
+            }
+            return;
+        }
+        (DeValue::String(s), Unexpected::String(debug)) => format!("{s:?}") == *debug,
+        (DeValue::Integer(n), Unexpected::Integer(want)) => {
+            let digits = n.as_str().replace('_', "");
+            i128::from_str_radix(digits.trim_start_matches(['+']), n.radix()).ok() == Some(*want)
+        }
+        (DeValue::Float(x), Unexpected::Float(want)) => {
+            let text = x.as_str().replace('_', "");
+            text.trim_start_matches('+').parse::<f64>().ok() == Some(*want)
+        }
+        (DeValue::Boolean(b), Unexpected::Boolean(want)) => b == want,
+        _ => false,
+    };
+    if equal {
+        found.push((path.to_owned(), node.span()));
+    }
 }
 
 /// The `backquoted` pieces of a message.
