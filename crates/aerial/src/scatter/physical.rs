@@ -169,7 +169,9 @@ impl Default for Ozone {
 }
 
 /// The physical sky's parameters. With the `serde` feature every field is optional
-/// (defaults: the preset `earth`) and unknown fields are rejected.
+/// (defaults: the preset `earth`) and unknown fields are rejected. Reading them checks
+/// only their shape; [`PhysicalSky::build`] checks the values (ranges, the ozone tent's
+/// order, units) and names the field that is wrong.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",

@@ -205,7 +205,8 @@ impl StepRule {
 /// The chapter's single-scattering march. With the `serde` feature every field is
 /// optional (defaults as in [`Default`]), unknown fields are rejected, and the chapter's
 /// rule may also be given by the flat keys `k`, `min_step`, `max_step` instead of `step`
-/// (not both; missing flat keys take the chapter's values).
+/// (not both; missing flat keys take the chapter's values). Reading checks the shape;
+/// [`SingleScattering::validate`] (which every march calls) checks the values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",
@@ -431,6 +432,22 @@ impl SingleScattering {
         light: impl FnMut(DVec3) -> Rgb,
     ) -> Result<Inscatter, DepthError> {
         self.march_shadowed_within(model, ray, t_end, (f64::NEG_INFINITY, f64::INFINITY), light)
+    }
+
+    /// As [`Self::march`] with a light that can fail (a [`LightPath`]'s transmittance,
+    /// say): the march stops at the first failure, asking for no more light, and
+    /// returns it.
+    ///
+    /// # Errors
+    /// As [`Self::march`], or the light's error.
+    pub fn try_march(
+        &self,
+        model: &DensityModel,
+        ray: &Ray,
+        t_end: f64,
+        light: impl FnMut(DVec3) -> Result<Rgb, DepthError>,
+    ) -> Result<Inscatter, DepthError> {
+        self.try_march_shadowed_within(model, ray, t_end, (f64::NEG_INFINITY, f64::INFINITY), light)
     }
 
     /// As [`Self::march`], told that objects can shadow the light only for t in
@@ -909,6 +926,13 @@ mod tests {
                 .max_element()
                 < 1e-13
         );
+        // The same through a fallible light (a `LightPath`'s, integrated by `bounded`),
+        // within the light's certified ε.
+        let path = LightPath::new(&model, k, &Method::Bounded { epsilon: 1e-9 }).unwrap();
+        let fallible = shader
+            .try_march(&model, &ray, length, |p| path.transmittance(p, DVec3::Z))
+            .unwrap();
+        assert!((fallible.color - want_color).abs().max_element() < 1e-8);
     }
 
     /// A light that fails on its third call, under both step rules: the march returns
