@@ -79,7 +79,7 @@ impl DensityModel {
     /// # Errors
     /// A scaled density that is not finite (or `k` not finite and > 0), named by field.
     pub fn scaled(&self, k: f64) -> Result<Self, ModelError> {
-        check::positive("scaled", "k", k)?;
+        check::positive("DensityModel::scaled", "k", k)?;
         Ok(match self {
             Self::Homogeneous(m) => Homogeneous::new(m.density_value() * k)?.into(),
             Self::ExponentialMist(m) => {

@@ -38,9 +38,6 @@ pub enum DepthError {
         /// Where it sits inside sums, e.g. `layers[1]`; empty at top level.
         path: String,
     },
-    /// The method is named but not served by this version of the library.
-    #[error("method `{0}` is not available in this version of aerial; use `closed_form`")]
-    Unavailable(&'static str),
     /// A model flattens to more leaf layers than the numerical integrators hold.
     #[error("the model has more than {max} layers, the most the numerical methods take")]
     TooManyLayers {
