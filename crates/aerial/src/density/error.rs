@@ -25,6 +25,7 @@ impl ModelError {
     }
 
     /// The same error seen from an enclosing list, e.g. `falloff` → `layers[2].falloff`.
+    #[cfg(feature = "serde")]
     pub(crate) fn within(mut self, list: &str, index: usize) -> Self {
         self.field = format!("{list}[{index}].{}", self.field);
         self
