@@ -93,6 +93,33 @@ impl ClosedForm for ExponentialMist {
 /// Both forms have the closed form's condition number (~u, from the rounding of u) and
 /// its contract: relative error ≤ 1e−12 for finite rays (tested against the same mpmath
 /// values), never NaN, +∞ only where τ is.
+///
+/// For a frame's camera rays, [`MistFromOrigin::optical_depth_lanes`] takes
+/// [`LANES`] at once (the unit directions as three arrays) and returns `None` when
+/// some lane is outside its quick domain; the batch then goes ray by ray:
+///
+/// ```
+/// use aerial::density::ExponentialMist;
+/// use aerial::lanes::LANES;
+/// use aerial::{DVec3, Ray};
+///
+/// let eye = DVec3::new(0.0, 0.0, 2.0);
+/// let mist = ExponentialMist::new(0.0005, 0.15)?.from_origin(eye);
+/// // 32 rays fanning out from the eye, each to a surface 50 units away.
+/// let rays: [Ray; LANES] = std::array::from_fn(|i| {
+///     Ray::new(eye, DVec3::new(i as f64 / 31.0 - 0.5, 1.0, -0.05)).unwrap()
+/// });
+/// let t_end = [50.0; LANES];
+/// let directions = [0, 1, 2].map(|axis| std::array::from_fn(|i| rays[i].direction()[axis]));
+/// let tau = mist
+///     .optical_depth_lanes(&directions, &t_end)
+///     .unwrap_or_else(|| std::array::from_fn(|i| mist.optical_depth(&rays[i], t_end[i])));
+/// for i in 0..LANES {
+///     let one = mist.optical_depth(&rays[i], t_end[i]);
+///     assert!((tau[i] / one - 1.0).abs() < 1e-14); // within a few ulp of the scalar form
+/// }
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MistFromOrigin {
     mist: ExponentialMist,
