@@ -9,8 +9,17 @@
 //! 1. [`density`] — *where the air is*: density models σ(x) ≥ 0 (extinction per unit length).
 //! 2. [`depth`] — *how much air a ray crosses*: optical depth τ = ∫ σ(o + t·d) dt, exact in
 //!    closed form where the model allows it.
-//! 3. [`scatter`] — *what the air does to colour*: Beer's law T = e^(−τ) and the chapter's
-//!    "minimal Rayleigh" RGB haze.
+//! 3. [`scatter`] — *what the air does to colour*: Beer's law T = e^(−τ), the chapter's
+//!    "minimal Rayleigh" RGB haze, its shadowed single scattering (the ray-marched
+//!    volume shader of Figure 18.6, with an error-controlled step rule beside the
+//!    chapter's), a physical Rayleigh + Mie + ozone sky in physical units, and a
+//!    precomputed transmittance table for the light's way through radial atmospheres.
+//!
+//! Beside them: [`lanes`], `exp` and erfcx for 32 values at once, for the batched forms
+//! of the depths (many camera rays from one origin, e.g.
+//! [`MistFromOrigin`](depth::MistFromOrigin)); [`special`], the erf family. The
+//! chapter's misprints and their corrections are listed in the repository's
+//! `docs/errata.md`.
 //!
 //! Conventions: right-handed world, z up; all maths in `f64`; a [`Ray`] has a unit direction
 //! and `t` is distance along it; colours are linear RGB. Units are the caller's own: a
