@@ -17,6 +17,12 @@ pub enum ScenesCommand {
 /// Runs `aerial scenes [show NAME]`.
 pub fn run(command: Option<ScenesCommand>) -> ExitCode {
     let mut out = std::io::stdout().lock();
+    // The names' column, as wide as the longest.
+    let width = builtin::SCENES
+        .iter()
+        .map(|s| s.name.len())
+        .max()
+        .unwrap_or(0);
     let result = match command {
         None => builtin::SCENES.iter().try_for_each(|s| {
             let default = if s.name == builtin::DEFAULT {
@@ -24,11 +30,6 @@ pub fn run(command: Option<ScenesCommand>) -> ExitCode {
             } else {
                 ""
             };
-            let width = builtin::SCENES
-                .iter()
-                .map(|s| s.name.len())
-                .max()
-                .unwrap_or(0);
             writeln!(out, "{:<width$}  {}{default}", s.name, s.about)
         }),
         Some(ScenesCommand::Show { name }) => match builtin::find(&name) {

@@ -99,6 +99,25 @@ pub fn srgb_decode(encoded: f32) -> f32 {
     }
 }
 
+/// The dither generator of pixel (`x`, `y`).
+fn dither_of(x: u32, y: u32) -> PixelRng {
+    PixelRng::new(0x5EED_D17E, x, y, 1)
+}
+
+/// The 8-bit sRGB code of linear channel value `c`, dithered by the next two numbers of
+/// its pixel's `rng` (triangular, ±1 code value).
+fn srgb8(c: f32, rng: &mut PixelRng) -> u8 {
+    let v = srgb_encode(c) * 255.0;
+    let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
+    // Exact black and white stay exact: no dither at the ends of the range.
+    let q = if v <= 0.0 || v >= 255.0 {
+        v
+    } else {
+        v + dither
+    };
+    q.round().clamp(0.0, 255.0) as u8
+}
+
 /// 8-bit sRGB bytes of the film, row-major RGB, with a triangular (TPDF) dither of ±1 code
 /// value seeded per pixel, so that smooth haze gradients do not band and the result is the
 /// same on every run. Rows in parallel on rayon's pool (each pixel's bytes depend on that
@@ -115,17 +134,9 @@ pub fn to_srgb8(film: &Film) -> Vec<u8> {
         .enumerate()
         .for_each(|(y, (bytes, row))| {
             for ((x, pixel), bytes) in (0u32..).zip(row).zip(bytes.chunks_exact_mut(3)) {
-                let mut rng = PixelRng::new(0x5EED_D17E, x, y as u32, 1);
+                let mut rng = dither_of(x, y as u32);
                 for (&c, byte) in pixel.iter().zip(bytes) {
-                    let v = srgb_encode(c) * 255.0;
-                    let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
-                    // Exact black and white stay exact: no dither at the ends of the range.
-                    let q = if v <= 0.0 || v >= 255.0 {
-                        v
-                    } else {
-                        v + dither
-                    };
-                    *byte = q.round().clamp(0.0, 255.0) as u8;
+                    *byte = srgb8(c, &mut rng);
                 }
             }
         });
@@ -285,8 +296,8 @@ mod tests {
         }
     }
 
-    /// The rows in parallel against the encoding written out pixel by pixel in order (the
-    /// pixel's sRGB value plus its own (x, y)-seeded dither, rounded): the same bytes for
+    /// The rows in parallel against the encoding taken pixel by pixel in order (each
+    /// channel's code with its pixel's own (x, y)-seeded dither): the same bytes for
     /// films whose width does not divide their size, in both orientations, and none for
     /// an empty film.
     #[test]
@@ -306,16 +317,9 @@ mod tests {
             let mut want = Vec::new();
             for y in 0..height {
                 for x in 0..width {
-                    let mut rng = PixelRng::new(0x5EED_D17E, x, y, 1);
+                    let mut rng = dither_of(x, y);
                     for c in film.get(x, y) {
-                        let v = srgb_encode(c) * 255.0;
-                        let dither = (rng.next_f64() + rng.next_f64() - 1.0) as f32;
-                        let q = if v <= 0.0 || v >= 255.0 {
-                            v
-                        } else {
-                            v + dither
-                        };
-                        want.push(q.round().clamp(0.0, 255.0) as u8);
+                        want.push(srgb8(c, &mut rng));
                     }
                 }
             }

@@ -646,6 +646,27 @@ fn one_or_many<'a>(
     }
 }
 
+/// The key (below `key`) and span of the first of `paths` written inside `value`.
+fn first_written<'p>(
+    value: &Spanned<DeValue<'_>>,
+    key: &str,
+    paths: impl IntoIterator<Item = &'p str>,
+) -> Option<(String, Range<usize>)> {
+    paths
+        .into_iter()
+        .find_map(|p| find_path(value, p).map(|s| (join(key, p), s)))
+}
+
+/// The key and span of the first of `paths` written inside `spec` (whose key is `key`),
+/// else `key` and the whole of `spec`.
+fn written_at<'p>(
+    spec: &Spanned<DeValue<'_>>,
+    key: &str,
+    paths: impl IntoIterator<Item = &'p str>,
+) -> (String, Range<usize>) {
+    first_written(spec, key, paths).unwrap_or_else(|| (key.to_owned(), spec.span()))
+}
+
 /// A shape's validation error placed at the first backquoted key of `message` found in
 /// `value` (the object's table), else at the object.
 fn located(
@@ -655,9 +676,7 @@ fn located(
     span: Range<usize>,
     message: String,
 ) -> SceneError {
-    let (k, s) = backquoted(&message)
-        .find_map(|p| find_path(value, p).map(|s| (join(key, p), s)))
-        .unwrap_or((key.to_owned(), span));
+    let (k, s) = first_written(value, key, backquoted(&message)).unwrap_or((key.to_owned(), span));
     ctx.error(s, &k, message)
 }
 
@@ -817,21 +836,16 @@ fn read_atmosphere(
                 .map_err(|e| {
                     let (k, s) = match transmittance.1 {
                         Some(s) => (join(key, "transmittance"), s),
-                        None => find_path(&spec, "epsilon").map_or_else(
-                            || (scattering.clone(), spec.span()),
-                            |s| (join(&scattering, "epsilon"), s),
-                        ),
+                        None => written_at(&spec, &scattering, ["epsilon"]),
                     };
                     ctx.error(s, &k, e.to_string())
                 }),
             Err(e) => {
-                let (k, s) = match &e {
-                    DepthError::BadParameter { field, .. } => find_path(&spec, field)
-                        .map_or((scattering.clone(), spec.span()), |s| {
-                            (join(&scattering, field), s)
-                        }),
-                    _ => (scattering.clone(), spec.span()),
+                let field = match &e {
+                    DepthError::BadParameter { field, .. } => Some(*field),
+                    _ => None,
                 };
+                let (k, s) = written_at(&spec, &scattering, field);
                 Err(ctx.error(s, &k, e.to_string()))
             }
         };
@@ -873,18 +887,17 @@ fn read_atmosphere(
             Some((shader, spec)) => atmosphere.with_single_scattering(shader).map_err(|e| {
                 // A parameter's own key where it was written (the step rule's flat or
                 // under `step`), else the whole table.
-                let scattering = join(key, "scattering");
-                let written = match &e {
+                let paths = match &e {
                     DepthError::BadParameter { field, .. } => {
-                        [field.to_string(), format!("step.{field}")]
-                            .into_iter()
-                            .find_map(|path| {
-                                find_path(&spec, &path).map(|s| (join(&scattering, &path), s))
-                            })
+                        vec![field.to_string(), format!("step.{field}")]
                     }
-                    _ => None,
+                    _ => Vec::new(),
                 };
-                let (k, s) = written.unwrap_or_else(|| (scattering.clone(), spec.span()));
+                let (k, s) = written_at(
+                    &spec,
+                    &join(key, "scattering"),
+                    paths.iter().map(String::as_str),
+                );
                 ctx.error(s, &k, e.to_string())
             }),
         })
@@ -893,10 +906,7 @@ fn read_atmosphere(
                 // Unwritten (`auto`), the table's ε is the method's.
                 let (k, s) = match (transmittance.1, &method_value) {
                     (Some(s), _) => (join(key, "transmittance"), s),
-                    (None, Some(v)) => find_path(v, "epsilon").map_or_else(
-                        || (join(key, "method"), v.span()),
-                        |s| (join(key, "method.epsilon"), s),
-                    ),
+                    (None, Some(v)) => written_at(v, &join(key, "method"), ["epsilon"]),
                     (None, None) => (join(key, "scattering"), scattering_span.clone()),
                 };
                 ctx.error(s, &k, e.to_string())

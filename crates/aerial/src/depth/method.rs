@@ -205,7 +205,7 @@ impl DensityModel {
         method: &Method,
         max_evaluations: u64,
     ) -> Result<Estimate, DepthError> {
-        checked(t_end, method)?;
+        // Each integrator checks its parameters and `t_end` itself (`checked`).
         match *method {
             Method::ClosedForm => Ok(Estimate {
                 tau: self.closed_form_optical_depth(ray, t_end)?,

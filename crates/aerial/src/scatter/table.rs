@@ -278,20 +278,20 @@ impl TransmittanceTable {
             if !more_r && !more_mu {
                 (more_r, more_mu) = (true, true);
             }
-            let nodes_after = |r: bool, mu: bool| {
+            // The check grid after halving along x_r (`r`) and/or x_μ (`mu`), and its nodes.
+            let grid_after = |r: bool, mu: bool| {
                 let rows = if r { 2 * rows - 1 } else { rows };
                 let cols = if mu { 2 * cols - 1 } else { cols };
-                rows.div_ceil(2) * cols.div_ceil(2)
+                (rows, cols, rows.div_ceil(2) * cols.div_ceil(2))
             };
             // At the cap, halve only the axis that errs most, where that still fits.
-            if more_r && more_mu && nodes_after(true, true) > MAX_NODES {
+            if more_r && more_mu && grid_after(true, true).2 > MAX_NODES {
                 (more_r, more_mu) = (worst[0] >= worst[1], worst[0] < worst[1]);
             }
-            if nodes_after(more_r, more_mu) > MAX_NODES {
+            let (new_rows, new_cols, new_nodes) = grid_after(more_r, more_mu);
+            if new_nodes > MAX_NODES {
                 return Err(too_fine(false));
             }
-            let new_rows = if more_r { 2 * rows - 1 } else { rows };
-            let new_cols = if more_mu { 2 * cols - 1 } else { cols };
             previous = Some((worst, (more_r, more_mu)));
             // The new check grid contains the old one: reuse its values, evaluate the rest.
             let old_index = |i: usize, j: usize| {
