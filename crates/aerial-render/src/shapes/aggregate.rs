@@ -21,6 +21,7 @@
 
 use super::{Hit, Shape, larger, smaller};
 use aerial::{DVec3, Ray};
+use arrayvec::ArrayVec;
 
 /// Shapes in a leaf at most (a leaf is also made where cutting would not pay).
 const MAX_LEAF: usize = 8;
@@ -35,6 +36,11 @@ const MEDIAN_DEPTH: usize = 40;
 /// Entries of the traversal stack: the deepest node's depth plus two (a popped interior
 /// node's slot and its second child), with room to spare; `build` checks the depth.
 const STACK: usize = MEDIAN_DEPTH + 32 + MAX_LEAF - ALWAYS_LEAF + 8;
+/// The traversal stack of node indices. Not an array: a `[u32; STACK]` was zeroed for
+/// each ray by a call to `memset` (glibc's AVX-512 one on this machine); without it
+/// `mandala`'s frame went 14.0 → 11.5 ms and its two-thread speedup 1.78× → 1.93×
+/// (paired bench, BENCHMARKS.md).
+type Stack = ArrayVec<u32, STACK>;
 /// Cost of visiting a node (a box test), against 1 for trying a shape: about what a
 /// sphere or a wall costs.
 const TRAVERSAL_COST: f64 = 1.0;
@@ -210,11 +216,10 @@ impl Aggregate {
         }
         {
             let slabs = Slabs::new(ray);
-            let mut stack = [0u32; STACK];
-            let mut depth = 1;
-            while depth > 0 {
-                depth -= 1;
-                let node = self.nodes[stack[depth] as usize];
+            let mut stack = Stack::new();
+            stack.push(0);
+            while let Some(index) = stack.pop() {
+                let node = self.nodes[index as usize];
                 let reach = best.map_or(f64::INFINITY, |(hit, _)| hit.t);
                 if !slabs.meets(node.lo, node.hi, reach) {
                     continue;
@@ -225,16 +230,15 @@ impl Aggregate {
                         consider(index, &mut best);
                     }
                 } else {
-                    let first = stack[depth] + 1;
+                    let first = index + 1;
                     // The nearer child is popped first.
                     let (near, far) = if slabs.negative[node.axis as usize] {
                         (node.start, first)
                     } else {
                         (first, node.start)
                     };
-                    stack[depth] = far;
-                    stack[depth + 1] = near;
-                    depth += 2;
+                    stack.push(far);
+                    stack.push(near);
                 }
             }
         }
@@ -254,11 +258,9 @@ impl Aggregate {
             return true;
         }
         let slabs = Slabs::new(ray);
-        let mut stack = [0u32; STACK];
-        let mut depth = 1;
-        while depth > 0 {
-            depth -= 1;
-            let index = stack[depth];
+        let mut stack = Stack::new();
+        stack.push(0);
+        while let Some(index) = stack.pop() {
             let node = self.nodes[index as usize];
             if !slabs.meets_between(node.lo, node.hi, t_min, t_max) {
                 continue;
@@ -272,9 +274,8 @@ impl Aggregate {
                     return true;
                 }
             } else {
-                stack[depth] = node.start;
-                stack[depth + 1] = index + 1;
-                depth += 2;
+                stack.push(node.start);
+                stack.push(index + 1);
             }
         }
         false

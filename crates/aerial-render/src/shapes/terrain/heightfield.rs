@@ -9,6 +9,7 @@
 
 use crate::shapes::{larger, smaller};
 use aerial::{DVec3, Ray};
+use arrayvec::ArrayVec;
 
 /// Tolerance on a cell's local coordinates (in cells) when accepting a triangle hit, so
 /// that rounding cannot open cracks along shared edges and vertices.
@@ -29,6 +30,10 @@ const SLAB_REL: f64 = 1e-12;
 /// Traversal stack capacity: a depth-first walk holds at most 3 pending siblings per level
 /// plus one, and 8191 cells per side need 13 levels.
 const STACK: usize = 40;
+/// Pending nodes: level, x, y and where the ray enters. An `ArrayVec`, not an array: a
+/// 960-byte array is zeroed for each ray by a call to `memset` (as `Aggregate`'s stack
+/// was, see there).
+type Stack = ArrayVec<(u8, u32, u32, f64), STACK>;
 
 /// Where a ray met the heightfield.
 #[derive(Clone, Copy, Debug)]
@@ -360,7 +365,6 @@ impl Heightfield {
         let flip = [usize::from(r.d[0] < 0.0), usize::from(r.d[1] < 0.0)];
         let order = [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(cx, cy)| (cx ^ flip[0], cy ^ flip[1]));
 
-        let mut stack = [(0u8, 0u32, 0u32, 0.0f64); STACK];
         let root = self.levels.len();
         let top_lines = [0, cells, cells];
         let (px, py) = (r.planes(0, top_lines), r.planes(1, top_lines));
@@ -378,13 +382,11 @@ impl Heightfield {
         if !entered(t0, t1) {
             return None;
         }
-        stack[0] = (root as u8, 0, 0, t0);
-        let mut top = 1;
+        let mut stack = Stack::new();
+        stack.push((root as u8, 0, 0, t0));
         let mut best = t_max;
         let mut found = None;
-        while top > 0 {
-            top -= 1;
-            let (level, x, y, t_enter) = stack[top];
+        while let Some((level, x, y, t_enter)) = stack.pop() {
             if t_enter > best {
                 continue;
             }
@@ -439,8 +441,7 @@ impl Heightfield {
                 }
             }
             for &(i, j, t0) in pending[..count].iter().rev() {
-                stack[top] = (child as u8, i as u32, j as u32, t0);
-                top += 1;
+                stack.push((child as u8, i as u32, j as u32, t0));
             }
         }
         found
