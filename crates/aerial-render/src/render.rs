@@ -794,10 +794,13 @@ mod tests {
         /// and falloffs over many decades, hazes with and without a common base and with
         /// channels without extinction) rendered by the lanes and recomputed sample by
         /// sample ray by ray: every channel of every pixel within one `f32` rounding plus
-        /// 10⁻¹³. The two paths' transmittances t agree to the sum of their powers' bounds
-        /// ((7n + 2kτ + 2) and (3n + 2kτ + 2) ulp, n ≤ 64, [`aerial::scatter::CommonBase`]:
-        /// ~7·10⁻¹⁴), which (1 − t)·haze colour keeps as an absolute error where t ≈ 1 (a
-        /// thin haze over black). Fails if the lanes' τ is
+        /// 10⁻¹³ per haze times the largest colour in play (the surfaces' ≤ 1.2 here, the
+        /// hazes' up to 4). The two paths' transmittances t agree to the sum of their
+        /// powers' bounds ((7n + 2kτ + 2)·u and (3n + 2kτ + 2)·u, u = 2⁻⁵³, n ≤ 64,
+        /// [`aerial::scatter::CommonBase`]); a haze's colour t·C + (1 − t)·A then moves by
+        /// |Δt|·|C − A| ≤ (10n + 4kτ·e^(−kτ) + 4)·u·max(|C|, |A|) < 7.2·10⁻¹⁴·max(|C|, |A|)
+        /// (kτ·e^(−kτ) ≤ 1/e), and the later hazes carry it on scaled by their t ≤ 1, so the
+        /// errors add over the hazes. Fails if the lanes' τ is
         /// off by 10⁻⁶.
         #[test]
         fn the_lanes_match_the_ray_by_ray_film_on_random_closed_form_hazes(
@@ -807,7 +810,7 @@ mod tests {
                     (-6.0..1.0f64).prop_map(|e| 10f64.powf(e)),
                     (-4.0..2.0f64).prop_map(|e| 10f64.powf(e)),
                     proptest::array::uniform3(-20.0..20.0f64),
-                    proptest::array::uniform3(0.0..1.0f64),
+                    proptest::array::uniform3(0.0..4.0f64),
                     proptest::prop_oneof![
                         proptest::strategy::Just([3.0, 7.5, 60.0]),
                         proptest::strategy::Just([60.0, 7.5, 3.0]),
@@ -825,13 +828,18 @@ mod tests {
             scene.image.exposure = 1.0;
             let (film, _) = scene.render(&RenderOptions::default()).unwrap();
             let camera = scene.camera();
+            let brightest = atmospheres
+                .iter()
+                .flat_map(|a| a.4)
+                .fold(1.2f64, f64::max);
+            let rounding = 1e-13 * atmospheres.len() as f64 * brightest;
             for y in 0..scene.image.height {
                 for x in 0..scene.image.width {
                     let want = ray_by_ray_pixel(&scene, &camera, x, y);
                     let got = film.get(x, y);
                     for c in 0..3 {
-                        let close = (got[c] - want[c]).abs()
-                            <= f32::EPSILON * want[c].abs().max(got[c].abs()) + 1e-13;
+                        let close = f64::from((got[c] - want[c]).abs())
+                            <= f64::from(f32::EPSILON * want[c].abs().max(got[c].abs())) + rounding;
                         prop_assert!(close, "({}, {}) channel {}: {} vs {}", x, y, c, got[c], want[c]);
                     }
                 }

@@ -1,7 +1,8 @@
 //! The error-function family used by the closed forms.
 //!
 //! These are thin, named wrappers so that the choice of implementation is made in one
-//! place. `erf`/`erfc` come from `libm` (the FreeBSD msun algorithms, < 1 ulp); the scaled
+//! place. `erf`/`erfc` come from `libm` (the FreeBSD msun algorithms; measured in
+//! `docs/special-functions.md`: erf within 0.67 ulp, erfc within 2.3 ulp); the scaled
 //! complementary error function erfcx(x) = e^(x²)·erfc(x), which no libm offers, comes from
 //! `puruspe` (≤ 2 ulp for x ≥ 0, about the cost of one `exp`; see
 //! `docs/special-functions.md` for the comparison behind this choice). The integrators

@@ -3,8 +3,11 @@
 //! `tests/data/closed_form_reference.jsonl`), computed from the exact double inputs with
 //! its own algebra and cross-checked there against numerical quadrature.
 //!
-//! Contract under test: relative error ≤ 1e−12 everywhere; +∞ exactly where τ is infinite;
-//! 0 only where the true τ is below ~1e−300; never NaN.
+//! Contract under test: relative error ≤ 1e−12 wherever the inputs' conditioning allows
+//! it (κ·2⁻⁵³ ≤ 3·10⁻¹³, κ = Σᵢ |∂ln τ/∂ln xᵢ|: the generator drops the cases beyond, and
+//! unbounded rays too close to level for the sign of up·d to be resolved, since there no
+//! f64 evaluation can meet 1e−12; see `depth::closed_form`); +∞ exactly where τ is
+//! infinite; 0 only where the true τ is below ~1e−300; never NaN.
 
 mod common;
 

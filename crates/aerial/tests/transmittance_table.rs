@@ -215,3 +215,57 @@ fn the_exact_light_path_is_within_epsilon_in_every_channel() {
         );
     }
 }
+
+/// The table's contract asks its nodes to be within ε/16; `bounded` certifies a channel
+/// to no better than 10⁻⁹ per unit of the extinction's spread (largest over smallest
+/// ratio, its least ε′ = 10⁻⁹ shared out by the spread). An ε below what the nodes can
+/// meet is refused at once, naming `epsilon`, rather than built on nodes looser than the
+/// contract; just above it the build proceeds (to its own cap).
+#[test]
+fn a_table_finer_than_its_nodes_can_be_certified_is_refused() {
+    let model: DensityModel = ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO)
+        .unwrap()
+        .into();
+    // The chapter's ratios: spread 21, so the least ε is 16·2·21·10⁻⁹ = 6.72·10⁻⁷.
+    let k = Rgb::new(1.0, 2.25, 21.0);
+    let refused = |result: Result<TransmittanceTable, aerial::depth::DepthError>| {
+        matches!(
+            result,
+            Err(aerial::depth::DepthError::BadParameter {
+                field: "epsilon",
+                ..
+            })
+        )
+    };
+    assert!(refused(TransmittanceTable::for_model(&model, k, 6.7e-7)));
+    assert!(refused(TransmittanceTable::for_model(
+        &model,
+        Rgb::ONE,
+        1.5e-8
+    )));
+    // Above the floor the parameter check passes (the build may still find the grid cap).
+    assert!(!refused(TransmittanceTable::for_model(&model, k, 6.8e-7)));
+    // The physical sky: Rayleigh's spread 33.1/5.802 = 5.70, least ε 64·5.70·10⁻⁹.
+    let sky = |epsilon| {
+        PhysicalSky {
+            meters_per_unit: 1000.0,
+            epsilon,
+            ..PhysicalSky::default()
+        }
+        .build()
+        .unwrap()
+        .with_transmittance_table()
+        .map(|_| ())
+    };
+    assert!(matches!(
+        sky(3.6e-7),
+        Err(aerial::depth::DepthError::BadParameter {
+            field: "epsilon",
+            ..
+        })
+    ));
+    assert!(matches!(
+        sky(3.7e-7),
+        Err(aerial::depth::DepthError::TableTooFine { .. })
+    ));
+}

@@ -34,8 +34,16 @@
 //! [`DepthError::EpsilonNotMet`] past [`MAX_EVALUATIONS`] or as soon as a finer pass does
 //! not narrow the bracket (the rest is in the tails, or σ is beyond what f64 resolves).
 //!
-//! Floating-point rounding of σ and of the sums (~10⁻¹⁵ relative) is far below the
-//! smallest ε served (10⁻⁹) and is not included in the bound.
+//! **Rounding** is bounded and included. Each term (a layer's σ, its bracket formula) is
+//! within ~760u relative of its exact value (u = 2⁻⁵³): σ = A·e^(−X) carries X·u from the
+//! rounding of its exponent, X ≤ 745 where σ is a normal number (smaller σ are below 10⁻³⁰⁸
+//! and count nothing), and the bracket formulas a few u. The totals are sums of positive
+//! terms: over at most [`REGIONS`] + 64 terms in the bisection stage, ≤ 320u relative; in
+//! the streaming pass, up to [`MAX_EVALUATIONS`] terms, compensated (Neumaier), ≤ 2u plus
+//! a second-order N·u² < 10⁻²³. So the computed bracket is within 2⁻⁴²·τ_hi of the exact
+//! one, and the transmittance within 2⁻⁴²·τ·e^(−τ) ≤ 2⁻⁴²/e < [`ROUNDING`] of it: the stop
+//! test asks for ε − [`ROUNDING`] (ε ≥ 10⁻⁹, so that is never void). (Plainly summed, 10⁸
+//! streaming terms erred by 2.3·10⁻⁹ relative, beyond the smallest ε.)
 
 use super::along::{
     self, Coverage, GAUSSIAN_TAIL_EXPONENT, Group, Grouping, MAX_LAYERS, Piece, Shape, Values,
@@ -49,6 +57,42 @@ use arrayvec::ArrayVec;
 pub const REGIONS: usize = 256;
 /// Evaluation budget after which [`DepthError::EpsilonNotMet`] is returned.
 pub const MAX_EVALUATIONS: u64 = 200_000_000;
+/// What rounding can move the transmittance by, at most (the module's "Rounding"): the
+/// bracket's half-width must be within ε less this.
+pub const ROUNDING: f64 = 1e-13;
+
+/// A sum of `f64`s with Neumaier's compensation: within 2u of the exact sum plus
+/// O(N·u²)·Σ|xᵢ| for N terms, where a plain sum errs by up to (N − 1)·u·Σ|xᵢ|.
+#[derive(Clone, Copy, Default)]
+struct CompensatedSum {
+    sum: f64,
+    /// The low-order parts lost from `sum` so far.
+    compensation: f64,
+}
+
+impl CompensatedSum {
+    #[inline]
+    fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        // Whichever of the two is larger keeps its bits; the other's lost part is exact.
+        self.compensation += if self.sum.abs() >= x.abs() {
+            (self.sum - t) + x
+        } else {
+            (x - t) + self.sum
+        };
+        self.sum = t;
+    }
+
+    /// The sum (an infinite one as it is: the compensation would be NaN).
+    #[inline]
+    fn value(self) -> f64 {
+        if self.sum.is_finite() {
+            self.sum + self.compensation
+        } else {
+            self.sum
+        }
+    }
+}
 const PIECES: usize = 64;
 
 /// The certified bracket (lower bound, width) of ∫ f over a region of width `h` for one
@@ -289,7 +333,7 @@ pub fn optical_depth_within(
             });
         }
         loop {
-            if half_width(lo, width) <= epsilon {
+            if half_width(lo, width) <= epsilon - ROUNDING {
                 // Kept up to date by differences, the totals lose what is small beside a
                 // region that was once huge: certify on the sums taken afresh.
                 let fresh = (
@@ -343,7 +387,7 @@ fn streaming(
     let mut m: u64 = 64;
     let mut best = f64::INFINITY;
     loop {
-        let (mut lo, mut width) = (0.0, 0.0);
+        let (mut lo, mut width) = (CompensatedSum::default(), CompensatedSum::default());
         let mut pieces = 0u64;
         let tails = for_each_piece(
             groups,
@@ -361,15 +405,16 @@ fn streaming(
                     let f_r = group.eval(r);
                     let sub = Piece { lo: l, hi: r, ..p };
                     let (region_lo, region_width) = bracket(group, &sub, &f_l, &f_r);
-                    lo += region_lo;
-                    width += region_width;
+                    lo.add(region_lo);
+                    width.add(region_width);
                     f_l = f_r;
                 }
             },
         )
         .expect("an infinite τ returns before streaming");
-        lo += tails.lo;
-        width += tails.width;
+        lo.add(tails.lo);
+        width.add(tails.width);
+        let (lo, width) = (lo.value(), width.value());
         if lo == f64::INFINITY {
             return Ok(Estimate {
                 tau: f64::INFINITY,
@@ -377,7 +422,7 @@ fn streaming(
             });
         }
         let half = half_width(lo, width);
-        if half <= epsilon {
+        if half <= epsilon - ROUNDING {
             return Ok(midpoint(lo, width, evaluations));
         }
         if half >= best {
@@ -398,5 +443,51 @@ fn streaming(
                 achieved: best,
             });
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CompensatedSum;
+
+    /// N equal terms x sum to N·x exactly, whose correctly rounded value is one
+    /// multiplication (N exact in f64): a closed form for the sum. The compensated sum is
+    /// within 2u of it; a plain sum of the same terms is far off, so the comparison can fail.
+    #[test]
+    fn compensated_sum_of_equal_terms_is_n_times_the_term_to_two_ulp() {
+        const U: f64 = f64::EPSILON / 2.0;
+        for (n, x) in [
+            (10_000_000u64, 0.1),
+            (3_000_000, 1.0 / 3.0),
+            (5_000_000, 7e-3),
+        ] {
+            let exact = n as f64 * x;
+            let mut compensated = CompensatedSum::default();
+            let mut plain = 0.0;
+            for _ in 0..n {
+                compensated.add(x);
+                plain += x;
+            }
+            let error = |s: f64| (s - exact).abs() / exact;
+            assert!(
+                error(compensated.value()) <= 2.0 * U,
+                "{n} × {x}: compensated {:e}",
+                error(compensated.value())
+            );
+            assert!(
+                error(plain) > 100.0 * U,
+                "{n} × {x}: the plain sum is already close ({:e}), so this case tests nothing",
+                error(plain)
+            );
+        }
+    }
+
+    #[test]
+    fn compensated_sum_keeps_an_infinite_sum_infinite() {
+        let mut sum = CompensatedSum::default();
+        sum.add(1.0);
+        sum.add(f64::INFINITY);
+        sum.add(2.0);
+        assert_eq!(sum.value(), f64::INFINITY);
     }
 }

@@ -1,10 +1,16 @@
 //! Exact optical depths.
 //!
-//! Accuracy contract: for finite rays and segments, relative error ≤ 1e-12 against the
-//! exact integral of the given double-precision inputs (measured worst cases are in
-//! `tests/closed_form_reference.rs` and `BENCHMARKS.md`), over falloffs from 1e−3 to 1e5,
-//! segment lengths from 1e−12 to 1e6 length scales and unbounded. Results are never NaN;
-//! +∞ only where τ is infinite (or beyond `f64::MAX`); 0 only where τ underflows.
+//! Accuracy contract: relative error ≤ 1e-12 against the exact integral of the given
+//! double-precision inputs (measured worst cases are in `tests/closed_form_reference.rs`
+//! and `BENCHMARKS.md`), over falloffs from 1e−3 to 1e5, segment lengths from 1e−12 to 1e6
+//! length scales and unbounded, **for inputs whose condition number κ has κ·2⁻⁵³ ≤ 3·10⁻¹³**
+//! (κ = Σᵢ |∂ln τ/∂ln xᵢ| over the input doubles xᵢ). Elsewhere the error is ~κ·2⁻⁵³, which
+//! no evaluation in f64 avoids: the inputs' own rounding moves τ by that much. The
+//! ill-conditioned rays are those nearly level in a mist and very long, e.g. A = B = 1,
+//! up = (0, 0.6, 0.8), d = (0.3, −0.8, 0.6 + 10⁻⁵), t = 10⁶ or ∞: κ·2⁻⁵³ ≈ 3·10⁻¹² (errors
+//! of 3.4·10⁻¹² measured against mpmath); for a direction 10⁻⁸ from level, 6·10⁻⁹. Results
+//! are never NaN; +∞ only where τ is infinite (or beyond `f64::MAX`); 0 only where τ
+//! underflows.
 
 use super::gauss_legendre;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
@@ -522,11 +528,15 @@ impl ClosedForm for GaussianRadial {
     ///   nor costs more than one `exp`,
     ///   A·√π/(2√B)·e^(−B·r_n²)·[erfcx(x_n) − e^(−B·L·(q_n + q_f))·erfcx(x_f)]
     ///   (r_n the radius at the near end). The bracket keeps a fraction
-    ///   g ≈ √B·L·(2/√π)/erfcx(x_n) ≥ √B·L·(1.128 + 2·x_n) of its leading term, so its
-    ///   relative error is ~ulp/g; the far term is dropped once it is below 2⁻⁶⁰ of the
-    ///   near one (x_f² − x_n² > 42);
-    ///   - g ≤ 0.05 (a short segment, where the integrand e^(−x²) varies by less than 5 %):
-    ///     the 4-point Gauss–Legendre rule instead, relative error < 10⁻¹⁷.
+    ///   g ≈ √B·L·(2/√π)/erfcx(x_n) of its leading term (at least √B·L·(x_n +
+    ///   √(x_n² + 4/π)) by the erfcx bound, and between 0.84 and 1 times
+    ///   √B·L·(1.128 + 2·x_n), the switch's cheaper estimate below, so that this form
+    ///   serves down to a true g ≈ 0.042), and its relative error is
+    ///   ~ulp/g; the far term is dropped once it is below 2⁻⁶⁰ of the near one
+    ///   (x_f² − x_n² > 42: e^(−42) = 5.7·10⁻¹⁹ < 2⁻⁶⁰, erfcx decreasing);
+    ///   - √B·L·(1.128 + 2·x_n) ≤ 0.05 (a short segment, where the integrand e^(−x²)
+    ///     varies by less than 5 %): the 4-point Gauss–Legendre rule instead, relative
+    ///     error < 1.4·10⁻¹⁷ (its worst, at the switch with x_n = 0, against mpmath).
     fn optical_depth_between(&self, ray: &Ray, t_start: f64, t_end: f64) -> f64 {
         let a = self.density_value();
         if !(t_end > t_start) || a == 0.0 {

@@ -25,9 +25,15 @@
 //!
 //! Accuracy (tested against libm, which is within 1 ulp, on a sweep of 10⁶ points):
 //! [`exp`] within 2 ulp of libm; NaN for NaN, 0 below −746 and +∞ above 710, as libm's.
-//! No arithmetic on subnormal numbers for arguments of magnitude above ~10⁻²⁹⁸ (x86 takes
-//! a microcode assist of ~100 cycles for each such operation): results below e^(−708) are
-//! left to libm.
+//! Measured, with its budget derived: the polynomial's truncation 0.15u (u = 2⁻⁵³), the
+//! reduction r = x − n·ln 2 exact to |r|·u (ln 2's high part has 32 bits, so n·ln2_hi is
+//! exact), Estrin's rounding for a polynomial whose terms fall fast (κ ≤ 2), the scaling
+//! by 2ⁿ exact: ~2 ulp, and 2.15 ulp from the true value at most against mpmath (an
+//! emulation of these operations on 220 000 points and every reduction boundary).
+//! Results below e^(−708) are left to libm, so that no result is a subnormal number (x86
+//! takes a microcode assist of ~100 cycles for each operation on one). The powers of a
+//! tiny r inside the polynomial can be (r⁸ for |r| ~ 10⁻⁴⁰, x = r): harmless to the
+//! result, slow, and never met by the depths of a scene.
 
 mod erfcx_table;
 
@@ -102,7 +108,9 @@ const SUBNORMAL_EXP: f64 = -708.0;
 /// Horner's rule has n, so that a lane's polynomial is not one long chain of dependent
 /// operations (in lanes, latency is what the batch waits for). Additions and
 /// multiplications only, each rounded: for coefficients and |x| such that
-/// Σ|c_k·xᵏ| ≤ κ·|Σ c_k·xᵏ|, the result is within ~(log₂ n + 2)·κ ulp. No fused
+/// Σ|c_k·xᵏ| ≤ κ·|Σ c_k·xᵏ| and whose terms fall fast with k (as for `exp`, ψ and
+/// `erfcx` here: xᵏ by squarings carries ~k·u, weighted by a term that is small beside the
+/// sum for large k), the result is within ~(log₂ n + 2)·κ ulp. No fused
 /// multiply–add: the same bits on every machine. `N` ≥ 1 (checked when compiled).
 #[inline(always)]
 pub fn estrin<const N: usize>(x: f64, coefficients: &[f64; N]) -> f64 {
@@ -311,7 +319,7 @@ pub(crate) mod tests {
             for (&x, &got) in chunk.iter().zip(&erfcx(lanes)) {
                 let error = ulps(got, puruspe::erfcx(x));
                 assert!(
-                    error <= 4,
+                    error <= 3,
                     "erfcx({x:e}) = {got:e}, puruspe {:e}",
                     puruspe::erfcx(x)
                 );

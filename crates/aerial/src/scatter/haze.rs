@@ -128,7 +128,8 @@ impl Haze {
 /// its own (binary powering: the relative errors of the squarings add); and g is found
 /// with n_c·g = k_c to within the rounding of the product (relative u in the exponent).
 /// So the relative error of each channel is at most (3·n_c + 2·k_c·τ + 2)·u: below
-/// 2⁻⁴⁴ for n_c ≤ 64 where k_c·τ ≤ 100 (T ≥ 4·10⁻⁴⁴), against (k_c·τ + 2)·u for the
+/// 2⁻⁴⁴ for n_c ≤ 64 where k_c·τ ≤ 100 (T ≥ e^(−100) = 3.7·10⁻⁴⁴; the lanes' bound, 7n_c
+/// in place of 3n_c, is 650u = 7.2·10⁻¹⁴ there, just above 2⁻⁴⁴), against (k_c·τ + 2)·u for the
 /// three `exp`s — far below an `f32` film's 2⁻²⁴. Where some channel's T may be below
 /// e^(−708) (g·τ·max n_c > 708) the channels are taken one `exp` each instead, e^(−(n_c·g)·τ),
 /// so that no power is ever a subnormal number (x86 takes ~100 cycles per operation on

@@ -732,8 +732,10 @@ impl Sky {
     /// # Errors
     /// [`DepthError::NoTable`] where a species' `model` is not radial about the sky's
     /// centre with its density ending by the top radius (`exponential_radial`,
-    /// `radial_profile` or sums of them); as [`TransmittanceTable::build`] (an ε below
-    /// ~10⁻⁵ needs more than [`super::table::MAX_NODES`] nodes).
+    /// `radial_profile` or sums of them); [`DepthError::BadParameter`] for an ε whose
+    /// nodes could not be certified to ε/16 (below 6.4·10⁻⁸ times the largest species
+    /// spread κ_max/κ_min: 3.7·10⁻⁷ for Earth); as [`TransmittanceTable::build`] (an ε
+    /// below ~2·10⁻⁵ needs more than [`super::table::MAX_NODES`] nodes).
     pub fn with_transmittance_table(mut self) -> Result<Self, DepthError> {
         // The table assumes species radial about the sky's centre that end by its top.
         for species in [&self.rayleigh, &self.mie] {
@@ -746,8 +748,21 @@ impl Sky {
                 }
             }
         }
+        // Each species' ε′ = (ε/16)/(4·spread) must not fall below `bounded`'s least, or
+        // the nodes would be looser than the table's contract asks (ε/16).
+        let node_epsilon = self.epsilon / 16.0;
+        let spread = self.rayleigh.spread.max(self.mie.spread);
+        if node_epsilon / (4.0 * spread) < Method::MIN_EPSILON {
+            return Err(bad(
+                "epsilon",
+                "must be ≥ 6.4·10⁻⁸ times the largest over smallest extinction of a species \
+                 for a transmittance table: its nodes are certified to ε/16 (take \
+                 transmittance = \"exact\" for a finer ε)",
+                self.epsilon,
+            ));
+        }
         let method = Method::Bounded {
-            epsilon: self.epsilon / 16.0,
+            epsilon: node_epsilon,
         };
         let table =
             TransmittanceTable::build(self.center, self.ground, self.top, self.epsilon, |p, w| {

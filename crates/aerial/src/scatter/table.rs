@@ -335,7 +335,10 @@ impl TransmittanceTable {
     /// # Errors
     /// [`DepthError::NoTable`] for a model that is not radial with a
     /// bounded support about one centre (homogeneous, mist, Gaussian, sums with those or
-    /// with layers about different centres); otherwise as [`TransmittanceTable::build`].
+    /// with layers about different centres); [`DepthError::BadParameter`] for an ε whose
+    /// nodes `bounded` cannot certify to ε/16 (ε < 1.6·10⁻⁸·max(1, 2·spread), spread the
+    /// largest over the smallest non-zero `extinction`); otherwise as
+    /// [`TransmittanceTable::build`].
     pub fn for_model(
         model: &DensityModel,
         extinction: Rgb,
@@ -345,11 +348,30 @@ impl TransmittanceTable {
             model: model.kind(),
         })?;
         Method::Bounded { epsilon }.validate()?;
+        // A `LightPath` certifies each channel within max(ε′, 2·spread·10⁻⁹) (spread: the
+        // largest over the smallest non-zero extinction): the nodes meet ε/16 only where
+        // that floor does not bind.
+        let least = super::least_positive(extinction);
+        let spread = if least < f64::INFINITY {
+            extinction.max_element() / least
+        } else {
+            1.0
+        };
+        let node_epsilon = epsilon / 16.0;
+        if node_epsilon < Method::MIN_EPSILON * (2.0 * spread).max(1.0) {
+            return Err(bad(
+                "epsilon",
+                "must be ≥ 1.6·10⁻⁸·max(1, 2·largest/smallest extinction) for a table: \
+                 its nodes are certified to ε/16, and `bounded` to 10⁻⁹ per unit of \
+                 that spread at best",
+                epsilon,
+            ));
+        }
         let light = LightPath::new(
             model,
             extinction,
             &Method::Bounded {
-                epsilon: (epsilon / 16.0).max(Method::MIN_EPSILON),
+                epsilon: node_epsilon,
             },
         )?;
         Self::build(center, ground, top, epsilon, |p, w| {
