@@ -33,7 +33,7 @@ pub fn erfcx(x: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// Values from mpmath at 30 digits (`erfc(x)*exp(x**2)`), independent of pxfm.
+    /// Values from mpmath at 30 digits (`erfc(x)*exp(x**2)`), independent of puruspe.
     #[test]
     #[allow(clippy::excessive_precision)] // mpmath digits kept as printed
     fn erfcx_matches_mpmath_values() {
@@ -56,6 +56,37 @@ mod tests {
         assert!(
             erfcx(f64::NAN).is_nan(),
             "NaN propagates instead of panicking"
+        );
+    }
+
+    /// Against mpmath at 50 digits over the whole domain the integrators use, x ≥ 0:
+    /// [0, 8] from `lanes/erfcx_reference.txt` (2232 points, every table interval end and
+    /// its neighbours, tiny arguments) and [8, 10³⁰⁰] from `erfcx_large_reference.txt`
+    /// (2100 points, log-spread, and dense just past 8; beyond 10⁴ by the asymptotic
+    /// series), both from `tools/reference/`: within 2 ulp, the bound `docs/special-
+    /// functions.md` measured for puruspe.
+    #[test]
+    fn erfcx_is_within_two_ulp_of_mpmath_from_0_to_1e300() {
+        let files = [
+            include_str!("lanes/erfcx_reference.txt"),
+            include_str!("erfcx_large_reference.txt"),
+        ];
+        let mut worst = (0, 0.0);
+        let mut points = 0;
+        for line in files.iter().flat_map(|f| f.lines()) {
+            let (x, want) = line.split_once(' ').expect("two fields");
+            let (x, want): (f64, f64) = (x.parse().unwrap(), want.parse().unwrap());
+            let error = crate::lanes::tests::ulps(erfcx(x), want);
+            assert!(error <= 2, "erfcx({x:e}) = {:e}, mpmath {want:e}", erfcx(x));
+            if error > worst.0 {
+                worst = (error, x);
+            }
+            points += 1;
+        }
+        assert!(points > 4000, "{points} points");
+        eprintln!(
+            "erfcx: worst {} ulp (at {:e}) over {points} points",
+            worst.0, worst.1
         );
     }
 }

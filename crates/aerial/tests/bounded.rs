@@ -169,3 +169,71 @@ fn bounded_meets_epsilon_on_random_radial_profiles_and_sums_with_them() {
         }
     }
 }
+
+/// The certificate itself, not only its midpoint: for mists, radial Gaussians and their
+/// sums (whose closed forms, relative error ≤ 1e−12, are an independent algorithm), on
+/// random rays and at every ε of the sweep, the true transmittance lies inside the
+/// bracket [e^(−(lo + width)), e^(−lo)] that `bounded` reports, and the bracket's
+/// half-width is within ε. The slack is the closed form's own error in T (≤ 1e−12·τ·e^(−τ)
+/// < 4·10⁻¹³) plus the rounding bound, far below the smallest ε (10⁻⁹), so a bracket
+/// that missed the truth by a thousandth of ε would fail.
+#[test]
+fn the_certified_bracket_contains_the_closed_form_transmittance() {
+    use aerial::density::DensityModel;
+    use aerial::density::{ExponentialMist, GaussianRadial, Sum};
+    use aerial::depth::bounded::{ROUNDING, certified_bracket};
+    use aerial::{DVec3, Ray};
+    let mut rng = planetary::SplitMix(0xb4ac);
+    let mist: DensityModel = ExponentialMist::new(0.3, 0.5).unwrap().into();
+    let gaussian: DensityModel = GaussianRadial::new(2.0, 0.04, DVec3::new(1.0, 30.0, 2.0))
+        .unwrap()
+        .into();
+    let sum: DensityModel = Sum::new(vec![mist.clone(), gaussian.clone()])
+        .unwrap()
+        .into();
+    let slack = 4e-13 + ROUNDING;
+    let mut checked = 0;
+    for model in [&mist, &gaussian, &sum] {
+        for n in 0..150 {
+            let origin = DVec3::new(
+                rng.range(-5.0, 5.0),
+                rng.range(-5.0, 5.0),
+                rng.range(0.0, 6.0),
+            );
+            let direction = DVec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(0.2, 1.0),
+                rng.range(-0.6, 0.6),
+            );
+            let ray = Ray::new(origin, direction.normalize()).unwrap();
+            let t_end = if n % 5 == 0 {
+                f64::INFINITY
+            } else {
+                rng.range(0.1, 80.0)
+            };
+            let truth = (-model.closed_form_optical_depth(&ray, t_end).unwrap()).exp();
+            for epsilon in [0.5, 1.0 / 64.0, 1.0 / 512.0, 1e-5, 1e-7, 1e-9] {
+                let b = certified_bracket(model, &ray, t_end, epsilon).unwrap();
+                let (t_lo, t_hi) = ((-(b.lo + b.width)).exp(), (-b.lo).exp());
+                assert!(
+                    t_lo - slack <= truth && truth <= t_hi + slack,
+                    "ε = {epsilon:e}: T = {truth} outside [{t_lo}, {t_hi}] for {ray:?} to {t_end}"
+                );
+                assert!(
+                    0.5 * (t_hi - t_lo) <= epsilon,
+                    "ε = {epsilon:e}: {t_lo}..{t_hi}"
+                );
+                // The bracket is the one behind `optical_depth`'s answer.
+                let estimate = Method::Bounded { epsilon }
+                    .validate()
+                    .and_then(|()| {
+                        aerial::depth::bounded::optical_depth(model, &ray, t_end, epsilon)
+                    })
+                    .unwrap();
+                assert_eq!(b.estimate(), estimate);
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 3 * 150 * 6);
+}

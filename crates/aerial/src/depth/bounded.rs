@@ -296,6 +296,69 @@ pub fn optical_depth_within(
     epsilon: f64,
     max_evaluations: u64,
 ) -> Result<Estimate, DepthError> {
+    bracket_within(model, ray, t_end, epsilon, max_evaluations).map(Bracket::estimate)
+}
+
+/// The certified bracket behind [`optical_depth`]: the true τ lies in [`lo`, `lo` +
+/// `width`] (exact sum), up to the module's rounding bound, so the true transmittance
+/// lies in [e^(−(lo + width)), e^(−lo)] to within [`ROUNDING`], and that interval's
+/// half-width is ≤ ε − [`ROUNDING`] (or τ is infinite: `lo` = +∞).
+///
+/// [`lo`]: Bracket::lo
+/// [`width`]: Bracket::width
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bracket {
+    /// The lower bound of τ (+∞ where τ is infinite).
+    pub lo: f64,
+    /// The bracket's width, ≥ 0.
+    pub width: f64,
+    /// Density evaluations spent, as [`Estimate::evaluations`].
+    pub evaluations: u64,
+}
+
+impl Bracket {
+    /// An infinite τ: nothing gets through.
+    const INFINITE: Self = Self {
+        lo: f64::INFINITY,
+        width: 0.0,
+        evaluations: 0,
+    };
+
+    /// The estimate [`optical_depth`] returns: τ at the middle of the transmittance
+    /// interval.
+    pub fn estimate(self) -> Estimate {
+        if self.lo == f64::INFINITY {
+            Estimate {
+                tau: f64::INFINITY,
+                evaluations: self.evaluations,
+            }
+        } else {
+            midpoint(self.lo, self.width, self.evaluations)
+        }
+    }
+}
+
+/// The bracket [`optical_depth`] certifies its answer by, for `epsilon` (see [`Bracket`]).
+///
+/// # Errors
+/// As [`optical_depth`].
+pub fn certified_bracket(
+    model: &DensityModel,
+    ray: &Ray,
+    t_end: f64,
+    epsilon: f64,
+) -> Result<Bracket, DepthError> {
+    bracket_within(model, ray, t_end, epsilon, MAX_EVALUATIONS)
+}
+
+/// As [`certified_bracket`], with the budget of [`optical_depth_within`].
+fn bracket_within(
+    model: &DensityModel,
+    ray: &Ray,
+    t_end: f64,
+    epsilon: f64,
+    max_evaluations: u64,
+) -> Result<Bracket, DepthError> {
     super::method::checked(t_end, &super::Method::Bounded { epsilon })?;
     let groups = groups_of(model, ray, Grouping::ByCoordinate)?;
     let mut pieces = ArrayVec::<Piece, PIECES>::new();
@@ -303,7 +366,7 @@ pub fn optical_depth_within(
     let Some(tails) = for_each_piece(&groups, t_end, true, GAUSSIAN_TAIL_EXPONENT, &mut |_, p| {
         overflow |= pieces.try_push(p).is_err();
     }) else {
-        return Ok(INFINITE);
+        return Ok(Bracket::INFINITE);
     };
     let mut evaluations = 0u64;
     if !overflow && pieces.len() <= REGIONS {
@@ -327,9 +390,9 @@ pub fn optical_depth_within(
         let mut width = tails.width + regions.iter().map(|r| r.width).sum::<f64>();
         if lo == f64::INFINITY {
             // σ overflowed: the lower bound is already infinite (no bisection can help).
-            return Ok(Estimate {
-                tau: f64::INFINITY,
+            return Ok(Bracket {
                 evaluations,
+                ..Bracket::INFINITE
             });
         }
         loop {
@@ -341,7 +404,11 @@ pub fn optical_depth_within(
                     tails.width + regions.iter().map(|r| r.width).sum::<f64>(),
                 );
                 if fresh == (lo, width) {
-                    return Ok(midpoint(lo, width, evaluations));
+                    return Ok(Bracket {
+                        lo,
+                        width,
+                        evaluations,
+                    });
                 }
                 (lo, width) = fresh;
                 continue;
@@ -383,7 +450,7 @@ fn streaming(
     epsilon: f64,
     mut evaluations: u64,
     max_evaluations: u64,
-) -> Result<Estimate, DepthError> {
+) -> Result<Bracket, DepthError> {
     let mut m: u64 = 64;
     let mut best = f64::INFINITY;
     loop {
@@ -416,14 +483,18 @@ fn streaming(
         width.add(tails.width);
         let (lo, width) = (lo.value(), width.value());
         if lo == f64::INFINITY {
-            return Ok(Estimate {
-                tau: f64::INFINITY,
+            return Ok(Bracket {
                 evaluations,
+                ..Bracket::INFINITE
             });
         }
         let half = half_width(lo, width);
         if half <= epsilon - ROUNDING {
-            return Ok(midpoint(lo, width, evaluations));
+            return Ok(Bracket {
+                lo,
+                width,
+                evaluations,
+            });
         }
         if half >= best {
             // Finer regions did not narrow the bracket: what is left is in the tails or

@@ -637,6 +637,28 @@ mod tests {
         eprintln!("ψ: worst {worst} ulp from expm1(x)/x");
     }
 
+    /// ψ against mpmath's expm1(x)/x at 50 digits (`tools/reference/psi_erfcx_reference.py`:
+    /// 2001 points of [−1/2, 1/2], its ends and their neighbours, every third binade of
+    /// tiny |x| down to 2⁻¹⁰⁰⁰): within 3 ulp of the true value, not only of libm's
+    /// `expm1(x)/x` (itself up to ~1.5 ulp off).
+    #[test]
+    fn psi_is_within_three_ulp_of_mpmath() {
+        let mut worst = (0, 0.0);
+        let mut points = 0;
+        for line in include_str!("psi_reference.txt").lines() {
+            let (x, want) = line.split_once(' ').expect("two fields");
+            let (x, want): (f64, f64) = (x.parse().unwrap(), want.parse().unwrap());
+            let error = ulps(psi(x), want);
+            assert!(error <= 3, "ψ({x:e}) = {:e}, mpmath {want:e}", psi(x));
+            if error > worst.0 {
+                worst = (error, x);
+            }
+            points += 1;
+        }
+        assert!(points > 3000, "{points} points");
+        eprintln!("ψ: worst {} ulp from mpmath (at {:e})", worst.0, worst.1);
+    }
+
     /// The mist's form in lanes against its scalar form from the same origin, on rays in
     /// every direction with ends from 0 to far, and +∞: where it answers, finite depths
     /// within 6 ulp (ψ's ≤ 3 and the products', against the scalar form's `expm1`) and

@@ -425,6 +425,65 @@ mod tests {
         assert!(compared > 500_000, "{compared}");
     }
 
+    /// The chapter's powers (x², x⁵, x⁴⁰ of x = e^(−1.5τ), and reversed) against mpmath's
+    /// e^(−k_c·τ) at 50 digits (`tools/reference/haze_reference.py`: 3041 depths from
+    /// 10⁻³⁰⁰ to k·τ = 1000, dense around the hand-over to one `exp` per channel): every
+    /// channel within the stated bound itself, (3n + 2kτ + 2)·u one depth at a time and
+    /// (7n + 2kτ + 2)·u in lanes, not only within the sum of two paths' bounds as above.
+    /// Results below the least normal number are compared absolutely, to two of their ulp
+    /// beyond that relative bound.
+    #[test]
+    fn chapter_powers_are_within_their_bound_of_mpmath() {
+        let u = f64::EPSILON / 2.0;
+        let mut depths = Vec::new();
+        let mut want = Vec::new();
+        for line in include_str!("haze_reference.txt").lines() {
+            let fields: Vec<f64> = line.split(' ').map(|f| f.parse().unwrap()).collect();
+            depths.push(fields[0]);
+            want.push(Rgb::new(fields[1], fields[2], fields[3]));
+        }
+        assert!(depths.len() > 3000, "{} depths", depths.len());
+        let mut worst: f64 = 0.0;
+        for (k, order) in [
+            (Rgb::new(3.0, 7.5, 60.0), [0, 1, 2]),
+            (Rgb::new(60.0, 7.5, 3.0), [2, 1, 0]),
+        ] {
+            let powers = Haze::new(Rgb::ONE, k).unwrap().common_base().unwrap();
+            let n = powers.exponents();
+            for (taus, wants) in depths.chunks(LANES).zip(want.chunks(LANES)) {
+                let mut lanes = [0.0; LANES];
+                lanes[..taus.len()].copy_from_slice(taus);
+                let in_lanes = powers.transmittance_lanes(lanes);
+                for (lane, (&tau, want)) in taus.iter().zip(wants).enumerate() {
+                    let got = powers.transmittance(tau);
+                    for c in 0..3 {
+                        let want = want[order[c]];
+                        let (n, kt) = (f64::from(n[c]), k[c] * tau);
+                        for (g, bound) in [
+                            (got[c], (3.0 * n + 2.0 * kt + 2.0) * u),
+                            (in_lanes[c][lane], (7.0 * n + 2.0 * kt + 2.0) * u),
+                        ] {
+                            let error = (g - want).abs();
+                            let allowed = if want >= f64::MIN_POSITIVE {
+                                bound * want
+                            } else {
+                                bound * want + 2.0 * 5e-324
+                            };
+                            assert!(
+                                error <= allowed,
+                                "{k} τ = {tau:e} channel {c}: {g:e} against {want:e}"
+                            );
+                            if want >= f64::MIN_POSITIVE {
+                                worst = worst.max(error / allowed);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!("powers: worst error {worst:.2} of the bound");
+    }
+
     #[test]
     fn a_common_base_is_found_only_for_whole_multiples() {
         let chapter = Haze::default().common_base().unwrap();
