@@ -7,7 +7,7 @@
 //! planar layer on its own; the groups share ε through the one stopping rule.
 
 use super::along::Grouping;
-use super::bounded::{INFINITE, for_each_piece, groups_of};
+use super::bounded::{INFINITE, ROUNDING, for_each_piece, groups_of};
 use super::{DepthError, Estimate};
 use crate::Ray;
 use crate::density::DensityModel;
@@ -92,7 +92,9 @@ pub fn optical_depth(
             // 0·∞ where τ and δ are both huge: the same bound as e^(δ−τ) − e^(−τ).
             error = (delta - tau).exp() - (-tau).exp();
         }
-        if error <= epsilon {
+        // Within ε less what rounding can move T by (at most 1024 + 64 positive terms
+        // summed, each within ~760u: see `bounded`'s module, whose bound this shares).
+        if error <= epsilon - ROUNDING {
             let fresh = totals(&regions);
             if fresh != (tau, delta) {
                 (tau, delta) = fresh;
