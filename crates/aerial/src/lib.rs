@@ -47,6 +47,7 @@
 pub mod density;
 pub mod depth;
 pub mod lanes;
+mod number;
 mod ray;
 pub mod scatter;
 pub mod special;

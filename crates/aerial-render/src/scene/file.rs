@@ -187,9 +187,10 @@ impl Ctx<'_> {
 }
 
 /// `message` with every number written in more than 24 characters (Rust writes 1e300 as
-/// 301 digits) in scientific notation instead: a run of digits with at most one inner
-/// point, standing alone (not inside a word, a `quoted` key or a "string"), a sentence's
-/// full stop left out.
+/// 301 digits), and every fraction below 10⁻⁴ (`0.0000001`), in scientific notation
+/// instead (`1e300`, `1e-7`: the same value, the shortest digits that read back as it): a
+/// run of digits with at most one inner point, standing alone (not inside a word, a
+/// `quoted` key or a "string"), a sentence's full stop left out.
 fn with_short_numbers(message: &str) -> String {
     let mut out = String::with_capacity(message.len());
     let (mut in_backquotes, mut in_quotes) = (false, false);
@@ -222,7 +223,9 @@ fn with_short_numbers(message: &str) -> String {
         let number = &message[start..end];
         let in_word = message[end..].starts_with(|n: char| n.is_alphanumeric() || n == '_');
         match number.parse::<f64>() {
-            Ok(x) if number.len() > 24 && !in_word => out.push_str(&format!("{x:e}")),
+            Ok(x) if (number.len() > 24 || (x != 0.0 && x < 1e-4)) && !in_word => {
+                out.push_str(&format!("{x:e}"));
+            }
             _ => out.push_str(number),
         }
     }
@@ -242,6 +245,8 @@ mod tests {
             with_short_numbers("got -0.000000000000000000000000000001"),
             "got -1e-30"
         );
+        assert_eq!(with_short_numbers("got 0.0000001."), "got 1e-7.");
+        assert_eq!(with_short_numbers("got 0.0001 and 0"), "got 0.0001 and 0");
         for kept in [
             "unknown field `widthx1234567890123456789012345`",
             "invalid type: string \"12345678901234567890123456789\"",

@@ -1,3 +1,4 @@
+use crate::number::Short;
 use std::fmt;
 
 /// A model parameter that breaks a rule; names the model, the field and the rule.
@@ -96,22 +97,33 @@ pub enum Rule {
 impl fmt::Display for Rule {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Rule::NotFinite { value } => write!(f, "must be a finite number, got {value}"),
-            Rule::Negative { value } => write!(f, "must be ≥ 0, got {value}"),
-            Rule::NotPositive { value } => write!(f, "must be > 0, got {value}"),
+            Rule::NotFinite { value } => {
+                write!(f, "must be a finite number, got {}", Short(*value))
+            }
+            Rule::Negative { value } => write!(f, "must be ≥ 0, got {}", Short(*value)),
+            Rule::NotPositive { value } => write!(f, "must be > 0, got {}", Short(*value)),
             Rule::ZeroVector => write!(f, "must be a non-zero vector"),
             Rule::NotAbove {
                 value,
                 other,
                 bound,
-            } => write!(f, "must be > `{other}` ({bound}), got {value}"),
+            } => write!(
+                f,
+                "must be > `{other}` ({}), got {}",
+                Short(*bound),
+                Short(*value)
+            ),
             Rule::NotIncreasing { value, previous } => write!(
                 f,
-                "must be strictly greater than the previous element ({previous}), got {value}"
+                "must be strictly greater than the previous element ({}), got {}",
+                Short(*previous),
+                Short(*value)
             ),
             Rule::Increasing { value, previous } => write!(
                 f,
-                "must not exceed the previous element ({previous}): densities are non-increasing in r, got {value}"
+                "must not exceed the previous element ({}): densities are non-increasing in r, got {}",
+                Short(*previous),
+                Short(*value)
             ),
             Rule::WrongLength {
                 len,

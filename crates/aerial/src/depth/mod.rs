@@ -82,7 +82,7 @@ pub enum DepthError {
         model: &'static str,
     },
     /// A method parameter is out of its range.
-    #[error("`{field}` {rule}, got {value}")]
+    #[error("`{field}` {rule}, got {}", crate::number::Short(*.value))]
     BadParameter {
         /// The parameter's name.
         field: &'static str,
