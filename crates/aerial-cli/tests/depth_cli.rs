@@ -128,6 +128,7 @@ fn invalid_utf8_is_a_line_error() {
 }
 
 #[test]
+#[allow(clippy::excessive_precision)] // mpmath digits kept as printed
 fn the_committed_example_file_answers_every_line() {
     let input = std::fs::read(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -138,6 +139,42 @@ fn the_committed_example_file_answers_every_line() {
     assert_eq!(status, 0);
     assert_eq!(lines.len(), input.iter().filter(|&&b| b == b'\n').count());
     assert!(lines.iter().all(|l| l.get("tau").is_some()));
+    // The closed-form lines against τ worked out by hand and evaluated with mpmath at 30
+    // digits: σ_o·L for the level mist ray, σ_o/(B·z_d) up to infinity, ∞ (null) down,
+    // the Gaussian's A·e^(−B·r_c²)·√π/(2√B)·(erf(√B·s₁) − erf(√B·s₀)), A·L for the fog,
+    // and the fog plus the mist, σ_o·(1 − e^(−B·z_d·L))/(B·z_d).
+    let exact = [
+        Some(1.213_061_319_425_266_847),
+        Some(0.485_830_679_821_270_029),
+        None,
+        Some(0.744_064_145_771_650_605),
+        Some(0.080_716_065_503_404_895_9),
+        Some(0.5),
+        Some(3.712_336_684_749_267_878),
+    ];
+    for (i, want) in exact.iter().enumerate() {
+        let tau = lines[i]["tau"].as_f64();
+        match want {
+            Some(want) => {
+                let got = tau.unwrap_or_else(|| panic!("line {}: {}", i + 1, lines[i]));
+                assert!(
+                    ((got - want) / want).abs() <= 1e-12,
+                    "line {}: {got} vs {want}",
+                    i + 1
+                );
+            }
+            None => assert!(lines[i]["tau"].is_null(), "line {}: {}", i + 1, lines[i]),
+        }
+    }
+    // The numerical lines count their evaluations and answer a finite positive τ.
+    for line in &lines[exact.len()..] {
+        let tau = line["tau"].as_f64().unwrap_or_else(|| panic!("{line}"));
+        assert!(tau > 0.0 && tau.is_finite(), "{line}");
+        assert!(
+            line["evaluations"].as_u64().is_some_and(|n| n > 0),
+            "{line}"
+        );
+    }
 }
 
 /// Chapman identity: σ = A·e^(−(r − R)/H) from the ground along the horizontal to infinity
@@ -207,6 +244,7 @@ fn method_parameters_are_checked() {
         .collect();
     let (lines, status) = run_depth(input.as_bytes());
     assert_eq!(status, 1);
+    assert_eq!(lines.len(), bad.len(), "{lines:?}");
     for (line, (_, wanted)) in lines.iter().zip(bad) {
         let error = line["error"].as_str().unwrap_or_else(|| panic!("{line}"));
         assert!(error.contains(wanted), "{error} should contain {wanted}");

@@ -481,4 +481,16 @@ fn a_full_disk_exits_1_leaving_nothing() {
         stderr(&out)
     );
     assert!(listing(dir.path()).is_empty(), "{:?}", listing(dir.path()));
+    // Over an existing picture the failed write keeps it whole: the new one was being
+    // written beside it, never over it.
+    std::fs::write(dir.path().join("p.png"), b"old").unwrap();
+    let out = aerial(
+        dir.path(),
+        &[
+            "render", "planes", "--width", "400", "--height", "400", "-o", "p.png",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert_eq!(std::fs::read(dir.path().join("p.png")).unwrap(), b"old");
+    assert_eq!(listing(dir.path()), ["p.png"], "{:?}", listing(dir.path()));
 }

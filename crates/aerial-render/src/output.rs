@@ -265,6 +265,34 @@ pub fn write_image_unless(
 mod tests {
     use super::*;
 
+    /// The transfer curve against the sRGB standard (IEC 61966-2-1: 12.92·L up to
+    /// 0.0031308, 1.055·L^(1/2.4) − 0.055 above), evaluated at 30 digits with mpmath, not
+    /// by this code: within 2 f32 ulp. (The round trip below would pass with any exponent.)
+    #[test]
+    #[allow(clippy::excessive_precision)] // mpmath digits kept as printed
+    fn srgb_encoding_is_the_standards_curve() {
+        for (linear, want) in [
+            (0.5f32, 0.735_356_983_052_449_443_762_f64),
+            (0.18, 0.461_356_129_500_441_619_156),
+            (0.9, 0.954_687_171_885_866_223_207),
+            (0.001, 0.012_919_999_999_999_999_929),
+            (0.0031308, 0.040_449_935_999_999_999_778),
+        ] {
+            // The reference is for the decimal linear value; the f32 input is within half
+            // an f32 ulp of it, which moves the curve by less than its slope times that.
+            let got = f64::from(srgb_encode(linear));
+            assert!(
+                (got - want).abs() <= 2.0 * f64::from(f32::EPSILON) * want,
+                "encode({linear}) = {got}, the standard's {want}"
+            );
+        }
+        // 8 bits: 0.5 linear is code 187.5 → 187 or 188 with the dither, never further.
+        let mut rng = dither_of(3, 4);
+        for _ in 0..1000 {
+            assert!((187..=188).contains(&srgb8(0.5, &mut rng)));
+        }
+    }
+
     #[test]
     fn srgb_round_trips() {
         for i in 0..=100 {

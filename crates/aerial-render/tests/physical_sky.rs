@@ -2,6 +2,8 @@
 //! setting sun, the sun's disc reddened, a ray into the ground shadowed, and the
 //! scattering kind read from scene files with its errors located.
 
+mod common;
+
 use aerial::{DVec3, Ray};
 use aerial_render::scene::{Scene, builtin};
 
@@ -40,7 +42,11 @@ fn physical_parameters_are_checked_with_their_location() {
         "preset = \"earth\", mie = { g = 1.5 },",
     );
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
-    assert!(e.starts_with("bad.toml:") && e.contains("mie.g"), "{e}");
+    let at = common::location_of("bad.toml", &src, "mie = { g", "1.5");
+    assert!(
+        e.starts_with(&at) && e.contains("mie.g"),
+        "{e}, not at {at}"
+    );
     let src = toml.replace("preset = \"earth\",", "preset = \"earth\", glow = 2.0,");
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
     assert!(e.contains("unknown field `glow`"), "{e}");

@@ -345,7 +345,10 @@ fn the_mesh_interpolates_the_fractal() {
         "N=128, amplitude 0.12: mesh vs fractal max {worst:.2e}, mean {:.2e} (scene units, radius 1)",
         sum / count as f64
     );
-    assert!(worst < 0.12 && sum / (count as f64) < 0.01);
+    // Measured 1.41e−2 and 1.45e−3 (14 Dec): about twice that, not the amplitude itself
+    // (0.12), which any mesh of the right sphere would meet.
+    assert!(worst < 0.03, "worst {worst:e}");
+    assert!(sum / (count as f64) < 3e-3, "mean {:e}", sum / count as f64);
 }
 
 #[test]

@@ -231,11 +231,30 @@ fn a_failed_write_leaves_nothing_behind_and_keeps_the_old_file() {
     let missing = dir.path().join("no-such-folder").join("out.png");
     assert!(write_image(&test_film(), &missing).is_err());
     assert!(!missing.exists());
-    // An existing file is replaced whole, never truncated in place.
+    // A write abandoned at the last moment (cancelled: the picture is encoded, then not
+    // renamed into place) leaves an existing file as it was and no temporary file: it
+    // was written beside it, never over it. (A full disk is the CLI tests'.)
     let path = dir.path().join("out.png");
     std::fs::write(&path, b"old").unwrap();
-    assert!(write_image(&test_film(), &dir.path().join("out.jpg")).is_err());
-    assert_eq!(std::fs::read(&path).unwrap(), b"old");
+    let cancel = std::sync::atomic::AtomicBool::new(true);
+    for name in ["out.png", "out.exr"] {
+        let target = dir.path().join(name);
+        if name != "out.png" {
+            std::fs::write(&target, b"old").unwrap();
+        }
+        assert!(matches!(
+            aerial_render::output::write_image_unless(&test_film(), &target, Some(&cancel)),
+            Err(aerial_render::output::OutputError::Cancelled(_))
+        ));
+        assert_eq!(std::fs::read(&target).unwrap(), b"old", "{name}");
+    }
+    let mut names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["out.exr", "out.png"]);
+    // Not cancelled, it is replaced whole.
     write_image(&test_film(), &path).unwrap();
     assert!(image::open(&path).is_ok());
 }

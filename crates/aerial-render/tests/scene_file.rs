@@ -196,15 +196,25 @@ fn camera_problems_point_at_the_camera_key() {
 }
 
 #[test]
-fn a_bounded_method_that_is_not_there_yet_is_a_scene_error_not_a_panic() {
-    // Whether or not the library serves `bounded` yet, reading the scene must not panic,
-    // and an error (if any) points at the method.
+fn a_bounded_method_without_epsilon_takes_the_documented_default() {
     let src = format!(
         "{CAMERA}[atmosphere]\nmodel = {{ kind = \"homogeneous\", density = 1 }}\nmethod = {{ kind = \"bounded\" }}\n"
     );
-    if let Err(e) = Scene::from_toml(&src, "m.toml") {
-        assert_eq!((e.line, e.key.as_str()), (6, "atmosphere.method"), "{e}");
-    }
+    let scene = Scene::from_toml(&src, "m.toml").unwrap();
+    assert_eq!(
+        scene.atmospheres[0].method,
+        aerial::depth::Method::Bounded {
+            epsilon: 1.0 / 512.0
+        }
+    );
+    // And an ε out of range is an error at its key.
+    let src = src.replace("\"bounded\"", "\"bounded\", epsilon = 2.0");
+    let e = Scene::from_toml(&src, "m.toml").unwrap_err();
+    assert_eq!(
+        (e.line, e.key.as_str()),
+        (6, "atmosphere.method.epsilon"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -3,6 +3,8 @@
 //! the extinction ratios (blue, k = 21, scatters most), and the scattering kind is read
 //! from scene files with its errors located.
 
+mod common;
+
 use aerial::{DVec3, Ray};
 use aerial_render::scene::{Scene, builtin};
 
@@ -84,7 +86,8 @@ fn air_in_the_planets_shadow_adds_nothing_and_lit_air_glows_blue() {
 fn single_scattering_parameters_are_checked_with_their_location() {
     let src = source().replace("max_step = 0.0015", "max_step = -1.0");
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();
-    assert!(e.starts_with("bad.toml:"), "{e}");
+    let at = common::location_of("bad.toml", &src, "max_step = -1.0", "-1.0");
+    assert!(e.starts_with(&at), "{e}, not at {at}");
     assert!(e.contains("max_step"), "{e}");
     let src = source().replace("exposure = 1.6,", "exposure = 1.6, glow = 2.0,");
     let e = Scene::from_toml(&src, "bad.toml").unwrap_err().to_string();

@@ -73,7 +73,7 @@ fn sunset_with_the_table_matches_the_exact_path() {
         // Each sample's sun transmittance is within ε = 1/512 on both paths; the sky's
         // radiance then within ~2ε relative where the sun is not far below 1/2.
         let rel = ((a - b).abs() / b.max(DVec3::splat(1e-300))).max_element();
-        assert!(rel < 0.01, "{d}: {a} vs {b}");
+        assert!(rel < 2.0 / 512.0, "{d}: {a} vs {b}");
     }
 }
 

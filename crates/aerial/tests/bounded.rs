@@ -88,25 +88,38 @@ fn the_bound_holds_at_every_epsilon_from_half_down_to_1e_minus_9() {
 fn the_chapters_method_meets_epsilon_or_says_it_cannot() {
     let planets = planetary::planets(&mut planetary::SplitMix(7));
     let reference = Method::Reference { rel_tol: 1e-11 };
-    for epsilon in [0.1, 1.0 / 512.0, 1e-4] {
+    // With the least share of the cases it must answer at each ε (measured 14 Dec: all at
+    // 0.1 and 1/512, 470 of 1200 at 10⁻⁴, where its 1024 regions run out on grazing rays).
+    for (epsilon, least_share) in [(0.1, 1.0), (1.0 / 512.0, 1.0), (1e-4, 0.35)] {
+        let (mut answered, mut cases) = (0, 0);
         for (p, ray, t_end) in planetary::set(300, 3) {
             let planet = &planets[p];
             let (t_ref, _) = transmittance(planet, &ray, t_end, reference);
+            cases += 1;
             match planet
                 .model
                 .optical_depth(&ray, t_end, &Method::BoundedChapter { epsilon })
             {
-                Ok(e) => assert!(
-                    ((-e.tau).exp() - t_ref).abs() <= epsilon + REFERENCE_SLACK,
-                    "{} ε = {epsilon:e} for {ray:?}",
-                    planet.name
-                ),
+                Ok(e) => {
+                    assert!(
+                        ((-e.tau).exp() - t_ref).abs() <= epsilon + REFERENCE_SLACK,
+                        "{} ε = {epsilon:e} for {ray:?}",
+                        planet.name
+                    );
+                    answered += 1;
+                }
                 Err(aerial::depth::DepthError::EpsilonNotMet { achieved, .. }) => {
                     assert!(achieved > epsilon)
                 }
                 Err(e) => panic!("{e}"),
             }
         }
+        // The method must mostly answer, or "meets ε or says it cannot" checks nothing.
+        eprintln!("chapter ε = {epsilon:e}: {answered} of {cases} answered");
+        assert!(
+            answered as f64 >= least_share * cases as f64,
+            "ε = {epsilon:e}: {answered}/{cases}"
+        );
     }
 }
 

@@ -53,9 +53,10 @@ fn horizontal_chapman_depth_matches_bessel_k1() {
                         "R = {r}, {method:?}: τ = {}",
                         e.tau
                     ),
-                    // Only the chapter's first-order method may run out of room.
+                    // Only the chapter's first-order method may run out of room, and
+                    // only below 1/512 (its 1024 regions hold the default ε here).
                     Err(err) => assert!(
-                        matches!(method, Method::BoundedChapter { .. }),
+                        matches!(method, Method::BoundedChapter { epsilon } if epsilon < 1.0 / 512.0),
                         "{method:?}: {err}"
                     ),
                 }

@@ -47,6 +47,7 @@ fn reference_integrator_agrees_with_mpmath_to_1e_minus_10() {
 
 #[test]
 fn bounded_methods_meet_epsilon_against_mpmath() {
+    let (mut chapter_cases, mut chapter_answered) = (0, 0);
     for epsilon in [0.5, 1.0 / 64.0, 1.0 / 512.0, 1e-4, 1e-6, 1e-9] {
         let mut worst = 0.0f64;
         for (case, ray, t_end, want) in cases() {
@@ -63,17 +64,26 @@ fn bounded_methods_meet_epsilon_against_mpmath() {
                 case.name
             );
             let chapter = Method::BoundedChapter { epsilon };
-            if epsilon >= 1e-4
-                && let Ok(e) = case.model.optical_depth(&ray, t_end, &chapter)
-            {
-                let error = ((-e.tau).exp() - t_true).abs();
-                assert!(
-                    error <= epsilon,
-                    "{} chapter ε = {epsilon:e}: |ΔT| = {error:e}",
-                    case.name
-                );
+            if epsilon >= 1e-4 {
+                chapter_cases += 1;
+                if let Ok(e) = case.model.optical_depth(&ray, t_end, &chapter) {
+                    let error = ((-e.tau).exp() - t_true).abs();
+                    assert!(
+                        error <= epsilon,
+                        "{} chapter ε = {epsilon:e}: |ΔT| = {error:e}",
+                        case.name
+                    );
+                    chapter_answered += 1;
+                }
             }
         }
         println!("bounded ε = {epsilon:.1e}: worst |ΔT| = {worst:.2e}");
     }
+    // The chapter's checks above run only where it answers: it must mostly (2379 of
+    // 2808 cases on 14 Dec), or they check nothing.
+    println!("chapter: {chapter_answered} of {chapter_cases} answered");
+    assert!(
+        chapter_answered * 4 >= chapter_cases * 3,
+        "chapter answered {chapter_answered} of {chapter_cases}"
+    );
 }

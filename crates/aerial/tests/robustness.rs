@@ -127,9 +127,14 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 1000,
         rng_seed: proptest::test_runner::RngSeed::Fixed(18),
+        // Most generated models or rays are invalid (so that invalid ones are tried too):
+        // the valid 1000 take ~2600 rejections.
+        max_global_rejects: 20_000,
         ..ProptestConfig::default()
     })]
 
+    /// 1000 valid model–ray–method cases (invalid ones are rejected and drawn again, not
+    /// counted: before, 725 of 1000 returned without a check).
     #[test]
     fn every_integrator_returns_non_negative_tau_never_nan(
         m in model(),
@@ -139,7 +144,8 @@ proptest! {
         method in method(),
     ) {
         let (Some(m), Ok(ray)) = (m, Ray::new(origin, d)) else {
-            return Ok(());
+            // Rejected and drawn again, not counted as one of the cases.
+            return Err(TestCaseError::reject("an invalid model or ray"));
         };
         // The march takes up to 10⁸ steps over a long support: keep it short here.
         let t_end = if matches!(method, Method::March { .. }) { t_end.min(1e3) } else { t_end };
@@ -159,16 +165,97 @@ proptest! {
         x in any_f64(),
         steps in any::<u64>(),
     ) {
-        let _ = Ray::new(origin, d);
-        for method in [
-            Method::Bounded { epsilon: x },
-            Method::BoundedChapter { epsilon: x },
-            Method::March { k: x, min_step: x, max_step: x },
-            Method::March { k: 35.0, min_step: x, max_step: 1.0 },
+        // The verdicts the docs promise, written out here from the documented ranges.
+        let finite = |v: DVec3| v.is_finite();
+        let ray = Ray::new(origin, d);
+        if !finite(origin) || !finite(d) || d == DVec3::ZERO {
+            prop_assert!(ray.is_err(), "{origin:?} {d:?}");
+        } else if d.abs().max_element() >= 1e-150 {
+            prop_assert!(ray.is_ok(), "{origin:?} {d:?}");
+        }
+        for (method, field, ok) in method_verdicts(x, steps) {
+            check_verdict(&method, field, ok)?;
+        }
+    }
+}
+
+/// Each method built from `x` (or `steps`), the field a refusal must name, and whether the
+/// documented ranges accept it: ε in [1e−9, 0.5]; k finite ≥ 0, min_step finite > 0 (at
+/// least the least normal number), max_step finite ≥ min_step; steps in [1, 10⁹]; rel_tol
+/// in [1e−15, 0.1].
+fn method_verdicts(x: f64, steps: u64) -> [(Method, &'static str, bool); 6] {
+    let epsilon_ok = (1e-9..=0.5).contains(&x);
+    let step_ok = x.is_finite() && x >= f64::MIN_POSITIVE;
+    [
+        (Method::Bounded { epsilon: x }, "epsilon", epsilon_ok),
+        (Method::BoundedChapter { epsilon: x }, "epsilon", epsilon_ok),
+        (
+            Method::March {
+                k: x,
+                min_step: x,
+                max_step: x,
+            },
+            if x.is_finite() && x >= 0.0 {
+                "min_step"
+            } else {
+                "k"
+            },
+            step_ok,
+        ),
+        (
+            Method::March {
+                k: 35.0,
+                min_step: x,
+                max_step: 1.0,
+            },
+            if step_ok { "max_step" } else { "min_step" },
+            step_ok && x <= 1.0,
+        ),
+        (
             Method::Fixed { steps },
+            "steps",
+            (1..=1_000_000_000).contains(&steps),
+        ),
+        (
             Method::Reference { rel_tol: x },
-        ] {
-            let _ = method.validate();
+            "rel_tol",
+            (1e-15..=0.1).contains(&x),
+        ),
+    ]
+}
+
+fn check_verdict(method: &Method, field: &str, ok: bool) -> Result<(), TestCaseError> {
+    match method.validate() {
+        Ok(()) => prop_assert!(ok, "{method:?} accepted"),
+        Err(DepthError::BadParameter { field: named, .. }) => {
+            prop_assert!(!ok, "{method:?} refused");
+            prop_assert_eq!(named, field, "{:?}", method);
+        }
+        Err(other) => prop_assert!(false, "{method:?}: {other}"),
+    }
+    Ok(())
+}
+
+/// [`method_verdicts`] at and beside every documented bound, where random values rarely
+/// fall.
+#[test]
+fn method_ranges_hold_at_their_ends() {
+    let mut xs = vec![
+        f64::NAN,
+        f64::INFINITY,
+        -f64::INFINITY,
+        0.0,
+        -0.0,
+        f64::MIN_POSITIVE,
+    ];
+    for bound in [1e-9, 0.5, 1e-15, 0.1, 1.0, f64::MAX] {
+        xs.extend([bound, bound.next_up(), bound.next_down()]);
+    }
+    for x in xs {
+        for steps in [0, 1, 1_000_000_000, 1_000_000_001] {
+            for (method, field, ok) in method_verdicts(x, steps) {
+                check_verdict(&method, field, ok).unwrap();
+            }
         }
     }
 }

@@ -93,3 +93,17 @@ pub fn assert_documented_defaults(
         }
     }
 }
+
+/// `file:line:col:` of the first `value` in `src` that follows `after` on its line (1-based,
+/// columns in characters): where a scene error about that value must point, found from the
+/// text alone.
+#[allow(dead_code)] // not every test file uses every helper
+pub fn location_of(file: &str, src: &str, after: &str, value: &str) -> String {
+    for (n, line) in src.lines().enumerate() {
+        if let Some(start) = line.find(after) {
+            let at = start + line[start..].find(value).expect("the value after its key");
+            return format!("{file}:{}:{}:", n + 1, line[..at].chars().count() + 1);
+        }
+    }
+    panic!("`{after}` is not in the source")
+}

@@ -37,8 +37,11 @@ mod tests {
         assert!((integrate4(0.5, 0.5, |x| x.powi(8)) - 1.0 / 9.0).abs() > 1e-6);
     }
 
+    /// The 4-point rule's truncation error on e^(a·z) over [−1, 1], a = 0.05, is
+    /// 5.6·10⁻¹⁸ relative (mpmath): below what f64 resolves, so the computed integral is
+    /// the closed form's to within rounding (a 3-point rule errs by 5·10⁻¹³ and fails).
     #[test]
-    fn error_on_a_slowly_varying_exponential_is_below_1e_17() {
+    fn a_slowly_varying_exponential_is_integrated_to_rounding() {
         // ∫₋₁¹ e^(a·z) dz = 2·sinh(a)/a in closed form.
         let a = 0.05f64;
         let got = integrate4(0.0, 1.0, |z| (a * z).exp());
