@@ -8,7 +8,9 @@
 //!
 //! 1. [`density`] — *where the air is*: density models σ(x) ≥ 0 (extinction per unit length).
 //! 2. [`depth`] — *how much air a ray crosses*: optical depth τ = ∫ σ(o + t·d) dt, exact in
-//!    closed form where the model allows it.
+//!    closed form where the model allows it, and for every model by an integrator whose
+//!    transmittance is certified within ε ([`depth::bounded`], which also returns the
+//!    certified interval itself).
 //! 3. [`scatter`] — *what the air does to colour*: Beer's law T = e^(−τ), the chapter's
 //!    "minimal Rayleigh" RGB haze, its shadowed single scattering (the ray-marched
 //!    volume shader of Figure 18.6, with an error-controlled step rule beside the
