@@ -286,11 +286,17 @@ mod tests {
                 "encode({linear}) = {got}, the standard's {want}"
             );
         }
-        // 8 bits: 0.5 linear is code 187.5 → 187 or 188 with the dither, never further.
+        // 8 bits: 0.5 linear is code 187.516; the triangular dither on ±1 rounds it to
+        // 187, 188 or (rarely) 189, never further, and on average keeps it.
         let mut rng = dither_of(3, 4);
-        for _ in 0..1000 {
-            assert!((187..=188).contains(&srgb8(0.5, &mut rng)));
+        let mut sum = 0u32;
+        for _ in 0..4000 {
+            let code = srgb8(0.5, &mut rng);
+            assert!((187..=189).contains(&code), "{code}");
+            sum += u32::from(code);
         }
+        let mean = f64::from(sum) / 4000.0;
+        assert!((mean - 187.516).abs() < 0.03, "mean code {mean}");
     }
 
     #[test]

@@ -70,8 +70,9 @@ fn sunset_with_the_table_matches_the_exact_path() {
     ] {
         let ray = Ray::new(eye, d).unwrap();
         let (a, b) = (table.radiance(&ray).unwrap(), exact.radiance(&ray).unwrap());
-        // Each sample's sun transmittance is within ε = 1/512 on both paths; the sky's
-        // radiance then within ~2ε relative where the sun is not far below 1/2.
+        // Each sample's sun transmittance is within ε = 1/512 absolute on both paths, so
+        // their radiances differ by up to 2ε/T_sun relative: an empirical bound here,
+        // 1.31ε the worst of these rays (14 Dec), held to 2ε.
         let rel = ((a - b).abs() / b.max(DVec3::splat(1e-300))).max_element();
         assert!(rel < 2.0 / 512.0, "{d}: {a} vs {b}");
     }

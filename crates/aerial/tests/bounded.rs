@@ -188,8 +188,8 @@ fn bounded_meets_epsilon_on_random_radial_profiles_and_sums_with_them() {
 /// random rays and at every ε of the sweep, the true transmittance lies inside the
 /// bracket [e^(−(lo + width)), e^(−lo)] that `bounded` reports, and the bracket's
 /// half-width is within ε. The slack is the closed form's own error in T (≤ 1e−12·τ·e^(−τ)
-/// < 4·10⁻¹³) plus the rounding bound, far below the smallest ε (10⁻⁹), so a bracket
-/// that missed the truth by a thousandth of ε would fail.
+/// < 4·10⁻¹³) plus the rounding bound, a hundredth of the smallest ε (10⁻⁹), so a
+/// bracket that missed the truth by more would fail.
 #[test]
 fn the_certified_bracket_contains_the_closed_form_transmittance() {
     use aerial::density::DensityModel;

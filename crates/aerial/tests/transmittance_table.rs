@@ -245,6 +245,16 @@ fn a_table_finer_than_its_nodes_can_be_certified_is_refused() {
     )));
     // Above the floor the parameter check passes (the build may still find the grid cap).
     assert!(!refused(TransmittanceTable::for_model(&model, k, 6.8e-7)));
+    // No extinction needs nothing certified: any ε in range builds (τ = 0 everywhere).
+    assert!(TransmittanceTable::for_model(&model, Rgb::ZERO, 1e-9).is_ok());
+    // Channels so far apart that no ε could serve name the extinction, not ε.
+    assert!(matches!(
+        TransmittanceTable::for_model(&model, Rgb::new(1.0, 1.0, 2e7), 0.5),
+        Err(aerial::depth::DepthError::BadParameter {
+            field: "extinction",
+            ..
+        })
+    ));
     // The physical sky: Rayleigh's spread 33.1/5.802 = 5.70, least ε 64·5.70·10⁻⁹.
     let sky = |epsilon| {
         PhysicalSky {

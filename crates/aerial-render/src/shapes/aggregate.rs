@@ -38,8 +38,8 @@ const MEDIAN_DEPTH: usize = 40;
 const STACK: usize = MEDIAN_DEPTH + 32 + MAX_LEAF - ALWAYS_LEAF + 8;
 /// The traversal stack of node indices. Not an array: a `[u32; STACK]` was zeroed for
 /// each ray by a call to `memset` (glibc's AVX-512 one on this machine); without it
-/// `mandala`'s frame went 14.0 → 11.5 ms and its two-thread speedup 1.78× → 1.93×
-/// (paired bench, BENCHMARKS.md).
+/// `mandala`'s frame went 14.2 → 11.6–12.0 ms and its two-thread speedup 1.67–1.80× →
+/// 1.93–1.95× (paired bench, BENCHMARKS.md "Traversal stacks without zeroing").
 type Stack = ArrayVec<u32, STACK>;
 /// Cost of visiting a node (a box test), against 1 for trying a shape: about what a
 /// sphere or a wall costs.

@@ -34,16 +34,23 @@
 //! [`DepthError::EpsilonNotMet`] past [`MAX_EVALUATIONS`] or as soon as a finer pass does
 //! not narrow the bracket (the rest is in the tails, or σ is beyond what f64 resolves).
 //!
-//! **Rounding** is bounded and included. Each term (a layer's σ, its bracket formula) is
-//! within ~760u relative of its exact value (u = 2⁻⁵³): σ = A·e^(−X) carries X·u from the
-//! rounding of its exponent, X ≤ 745 where σ is a normal number (smaller σ are below 10⁻³⁰⁸
-//! and count nothing), and the bracket formulas a few u. The totals are sums of positive
-//! terms: over at most [`REGIONS`] + 64 terms in the bisection stage, ≤ 320u relative; in
-//! the streaming pass, up to [`MAX_EVALUATIONS`] terms, compensated (Neumaier), ≤ 2u plus
-//! a second-order N·u² < 10⁻²³. So the computed bracket is within 2⁻⁴²·τ_hi of the exact
-//! one, and the transmittance within 2⁻⁴²·τ·e^(−τ) ≤ 2⁻⁴²/e < [`ROUNDING`] of it: the stop
-//! test asks for ε − [`ROUNDING`] (ε ≥ 10⁻⁹, so that is never void). (Plainly summed, 10⁸
-//! streaming terms erred by 2.3·10⁻⁹ relative, beyond the smallest ε.)
+//! **Rounding** is bounded and included, for the models of any real scene (the condition
+//! below). Each term (a layer's σ, its bracket formula) is within (S + ~760)·u relative of
+//! its exact value (u = 2⁻⁵³): σ = A·e^(−X) carries X·u from the rounding of the `exp`'s
+//! argument (X ≤ 745 where σ is a normal number; smaller σ are below 10⁻³⁰⁸ and count
+//! nothing), and X itself the rounding of the coordinate it is B times: S = B·ρ for a
+//! radial layer at radius ρ (ρ = √(s² + r_c²) to a few u), S = B·|x| for a mist at a point
+//! x. The bracket formulas add a few u. The totals are sums of positive terms: over at most
+//! [`REGIONS`] + 64 terms in the bisection stage, ≤ 320u relative; in the streaming pass,
+//! up to [`MAX_EVALUATIONS`] terms, compensated (Neumaier), ≤ 2u plus a second-order
+//! N·u² < 10⁻²³. So the computed bracket is within (S + 1100)·u·τ_hi of the exact one, and
+//! the transmittance within (S + 1100)·u·τ·e^(−τ) ≤ (S + 1100)·u/e of it, which is below
+//! [`ROUNDING`] for S ≤ 2·10⁵: the stop test asks for ε − [`ROUNDING`] (ε ≥ 10⁻⁹, so that
+//! is never void). S is R/H for a planet's air near its ground (~800 for Earth's Rayleigh
+//! layer, ~5300 for its Mie layer, in any unit), and for a mist the distance from the
+//! origin in falloff lengths where the air still counts; beyond S = 2·10⁵ the bound grows
+//! as S·u/e. (Plainly summed, 10⁸ streaming terms erred by 2.3·10⁻⁹ relative, beyond the
+//! smallest ε.)
 
 use super::along::{
     self, Coverage, GAUSSIAN_TAIL_EXPONENT, Group, Grouping, MAX_LAYERS, Piece, Shape, Values,
@@ -57,9 +64,10 @@ use arrayvec::ArrayVec;
 pub const REGIONS: usize = 256;
 /// Evaluation budget after which [`DepthError::EpsilonNotMet`] is returned.
 pub const MAX_EVALUATIONS: u64 = 200_000_000;
-/// What rounding can move the transmittance by, at most (the module's "Rounding"): the
-/// bracket's half-width must be within ε less this.
-pub const ROUNDING: f64 = 1e-13;
+/// What rounding can move the transmittance by, at most, for exponents' scales S ≤ 2·10⁵
+/// (the module's "Rounding"): the bracket's half-width must be within ε less this, 1 % of
+/// the smallest ε.
+pub const ROUNDING: f64 = 1e-11;
 
 /// A sum of `f64`s with Neumaier's compensation: within 2u of the exact sum plus
 /// O(N·u²)·Σ|xᵢ| for N terms, where a plain sum errs by up to (N − 1)·u·Σ|xᵢ|.
@@ -288,7 +296,7 @@ pub fn optical_depth(
 /// As [`optical_depth`], failing with [`DepthError::EpsilonNotMet`] where the streaming
 /// pass would exceed `max_evaluations` (in place of [`MAX_EVALUATIONS`]; the first
 /// [`REGIONS`] bisections and the first streaming pass, 65 evaluations per piece, are
-/// always spent). `epsilon` is not range-checked here.
+/// always spent).
 pub fn optical_depth_within(
     model: &DensityModel,
     ray: &Ray,
@@ -301,7 +309,8 @@ pub fn optical_depth_within(
 
 /// The certified bracket behind [`optical_depth`]: the true τ lies in [`lo`, `lo` +
 /// `width`] (exact sum), up to the module's rounding bound, so the true transmittance
-/// lies in [e^(−(lo + width)), e^(−lo)] to within [`ROUNDING`], and that interval's
+/// lies in [e^(−(lo + width)), e^(−lo)] to within [`ROUNDING`] (for the exponents' scales
+/// of the module's rounding note), and that interval's
 /// half-width is ≤ ε − [`ROUNDING`] (or τ is infinite: `lo` = +∞).
 ///
 /// [`lo`]: Bracket::lo
@@ -501,7 +510,7 @@ fn streaming(
             // beyond what the brackets can resolve, and more passes would not help.
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
-                achieved: best,
+                achieved: best + ROUNDING,
             });
         }
         best = half;
@@ -511,7 +520,7 @@ fn streaming(
         if evaluations.saturating_add((m + 1).saturating_mul(pieces)) > max_evaluations {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
-                achieved: best,
+                achieved: best + ROUNDING,
             });
         }
     }

@@ -93,7 +93,8 @@ pub fn optical_depth(
             error = (delta - tau).exp() - (-tau).exp();
         }
         // Within ε less what rounding can move T by (at most 1024 + 64 positive terms
-        // summed, each within ~760u: see `bounded`'s module, whose bound this shares).
+        // summed, each within (S + ~760)·u: see `bounded`'s module, whose bound this
+        // shares).
         if error <= epsilon - ROUNDING {
             let fresh = totals(&regions);
             if fresh != (tau, delta) {
@@ -108,7 +109,7 @@ pub fn optical_depth(
         else {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
-                achieved: error,
+                achieved: error + ROUNDING,
             });
         };
         let r = regions[widest];
@@ -116,7 +117,7 @@ pub fn optical_depth(
         if full || regions.is_full() || !(r.l < m && m < r.r) {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
-                achieved: error,
+                achieved: error + ROUNDING,
             });
         }
         let f_m = groups[r.group as usize].eval_sum(m);

@@ -529,7 +529,7 @@ impl ClosedForm for GaussianRadial {
     ///   A·√π/(2√B)·e^(−B·r_n²)·[erfcx(x_n) − e^(−B·L·(q_n + q_f))·erfcx(x_f)]
     ///   (r_n the radius at the near end). The bracket keeps a fraction
     ///   g ≈ √B·L·(2/√π)/erfcx(x_n) of its leading term (at least √B·L·(x_n +
-    ///   √(x_n² + 4/π)) by the erfcx bound, and between 0.84 and 1 times
+    ///   √(x_n² + 4/π)) by the erfcx bound, and between 0.84 and 1.0003 times
     ///   √B·L·(1.128 + 2·x_n), the switch's cheaper estimate below, so that this form
     ///   serves down to a true g ≈ 0.042), and its relative error is
     ///   ~ulp/g; the far term is dropped once it is below 2⁻⁶⁰ of the near one

@@ -28,8 +28,8 @@
 //! Measured, with its budget derived: the polynomial's truncation 0.15u (u = 2⁻⁵³), the
 //! reduction r = x − n·ln 2 exact to |r|·u (ln 2's high part has 32 bits, so n·ln2_hi is
 //! exact), Estrin's rounding for a polynomial whose terms fall fast (κ ≤ 2), the scaling
-//! by 2ⁿ exact: ~2 ulp, and 2.15 ulp from the true value at most against mpmath (an
-//! emulation of these operations on 220 000 points and every reduction boundary).
+//! by 2ⁿ exact: ~2 ulp from the true value (a review's emulation of these operations
+//! against mpmath found 2.15 at most; the committed test is against libm).
 //! Results below e^(−708) are left to libm, so that no result is a subnormal number (x86
 //! takes a microcode assist of ~100 cycles for each operation on one). The powers of a
 //! tiny r inside the polynomial can be (r⁸ for |r| ~ 10⁻⁴⁰, x = r): harmless to the

@@ -751,6 +751,17 @@ impl Sky {
         // Each species' ε′ = (ε/16)/(4·spread) must not fall below `bounded`'s least, or
         // the nodes would be looser than the table's contract asks (ε/16).
         let node_epsilon = self.epsilon / 16.0;
+        for (species, field) in [(&self.rayleigh, "rayleigh"), (&self.mie, "mie")] {
+            if 0.5 / 16.0 / (4.0 * species.spread) < Method::MIN_EPSILON {
+                // No ε in range would do: the species' channels are what is wrong.
+                return Err(bad(
+                    field,
+                    "has extinction channels too far apart for a transmittance table: \
+                     largest over smallest ≤ 7.8·10⁶",
+                    species.spread,
+                ));
+            }
+        }
         let spread = self.rayleigh.spread.max(self.mie.spread);
         if node_epsilon / (4.0 * spread) < Method::MIN_EPSILON {
             return Err(bad(

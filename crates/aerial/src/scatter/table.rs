@@ -336,8 +336,9 @@ impl TransmittanceTable {
     /// [`DepthError::NoTable`] for a model that is not radial with a
     /// bounded support about one centre (homogeneous, mist, Gaussian, sums with those or
     /// with layers about different centres); [`DepthError::BadParameter`] for an ε whose
-    /// nodes `bounded` cannot certify to ε/16 (ε < 1.6·10⁻⁸·max(1, 2·spread), spread the
-    /// largest over the smallest non-zero `extinction`); otherwise as
+    /// nodes `bounded` cannot certify to ε/16 (ε < 3.2·10⁻⁸·spread, spread the largest
+    /// over the smallest non-zero `extinction`), or naming `extinction` where no ε can
+    /// (spread > 1.5·10⁷); otherwise as
     /// [`TransmittanceTable::build`].
     pub fn for_model(
         model: &DensityModel,
@@ -349,29 +350,38 @@ impl TransmittanceTable {
         })?;
         Method::Bounded { epsilon }.validate()?;
         // A `LightPath` certifies each channel within max(ε′, 2·spread·10⁻⁹) (spread: the
-        // largest over the smallest non-zero extinction): the nodes meet ε/16 only where
-        // that floor does not bind.
-        let least = super::least_positive(extinction);
-        let spread = if least < f64::INFINITY {
-            extinction.max_element() / least
-        } else {
-            1.0
-        };
+        // largest over the smallest non-zero extinction; no extinction needs nothing
+        // certified): the nodes meet ε/16 only where that floor does not bind.
         let node_epsilon = epsilon / 16.0;
-        if node_epsilon < Method::MIN_EPSILON * (2.0 * spread).max(1.0) {
-            return Err(bad(
-                "epsilon",
-                "must be ≥ 1.6·10⁻⁸·max(1, 2·largest/smallest extinction) for a table: \
-                 its nodes are certified to ε/16, and `bounded` to 10⁻⁹ per unit of \
-                 that spread at best",
-                epsilon,
-            ));
+        let least = super::least_positive(extinction);
+        if least < f64::INFINITY {
+            let spread = extinction.max_element() / least;
+            let floor = 2.0 * spread * Method::MIN_EPSILON;
+            if floor > 0.5 / 16.0 {
+                // No ε in range would do: the channels are what is wrong.
+                return Err(bad(
+                    "extinction",
+                    "must not have channels too far apart for a transmittance table: \
+                     largest over smallest non-zero ratio ≤ 1.5·10⁷",
+                    spread,
+                ));
+            }
+            if node_epsilon < floor {
+                return Err(bad(
+                    "epsilon",
+                    "must be ≥ 3.2·10⁻⁸ times the largest over the smallest extinction \
+                     for a table: its nodes are certified to ε/16, and `bounded` to 10⁻⁹ \
+                     per unit of that spread at best",
+                    epsilon,
+                ));
+            }
         }
         let light = LightPath::new(
             model,
             extinction,
             &Method::Bounded {
-                epsilon: node_epsilon,
+                // (Below `bounded`'s least only without extinction, where nothing counts.)
+                epsilon: node_epsilon.max(Method::MIN_EPSILON),
             },
         )?;
         Self::build(center, ground, top, epsilon, |p, w| {
