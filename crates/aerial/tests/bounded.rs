@@ -227,7 +227,8 @@ fn the_certified_bracket_contains_the_closed_form_transmittance() {
             let truth = (-model.closed_form_optical_depth(&ray, t_end).unwrap()).exp();
             for epsilon in [0.5, 1.0 / 64.0, 1.0 / 512.0, 1e-5, 1e-7, 1e-9] {
                 let b = certified_bracket(model, &ray, t_end, epsilon).unwrap();
-                let (t_lo, t_hi) = ((-(b.lo + b.width)).exp(), (-b.lo).exp());
+                let (t_lo, t_hi) = b.transmittance();
+                assert_eq!((t_lo, t_hi), ((-(b.lo + b.width)).exp(), (-b.lo).exp()));
                 assert!(
                     t_lo - slack <= truth && truth <= t_hi + slack,
                     "ε = {epsilon:e}: T = {truth} outside [{t_lo}, {t_hi}] for {ray:?} to {t_end}"

@@ -333,6 +333,16 @@ impl Bracket {
         evaluations: 0,
     };
 
+    /// The certified transmittance interval [e^(−(lo + width)), e^(−lo)] (to within
+    /// [`ROUNDING`]), low end first; (0, 0) where τ is infinite.
+    pub fn transmittance(&self) -> (f64, f64) {
+        if self.lo == f64::INFINITY {
+            (0.0, 0.0)
+        } else {
+            ((-(self.lo + self.width)).exp(), (-self.lo).exp())
+        }
+    }
+
     /// The estimate [`optical_depth`] returns: τ at the middle of the transmittance
     /// interval.
     pub fn estimate(self) -> Estimate {
