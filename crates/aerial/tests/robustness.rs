@@ -739,9 +739,12 @@ mod scattering {
     }
 
     proptest! {
+        // Inputs a model, ray or sky refuses are rejected and drawn again (the refusal
+        // itself ran, without a panic), so that 400 cases reach the colours' checks.
         #![proptest_config(ProptestConfig {
             cases: 400,
             rng_seed: proptest::test_runner::RngSeed::Fixed(19),
+            max_global_rejects: 20_000,
             ..ProptestConfig::default()
         })]
 
@@ -756,7 +759,7 @@ mod scattering {
             light in radiance(),
         ) {
             let (Some(m), Ok(ray)) = (m, Ray::new(origin, d)) else {
-                return Ok(());
+                return Err(TestCaseError::reject("refused"));
             };
             let shader = SingleScattering {
                 extinction: k,
@@ -810,7 +813,7 @@ mod scattering {
             sky.rayleigh.model = rayleigh;
             sky.mie.model = mie;
             let Ok(built) = sky.build() else {
-                return Ok(());
+                return Err(TestCaseError::reject("refused"));
             };
             // Half the rays start within two top radii of the planet.
             let origin = if near {
@@ -821,7 +824,7 @@ mod scattering {
             };
             let (Ok(ray), Ok(light_ray)) = (Ray::new(origin, d), Ray::new(DVec3::ZERO, toward))
             else {
-                return Ok(());
+                return Err(TestCaseError::reject("refused"));
             };
             let toward = light_ray.direction();
             assert_colour(built.sun_disc(ray.direction(), toward, light), "sun disc");
