@@ -64,7 +64,7 @@ fn rules(c: &mut Criterion) {
     ];
     let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| {
         for light in &scene.lights {
-            if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
+            if !scene.in_shadow_in_the_air(p, light.direction()) {
                 visit(light.direction(), light.radiance());
             }
         }

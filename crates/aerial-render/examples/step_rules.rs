@@ -133,7 +133,7 @@ impl Case for SceneCase {
                 let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| {
                     for light in &self.scene.lights {
                         shadow.set(shadow.get() + 1);
-                        if !self.scene.in_shadow(p, DVec3::ZERO, light.direction()) {
+                        if !self.scene.in_shadow_in_the_air(p, light.direction()) {
                             visit(light.direction(), light.radiance());
                         }
                     }

@@ -189,19 +189,37 @@ impl Scene {
         self.objects.nearest_hit(ray)
     }
 
-    /// Whether the light in unit direction `toward` is blocked from `point` on a surface
-    /// with normal `normal` (the shadow ray starts a little off the surface).
-    pub fn in_shadow(
-        &self,
-        point: aerial::DVec3,
-        normal: aerial::DVec3,
-        toward: aerial::DVec3,
-    ) -> bool {
-        let eps = 1e-7 * (1.0 + point.abs().max_element());
-        let Ok(ray) = Ray::new(point + normal * eps, toward) else {
+    /// Whether the light in unit direction `toward` is blocked from the surface `hit`.
+    ///
+    /// The shadow ray starts off the surface along the normal by 2⁻³⁰·(|point| +
+    /// [`Hit::scale`]) and then takes every t > 0, whatever the scene's units or where it
+    /// sits in the world: a wall 1 m tall on a planet of radius 6.36·10⁶ m centred at the
+    /// origin keeps its shadow to 1 cm (a 10⁻⁷·|point| offset and as much of the ray
+    /// skipped, as before, cut 0.64 m off every shadow there) and a sphere of radius
+    /// 6.36·10⁹ does not shadow itself. 2⁻³⁰ is ~10⁷ u: the relief planet's hits on its
+    /// curved patches lie within ~2·10⁻¹⁰ of the surface (measured along the terminator
+    /// of `planet-shadowed`, where 2⁻⁴⁰ started shadow rays inside the ground), the other
+    /// shapes' within a few u. (A convex surface the ray leaves from outside is not met
+    /// again; a concave one is, as it should be.)
+    pub fn in_shadow(&self, hit: &Hit, toward: aerial::DVec3) -> bool {
+        const CLEARANCE: f64 = 1.0 / (1u64 << 30) as f64;
+        let offset = CLEARANCE * (hit.point.abs().max_element() + hit.scale);
+        let Ok(ray) = Ray::new(hit.point + hit.normal * offset, toward) else {
             return false;
         };
-        self.objects.occludes(&ray, eps, f64::INFINITY)
+        self.objects.occludes(&ray, 0.0, f64::INFINITY)
+    }
+
+    /// Whether the light in unit direction `toward` is blocked from `point` in the air
+    /// (a sample of single scattering or the physical sky; no surface, so the shadow ray
+    /// starts at the point and skips its first 10⁻⁷·(1 + |point|), which keeps a sample
+    /// that lies on the surface the view ray ends at from shadowing itself).
+    pub fn in_shadow_in_the_air(&self, point: aerial::DVec3, toward: aerial::DVec3) -> bool {
+        let skip = 1e-7 * (1.0 + point.abs().max_element());
+        let Ok(ray) = Ray::new(point, toward) else {
+            return false;
+        };
+        self.objects.occludes(&ray, skip, f64::INFINITY)
     }
 
     /// Surface colour at a hit: albedo × (ambient + Σ lights·max(0, n·l)·visible·T_sun),
@@ -226,7 +244,7 @@ impl Scene {
                 continue;
             }
             counts.shadow += 1;
-            if !self.in_shadow(hit.point, hit.normal, light.direction()) {
+            if !self.in_shadow(hit, light.direction()) {
                 let mut radiance = light.radiance() * cos;
                 for atmosphere in &self.atmospheres {
                     radiance *= atmosphere.sunlight(hit.point, hit.normal, light.direction())?;
@@ -278,7 +296,7 @@ impl Scene {
             for light in &self.lights {
                 air_shadows.set(air_shadows.get() + 1);
                 // A point in the air: no surface normal, so the shadow ray starts at p.
-                if !self.in_shadow(p, aerial::DVec3::ZERO, light.direction()) {
+                if !self.in_shadow_in_the_air(p, light.direction()) {
                     visit(light.direction(), light.radiance());
                 }
             }

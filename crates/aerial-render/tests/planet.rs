@@ -508,11 +508,11 @@ fn a_peak_shadows_the_air_behind_it_where_the_plain_sphere_does_not() {
     );
     assert!(p.length() > 1.0 + 0.05, "p is well above the plain sphere");
     assert!(
-        scene(0.1).in_shadow(p, DVec3::ZERO, light),
+        scene(0.1).in_shadow_in_the_air(p, light),
         "the peak shadows p"
     );
     assert!(
-        !scene(0.0).in_shadow(p, DVec3::ZERO, light),
+        !scene(0.0).in_shadow_in_the_air(p, light),
         "the sphere does not"
     );
     // And a camera ray along the same line meets the peak just past p, where the shadow

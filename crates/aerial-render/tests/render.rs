@@ -156,18 +156,19 @@ fn a_point_behind_a_sphere_from_the_light_is_in_shadow() {
     )
     .unwrap();
     let up = DVec3::Z;
+    // The floor's hit at (x, y), found by a ray straight down from just above it.
+    let floor = |x: f64, y: f64| {
+        let ray = Ray::new(DVec3::new(x, y, 0.5), -up).unwrap();
+        let hit = scene.nearest_hit(&ray).unwrap();
+        assert!((hit.point - DVec3::new(x, y, 0.0)).length() < 1e-12);
+        hit
+    };
     assert!(
-        scene.in_shadow(DVec3::new(0.0, 0.0, 0.0), up, up),
+        scene.in_shadow(&floor(0.0, 0.0), up),
         "right under the sphere"
     );
-    assert!(
-        scene.in_shadow(DVec3::new(0.9, 0.3, 0.0), up, up),
-        "under its rim"
-    );
-    assert!(
-        !scene.in_shadow(DVec3::new(1.1, 0.0, 0.0), up, up),
-        "beside it"
-    );
+    assert!(scene.in_shadow(&floor(0.9, 0.3), up), "under its rim");
+    assert!(!scene.in_shadow(&floor(1.1, 0.0), up), "beside it");
     // And the shading shows it: the shadowed floor gets the ambient term only.
     let shadowed = seen(&scene, DVec3::new(0.0, -0.5, 0.0));
     let lit = seen(&scene, DVec3::new(2.0, -0.5, 0.0));
@@ -275,4 +276,180 @@ fn every_builtin_reads_and_renders() {
         );
     }
     assert!(builtin::find(builtin::DEFAULT).is_some());
+}
+
+/// A wall 1 tall on a floor, the sun 10° up: its shadow is 1/tan 10° = 5.6713 long (a
+/// closed form), wherever the scene sits in the world. The shadow's end is found by
+/// bisection along the floor at heights 0, 10⁵ and 6.36·10⁶ (a planet's surface in
+/// metres, centred at the origin), and must be within what the shadow ray's start off the
+/// floor moves it by: the offset 2⁻³⁰·(|point| + the plane's scale) times cot 10°, 0.067
+/// at the planet's surface. (An offset of 10⁻⁷·|point|, and as much of the ray skipped, as
+/// before, gave 2.06 there.)
+#[test]
+fn a_shadow_has_its_closed_form_length_wherever_the_scene_sits() {
+    let elevation = 10f64.to_radians();
+    let want = 1.0 / elevation.tan();
+    for z0 in [0.0, 1e5, 6.36e6] {
+        let scene = Scene::from_toml(
+            &format!(
+                r#"
+                [camera]
+                position = [0.0, -10.0, {}]
+                look_at = [0.0, 0.0, {z0:e}]
+                [[light]]
+                kind = "distant"
+                direction = [0.0, {:e}, {:e}]
+                [[object]]
+                kind = "plane"
+                point = [0.0, 0.0, {z0:e}]
+                [[object]]
+                kind = "wall"
+                corner = [-5.0, 0.0, {z0:e}]
+                edge_u = [10.0, 0.0, 0.0]
+                edge_v = [0.0, 0.0, 1.0]
+                "#,
+                z0 + 3.0,
+                -elevation.cos(),
+                elevation.sin()
+            ),
+            "shadow.toml",
+        )
+        .unwrap();
+        let light = scene.lights[0].direction();
+        let shadowed = |y: f64| {
+            let ray = Ray::new(DVec3::new(0.0, y, z0 + 0.5), -DVec3::Z).unwrap();
+            scene.in_shadow(&scene.nearest_hit(&ray).unwrap(), light)
+        };
+        let (mut lit_beyond, mut dark_before) = (10.0, 0.01);
+        assert!(shadowed(dark_before) && !shadowed(lit_beyond), "z0 = {z0}");
+        for _ in 0..60 {
+            let mid = 0.5 * (dark_before + lit_beyond);
+            if shadowed(mid) {
+                dark_before = mid;
+            } else {
+                lit_beyond = mid;
+            }
+        }
+        let offset = (2.0 * z0.abs() + 10.0) / (1u64 << 30) as f64;
+        let allowed = offset / elevation.tan() + 1e-9 * (1.0 + z0);
+        assert!(
+            (dark_before - want).abs() <= allowed,
+            "z0 = {z0}: shadow {dark_before}, closed form {want}, allowed ±{allowed:e}"
+        );
+    }
+}
+
+/// A sphere of radius 6.36·10⁹ (the Earth in millimetres) centred below the origin: every
+/// point of its top that faces the light is lit (nothing else is in the scene), though the
+/// hits lie near the origin where |point| is small beside the sphere's own coordinates.
+#[test]
+fn a_huge_sphere_does_not_shadow_itself() {
+    let r = 6.36e9;
+    let scene = Scene::from_toml(
+        &format!(
+            r#"
+            [camera]
+            position = [0.0, -10.0, 10.0]
+            look_at = [0.0, 0.0, 0.0]
+            [[light]]
+            kind = "distant"
+            direction = [0.3, -0.5, 0.8]
+            [[object]]
+            kind = "sphere"
+            center = [0.0, 0.0, {:e}]
+            radius = {r:e}
+            "#,
+            -r
+        ),
+        "huge.toml",
+    )
+    .unwrap();
+    let light = scene.lights[0].direction();
+    let mut shadowed = 0;
+    for i in 0..4000 {
+        let (x, y) = (
+            f64::from(i % 64) * 31.7 - 1000.0,
+            f64::from(i / 64) * 29.3 - 900.0,
+        );
+        let ray = Ray::new(DVec3::new(x, y, 10.0), -DVec3::Z).unwrap();
+        let hit = scene.nearest_hit(&ray).unwrap();
+        assert!(hit.normal.dot(light) > 0.5);
+        shadowed += usize::from(scene.in_shadow(&hit, light));
+    }
+    assert_eq!(shadowed, 0, "of 4000 points facing the light");
+}
+
+/// Two coplanar walls sharing an oblique edge: rays aimed at points of the edge itself
+/// (where rounding puts the hit on either side by an ulp) meet one wall or the other,
+/// never neither. A brute-force count over 20 000 such rays.
+#[test]
+fn walls_sharing_an_edge_leave_no_gap_along_it() {
+    let scene = Scene::from_toml(
+        r#"
+        [camera]
+        position = [0.0, -5.0, 1.0]
+        look_at = [0.0, 0.0, 0.0]
+        [ambient]
+        color = [1.0, 1.0, 1.0]
+        [[object]]
+        kind = "wall"
+        corner = [-1.3, 0.0, -0.7]
+        edge_u = [1.7, 0.3, 0.2]
+        edge_v = [0.1, 0.0, 1.9]
+        [[object]]
+        kind = "wall"
+        corner = [0.4, 0.3, -0.5]
+        edge_u = [1.1, 0.19411764705882353, 0.12941176470588237]
+        edge_v = [0.1, 0.0, 1.9]
+        "#,
+        "edge.toml",
+    )
+    .unwrap();
+    let (a, edge) = (DVec3::new(0.4, 0.3, -0.5), DVec3::new(0.1, 0.0, 1.9));
+    let eye = DVec3::new(0.3, -5.0, 1.1);
+    let mut gaps = 0;
+    for i in 0..20_000 {
+        let target = a + edge * (f64::from(i) + 0.5) / 20_000.0;
+        let ray = Ray::new(eye, target - eye).unwrap();
+        gaps += usize::from(scene.nearest_hit(&ray).is_none());
+    }
+    assert_eq!(gaps, 0, "of 20 000 rays at the shared edge");
+}
+
+/// From inside a sphere, with the light outside, the inner face is lit by the ambient
+/// term alone: the closed shell blocks the light (before, the outward normal let it
+/// through, at full albedo).
+#[test]
+fn a_sphere_seen_from_inside_is_lit_by_the_ambient_term_only() {
+    let scene = Scene::from_toml(
+        r#"
+        [camera]
+        position = [0.0, 0.0, 0.0]
+        look_at = [0.0, 0.0, 1.0]
+        up = [0.0, 1.0, 0.0]
+        [ambient]
+        color = [0.1, 0.1, 0.1]
+        [[light]]
+        kind = "distant"
+        direction = [0.2, 0.3, 1.0]
+        [[object]]
+        kind = "sphere"
+        radius = 10.0
+        color = [0.5, 0.5, 0.5]
+        "#,
+        "inside.toml",
+    )
+    .unwrap();
+    for d in [
+        DVec3::Z,
+        DVec3::NEG_Z,
+        DVec3::new(1.0, 0.2, 0.1),
+        DVec3::new(0.3, -1.0, 0.5),
+    ] {
+        let color = scene.radiance(&Ray::new(DVec3::ZERO, d).unwrap()).unwrap();
+        assert!(
+            (color - DVec3::splat(0.05)).abs().max_element() < 1e-15,
+            "{d}: {color}"
+        );
+    }
 }

@@ -41,7 +41,7 @@ fn march_pixels(
             let lights = |p: DVec3, visit: &mut dyn FnMut(DVec3, aerial_render::Rgb)| {
                 for light in &scene.lights {
                     samples.set(samples.get() + 1);
-                    if !scene.in_shadow(p, DVec3::ZERO, light.direction()) {
+                    if !scene.in_shadow_in_the_air(p, light.direction()) {
                         visit(light.direction(), light.radiance());
                     }
                 }

@@ -52,6 +52,7 @@ impl Shape for Plane {
             point: ray.at(t),
             normal: facing(self.normal, ray),
             albedo: self.albedo,
+            scale: self.point.abs().max_element(),
         })
     }
 }

@@ -954,6 +954,7 @@ impl Planet {
             point,
             normal,
             albedo,
+            scale: super::box_scale(self.bounding_box().expect("a planet is bounded")),
         })
     }
 }

@@ -117,15 +117,19 @@ impl Shape for Sphere {
         let t = if t0 > t_min { t0 } else { t1 };
         (t > t_min && t < t_max).then(|| {
             let point = ray.at(t);
-            let normal = (point - self.center) / self.radius;
+            let outward = (point - self.center) / self.radius;
             Hit {
                 t,
                 point,
-                normal,
+                // Seen from inside, the inner face: its normal points inward, so a light
+                // (always outside the closed shell) reaches it only through the shell,
+                // which blocks it. The pattern is painted by the outward normal.
+                normal: super::plane::facing(outward, ray),
                 albedo: self
                     .pattern
                     .as_ref()
-                    .map_or(self.albedo, |p| p.albedo(normal)),
+                    .map_or(self.albedo, |p| p.albedo(outward)),
+                scale: self.center.abs().max_element() + self.radius,
             }
         })
     }

@@ -5,6 +5,10 @@ use super::{Hit, Shape};
 use crate::Rgb;
 use aerial::{DVec3, Ray};
 
+/// How far past its edges, in units of the edge, a wall still takes a hit (within the
+/// 10⁻⁹ the shapes' hierarchy pads boxes by).
+const EDGE: f64 = 1e-10;
+
 /// The parallelogram {corner + a·edge_u + b·edge_v : a, b ∈ [0, 1]}; two-sided.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wall {
@@ -67,11 +71,15 @@ impl Shape for Wall {
         let rel = p - self.corner;
         let a = rel.dot(self.dual_u);
         let b = rel.dot(self.dual_v);
-        ((0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b)).then(|| Hit {
+        // Within 10⁻¹⁰ of the edges, so that walls sharing an edge leave no gap along it
+        // for rays that land on it to within rounding (as the terrain and planet do).
+        let inside = |w: f64| (-EDGE..=1.0 + EDGE).contains(&w);
+        (inside(a) && inside(b)).then(|| Hit {
             t,
             point: p,
             normal: facing(self.normal, ray),
             albedo: self.albedo,
+            scale: super::box_scale(self.bounds),
         })
     }
 }

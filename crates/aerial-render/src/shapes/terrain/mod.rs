@@ -340,6 +340,7 @@ impl Terrain {
             point,
             normal,
             albedo,
+            scale: super::box_scale(self.bounds()),
         })
     }
 }
