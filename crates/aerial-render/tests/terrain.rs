@@ -893,3 +893,39 @@ fn every_terrain_key_is_documented_with_its_default() {
         "ridged",
     );
 }
+
+/// Two tiles of one fractal side by side, [−50, 0] and [0, 50] in x by [−25, 25] in y at
+/// 65 samples, against one terrain over [−50, 50]² at 129 (the same spacing, 50/64, and
+/// the same vertices where they overlap, so x = 0 is a vertex column of all three): along
+/// the shared edge all three give the same shading normal, so tiles shade
+/// as one terrain. Before the ring of heights past the borders, the border normals were
+/// one-sided and the tiles' differed by 16° on average, 68° at worst.
+#[test]
+fn side_by_side_tiles_shade_as_one_terrain_along_their_edge() {
+    let tile = |extent: [f64; 4], resolution: usize| {
+        Terrain::new(&TerrainSpec {
+            extent,
+            resolution,
+            ..spec(resolution, 7)
+        })
+        .unwrap()
+    };
+    let west = tile([-50.0, -25.0, 0.0, 25.0], 65);
+    let east = tile([0.0, -25.0, 50.0, 25.0], 65);
+    let whole = tile([-50.0, -50.0, 50.0, 50.0], 129);
+    let mut worst: f64 = 0.0;
+    for k in 0..200 {
+        let y = -24.9 + 49.8 * f64::from(k) / 199.0;
+        let down = |x: f64| Ray::new(DVec3::new(x, y, 100.0), -DVec3::Z).unwrap();
+        let normal =
+            |t: &Terrain, x: f64| t.intersect(&down(x), 0.0, f64::INFINITY).unwrap().normal;
+        let one = normal(&whole, 0.0);
+        for n in [normal(&west, 0.0), normal(&east, 0.0)] {
+            worst = worst.max(n.angle_between(one));
+        }
+    }
+    assert!(
+        worst < 1e-6,
+        "worst angle {worst:e} rad between the tiles' and the whole's normals"
+    );
+}

@@ -101,6 +101,19 @@ pub(super) struct Heightfield {
     levels: Vec<Level>,
     /// [min, max] of all heights, exact.
     range: Range,
+    /// The heights one step past each border ([`Heightfield::with_ring`]), for the
+    /// normals there: empty where the field was given none.
+    ring: Ring,
+}
+
+/// Heights one vertex step outside a field's borders: `west[j]` at i = −1, `east[j]` at
+/// i = n, `south[i]` at j = −1, `north[i]` at j = n.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Ring {
+    pub west: Vec<f32>,
+    pub east: Vec<f32>,
+    pub south: Vec<f32>,
+    pub north: Vec<f32>,
 }
 
 /// A ray in grid space.
@@ -225,7 +238,22 @@ impl Heightfield {
             heights,
             levels,
             range,
+            ring: Ring::default(),
         }
+    }
+
+    /// The field with the heights just outside its borders (each of length n), so that
+    /// border normals are central differences too: tiles of one fractal side by side
+    /// then shade alike along their shared edge (one-sided differences there turned
+    /// normals by 16° on average, 68° at worst, between two tiles).
+    pub fn with_ring(mut self, ring: Ring) -> Self {
+        debug_assert!(
+            [&ring.west, &ring.east, &ring.south, &ring.north]
+                .iter()
+                .all(|side| side.len() == self.n)
+        );
+        self.ring = ring;
+        self
     }
 
     /// Samples per side.
@@ -264,12 +292,41 @@ impl Heightfield {
     }
 
     /// Unit normal of the smooth surface at vertex (i, j), from central differences of the
-    /// heights (one-sided at the border); always has z > 0.
+    /// heights (at the border with the [`Ring`]'s heights past it, one-sided without
+    /// one); always has z > 0.
     pub fn vertex_normal(&self, i: usize, j: usize) -> DVec3 {
-        let (i0, i1) = (i.saturating_sub(1), (i + 1).min(self.n - 1));
-        let (j0, j1) = (j.saturating_sub(1), (j + 1).min(self.n - 1));
-        let hx = (self.h(i1, j) - self.h(i0, j)) / ((i1 - i0) as f64 * self.frame.dx);
-        let hy = (self.h(i, j1) - self.h(i, j0)) / ((j1 - j0) as f64 * self.frame.dy);
+        let n = self.n;
+        let ring = |side: &Vec<f32>, k: usize| side.get(k).map(|&h| f64::from(h));
+        let west = if i > 0 {
+            Some(self.h(i - 1, j))
+        } else {
+            ring(&self.ring.west, j)
+        };
+        let east = if i + 1 < n {
+            Some(self.h(i + 1, j))
+        } else {
+            ring(&self.ring.east, j)
+        };
+        let south = if j > 0 {
+            Some(self.h(i, j - 1))
+        } else {
+            ring(&self.ring.south, i)
+        };
+        let north = if j + 1 < n {
+            Some(self.h(i, j + 1))
+        } else {
+            ring(&self.ring.north, i)
+        };
+        let slope =
+            |before: Option<f64>, after: Option<f64>, at: f64, step: f64| match (before, after) {
+                (Some(b), Some(a)) => (a - b) / (2.0 * step),
+                (None, Some(a)) => (a - at) / step,
+                (Some(b), None) => (at - b) / step,
+                (None, None) => 0.0,
+            };
+        let here = self.h(i, j);
+        let hx = slope(west, east, here, self.frame.dx);
+        let hy = slope(south, north, here, self.frame.dy);
         DVec3::new(-hx, -hy, 1.0).normalize()
     }
 

@@ -36,7 +36,7 @@ use super::{Hit, Shape};
 use crate::Rgb;
 use crate::fractal::{Fractal, FractalError, FractalSpec};
 use aerial::{DVec3, Ray};
-use heightfield::{CellHit, Frame, Heightfield};
+use heightfield::{CellHit, Frame, Heightfield, Ring};
 use horizon::Horizon;
 use serde::{Deserialize, Serialize};
 
@@ -265,9 +265,10 @@ impl Terrain {
             base: spec.base,
         };
         let heights = sample_heights(&fractal, n, &frame, spec.feature_size, spec.height_scale);
+        let ring = sample_ring(&fractal, n, &frame, spec.feature_size, spec.height_scale);
         Ok(Self {
             spec: spec.clone(),
-            field: Heightfield::new(n, frame, heights),
+            field: Heightfield::new(n, frame, heights).with_ring(ring),
             cover,
             horizons: Vec::new(),
         })
@@ -389,15 +390,53 @@ fn sample_heights(
     height_scale: f64,
 ) -> Vec<f32> {
     let mut heights = vec![0.0f32; n * n];
-    let inv_feature = 1.0 / feature_size;
     super::fill_in_parallel(&mut heights, |k, h| {
-        let (i, j) = (k % n, k / n);
-        let x = frame.x_min + i as f64 * frame.dx;
-        let y = frame.y_min + j as f64 * frame.dy;
-        let p = DVec3::new(x * inv_feature, y * inv_feature, NOISE_SLICE);
-        *h = (height_scale * fractal.value(p)) as f32;
+        *h = height_at_vertex(
+            fractal,
+            frame,
+            feature_size,
+            height_scale,
+            (k % n) as f64,
+            (k / n) as f64,
+        );
     });
     heights
+}
+
+/// The height of grid vertex (i, j), which may lie outside the grid (the [`Ring`]): the
+/// fractal in world coordinates, so a neighbouring tile with the same spacing has it too.
+fn height_at_vertex(
+    fractal: &Fractal,
+    frame: &Frame,
+    feature_size: f64,
+    height_scale: f64,
+    i: f64,
+    j: f64,
+) -> f32 {
+    let inv_feature = 1.0 / feature_size;
+    let x = frame.x_min + i * frame.dx;
+    let y = frame.y_min + j * frame.dy;
+    let p = DVec3::new(x * inv_feature, y * inv_feature, NOISE_SLICE);
+    (height_scale * fractal.value(p)) as f32
+}
+
+/// The heights one step past each border of the n × n grid.
+fn sample_ring(
+    fractal: &Fractal,
+    n: usize,
+    frame: &Frame,
+    feature_size: f64,
+    height_scale: f64,
+) -> Ring {
+    let at = |i: f64, j: f64| height_at_vertex(fractal, frame, feature_size, height_scale, i, j);
+    let along = |f: &dyn Fn(f64) -> f32| (0..n).map(|k| f(k as f64)).collect::<Vec<f32>>();
+    let last = n as f64;
+    Ring {
+        west: along(&|j| at(-1.0, j)),
+        east: along(&|j| at(last, j)),
+        south: along(&|i| at(i, -1.0)),
+        north: along(&|i| at(i, last)),
+    }
 }
 
 #[cfg(test)]
