@@ -282,8 +282,8 @@ fn every_builtin_reads_and_renders() {
 /// closed form), wherever the scene sits in the world. The shadow's end is found by
 /// bisection along the floor at heights 0, 10⁵ and 6.36·10⁶ (a planet's surface in
 /// metres, centred at the origin), and must be within what the shadow ray's start off the
-/// floor moves it by: the offset 2⁻³⁰·(|point| + the plane's scale) times cot 10°, 0.067
-/// at the planet's surface. (An offset of 10⁻⁷·|point|, and as much of the ray skipped, as
+/// floor moves it by: the offset 2⁻³⁰·(|point| + the hit's scale: the probing ray's
+/// origin and the plane's point, each ~z0) times cot 10°, 0.1 at the planet's surface. (An offset of 10⁻⁷·|point|, and as much of the ray skipped, as
 /// before, gave 2.06 there.)
 #[test]
 fn a_shadow_has_its_closed_form_length_wherever_the_scene_sits() {
@@ -330,7 +330,7 @@ fn a_shadow_has_its_closed_form_length_wherever_the_scene_sits() {
                 lit_beyond = mid;
             }
         }
-        let offset = (2.0 * z0.abs() + 10.0) / (1u64 << 30) as f64;
+        let offset = (3.0 * z0.abs() + 20.0) / (1u64 << 30) as f64;
         let allowed = offset / elevation.tan() + 1e-9 * (1.0 + z0);
         assert!(
             (dark_before - want).abs() <= allowed,
@@ -450,6 +450,51 @@ fn a_sphere_seen_from_inside_is_lit_by_the_ambient_term_only() {
         assert!(
             (color - DVec3::splat(0.05)).abs().max_element() < 1e-15,
             "{d}: {color}"
+        );
+    }
+}
+
+/// A unit sphere seen from 10⁸ and 10⁹ away (a hit computed from a far origin carries
+/// that origin's rounding): every hit whose normal faces the light is lit. With the
+/// shadow ray's offset sized by the hit and the shape alone, 1096 of 2000 shadowed
+/// themselves at 10⁸.
+#[test]
+fn a_small_sphere_seen_from_far_away_does_not_shadow_itself() {
+    for distance in [1e3, 1e8, 1e9] {
+        let scene = Scene::from_toml(
+            &format!(
+                r#"
+                [camera]
+                position = [0.0, {:e}, 0.0]
+                look_at = [0.0, 0.0, 0.0]
+                [[light]]
+                kind = "distant"
+                direction = [0.0, -1.0, 0.0]
+                [[object]]
+                kind = "sphere"
+                radius = 1.0
+                "#,
+                -distance
+            ),
+            "far.toml",
+        )
+        .unwrap();
+        let eye = DVec3::new(0.0, -distance, 0.0);
+        let mut shadowed = 0;
+        for i in 0..2000 {
+            let (x, z) = (
+                f64::from(i % 50) / 50.0 - 0.49,
+                f64::from(i / 50) / 40.0 - 0.49,
+            );
+            let ray = Ray::new(eye, DVec3::new(x, 0.0, z) - eye).unwrap();
+            let hit = scene.nearest_hit(&ray).unwrap();
+            // The light along −y, toward the camera: every visible point faces it.
+            let light = hit.normal;
+            shadowed += usize::from(scene.in_shadow(&hit, light));
+        }
+        assert_eq!(
+            shadowed, 0,
+            "from {distance:e}: of 2000 hits facing the light"
         );
     }
 }

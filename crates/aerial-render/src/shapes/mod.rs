@@ -29,18 +29,26 @@ pub struct Hit {
     pub normal: DVec3,
     /// Diffuse albedo at the hit, linear RGB in [0, 1].
     pub albedo: Rgb,
-    /// The magnitude of the coordinates the shape computed the hit from (its centre and
-    /// radius, corner and edges, extent and heights: the largest |coordinate| of its
-    /// box; a plane's |point|). The hit point's rounding error is a few u = 2⁻⁵³ times
-    /// |point| plus this, wherever the shape sits in the world: what a shadow ray from
+    /// The magnitude of the coordinates the hit was computed from: the ray's origin and
+    /// the shape's own (its centre and radius, corner and edges, extent and heights: the
+    /// largest |coordinate| of its box; a plane's |point|), the sum of the two largest
+    /// |coordinate|s. The hit point's rounding error is a few u = 2⁻⁵³ times |point| plus
+    /// this, wherever the shape and the camera sit in the world: what a shadow ray from
     /// the hit must clear ([`Scene::in_shadow`](crate::scene::Scene::in_shadow)).
     pub scale: f64,
 }
 
-/// The largest |coordinate| of the box (`lo`, `hi`): a bounded shape's [`Hit::scale`].
+/// The largest |coordinate| of the box (`lo`, `hi`): a bounded shape's own part of
+/// [`Hit::scale`].
 #[inline]
 pub(crate) fn box_scale((lo, hi): (DVec3, DVec3)) -> f64 {
     lo.abs().max(hi.abs()).max_element()
+}
+
+/// [`Hit::scale`] of a hit along `ray` on a shape whose own coordinates reach `shape`.
+#[inline]
+pub(crate) fn hit_scale(ray: &Ray, shape: f64) -> f64 {
+    ray.origin().abs().max_element() + shape
 }
 
 /// A surface that rays can hit.

@@ -52,7 +52,7 @@ impl Shape for Plane {
             point: ray.at(t),
             normal: facing(self.normal, ray),
             albedo: self.albedo,
-            scale: self.point.abs().max_element(),
+            scale: super::hit_scale(ray, self.point.abs().max_element()),
         })
     }
 }

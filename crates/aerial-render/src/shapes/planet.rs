@@ -954,7 +954,10 @@ impl Planet {
             point,
             normal,
             albedo,
-            scale: super::box_scale(self.bounding_box().expect("a planet is bounded")),
+            scale: super::hit_scale(
+                ray,
+                super::box_scale(self.bounding_box().expect("a planet is bounded")),
+            ),
         })
     }
 }

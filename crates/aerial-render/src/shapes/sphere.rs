@@ -129,7 +129,7 @@ impl Shape for Sphere {
                     .pattern
                     .as_ref()
                     .map_or(self.albedo, |p| p.albedo(outward)),
-                scale: self.center.abs().max_element() + self.radius,
+                scale: super::hit_scale(ray, self.center.abs().max_element() + self.radius),
             }
         })
     }

@@ -79,7 +79,7 @@ impl Shape for Wall {
             point: p,
             normal: facing(self.normal, ray),
             albedo: self.albedo,
-            scale: super::box_scale(self.bounds),
+            scale: super::hit_scale(ray, super::box_scale(self.bounds)),
         })
     }
 }

@@ -341,7 +341,7 @@ impl Terrain {
             point,
             normal,
             albedo,
-            scale: super::box_scale(self.bounds()),
+            scale: super::hit_scale(ray, super::box_scale(self.bounds())),
         })
     }
 }
