@@ -19,6 +19,9 @@ pub struct Wall {
     dual_v: DVec3,
     /// The box of the four corners.
     bounds: (DVec3, DVec3),
+    /// The largest |coordinate| of `bounds`: the wall's part of [`Hit::scale`], taken
+    /// once.
+    extent: f64,
     albedo: Rgb,
 }
 
@@ -34,22 +37,21 @@ impl Wall {
         {
             return None;
         }
+        let bounds = [
+            corner,
+            corner + edge_u,
+            corner + edge_v,
+            corner + edge_u + edge_v,
+        ]
+        .iter()
+        .fold((corner, corner), |(lo, hi), &c| (lo.min(c), hi.max(c)));
         Some(Self {
             corner,
             normal: n / nn.sqrt(),
             dual_u: edge_v.cross(n) / nn,
             dual_v: n.cross(edge_u) / nn,
-            bounds: {
-                let corners = [
-                    corner,
-                    corner + edge_u,
-                    corner + edge_v,
-                    corner + edge_u + edge_v,
-                ];
-                corners
-                    .iter()
-                    .fold((corner, corner), |(lo, hi), &c| (lo.min(c), hi.max(c)))
-            },
+            bounds,
+            extent: super::box_scale(bounds),
             albedo,
         })
     }
@@ -79,7 +81,7 @@ impl Shape for Wall {
             point: p,
             normal: facing(self.normal, ray),
             albedo: self.albedo,
-            scale: super::hit_scale(ray, super::box_scale(self.bounds)),
+            scale: super::hit_scale(ray, self.extent),
         })
     }
 }
