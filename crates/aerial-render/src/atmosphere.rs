@@ -350,8 +350,10 @@ impl Atmosphere {
     /// The fraction of a light's radiance toward the unit direction `toward` that reaches a
     /// surface at `point` (unit normal `normal`) through this atmosphere: for the physical
     /// sky its transmittance to space, e^(−τ_c) with τ the optical depth of all species
-    /// from the point (lifted off the surface by 10⁻⁷ of its magnitude, as shadow rays are)
-    /// toward the light; 1 for the haze and single-scattering models, whose chapter
+    /// from the point (lifted off the surface by 10⁻⁷ of its magnitude, so that a point on
+    /// a ground sphere of the sky's radius is not taken for one below it; 0.64 m for the
+    /// Earth, where the air changes over kilometres) toward the light; 1 for the haze and
+    /// single-scattering models, whose chapter
     /// shaders light surfaces undimmed.
     ///
     /// # Errors
