@@ -332,6 +332,9 @@ pub struct Planet {
     levels: Vec<Vec<[f32; 2]>>,
     /// The loosest of the six faces' shells, [ρ_lo − R, ρ_hi − R].
     top: [f64; 2],
+    /// The largest |coordinate| of the bounding box: the planet's part of
+    /// [`Hit::scale`], taken once.
+    extent: f64,
     cover: SnowCover,
     ocean: Rgb,
 }
@@ -446,6 +449,7 @@ impl Planet {
             heights: Vec::new(),
             levels: Vec::new(),
             top: [0.0; 2],
+            extent: 0.0,
             cover,
             ocean,
         };
@@ -457,6 +461,7 @@ impl Planet {
             .fold([f64::INFINITY, f64::NEG_INFINITY], |t, r| {
                 [t[0].min(f64::from(r[0])), t[1].max(f64::from(r[1]))]
             });
+        planet.extent = super::box_scale(planet.bounding_box().expect("a planet is bounded"));
         Ok(planet)
     }
 
@@ -954,10 +959,7 @@ impl Planet {
             point,
             normal,
             albedo,
-            scale: super::hit_scale(
-                ray,
-                super::box_scale(self.bounding_box().expect("a planet is bounded")),
-            ),
+            scale: super::hit_scale(ray, self.extent),
         })
     }
 }

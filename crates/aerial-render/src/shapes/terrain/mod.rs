@@ -153,6 +153,9 @@ fn check(
 pub struct Terrain {
     spec: TerrainSpec,
     field: Heightfield,
+    /// The largest |coordinate| of [`Terrain::bounds`]: the terrain's part of
+    /// [`Hit::scale`], taken once.
+    extent: f64,
     cover: SnowCover,
     /// Horizons toward the lights given to [`Shape::prepare_for_lights`].
     horizons: Vec<Horizon>,
@@ -266,12 +269,15 @@ impl Terrain {
         };
         let heights = sample_heights(&fractal, n, &frame, spec.feature_size, spec.height_scale);
         let ring = sample_ring(&fractal, n, &frame, spec.feature_size, spec.height_scale);
-        Ok(Self {
+        let mut terrain = Self {
             spec: spec.clone(),
             field: Heightfield::new(n, frame, heights).with_ring(ring),
+            extent: 0.0,
             cover,
             horizons: Vec::new(),
-        })
+        };
+        terrain.extent = super::box_scale(terrain.bounds());
+        Ok(terrain)
     }
 
     /// The spec this terrain was built from.
@@ -341,7 +347,7 @@ impl Terrain {
             point,
             normal,
             albedo,
-            scale: super::hit_scale(ray, super::box_scale(self.bounds())),
+            scale: super::hit_scale(ray, self.extent),
         })
     }
 }
