@@ -29,12 +29,12 @@ pub struct Hit {
     pub normal: DVec3,
     /// Diffuse albedo at the hit, linear RGB in [0, 1].
     pub albedo: Rgb,
-    /// The magnitude of the coordinates the hit was computed from: the ray's origin and
-    /// the shape's own (its centre and radius, corner and edges, extent and heights: the
-    /// largest |coordinate| of its box; a plane's |point|), the sum of the two largest
-    /// |coordinate|s. The hit point's rounding error is a few u = 2⁻⁵³ times |point| plus
-    /// this, wherever the shape and the camera sit in the world: what a shadow ray from
-    /// the hit must clear ([`Scene::in_shadow`](crate::scene::Scene::in_shadow)).
+    /// The magnitude of the coordinates the hit was computed from: the ray origin's
+    /// largest |coordinate| plus the shape's own (the largest |coordinate| of its box: its
+    /// centre and radius, corner and edges, extent and heights; a plane's |point|). The
+    /// hit point's rounding error is a few u = 2⁻⁵³ times |point| plus this, wherever the
+    /// shape and the camera sit in the world: what a shadow ray from the hit must clear
+    /// ([`Scene::in_shadow`](crate::scene::Scene::in_shadow)).
     pub scale: f64,
 }
 
