@@ -85,6 +85,12 @@ fn node_ray(center: DVec3, r: f64, mu: f64) -> (DVec3, DVec3) {
 /// between nodes that the next grid may put on a node) foresees nothing.
 const SQUARED_FALL: (f64, f64) = (3.0, 4.5);
 
+/// The points (i, j) of a rows × cols check grid, row by row: the order the build
+/// evaluates and stores them in.
+fn grid_points(rows: usize, cols: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..rows).flat_map(move |i| (0..cols).map(move |j| (i, j)))
+}
+
 /// Whether the worst errors along x_r and along x_μ (`worst[0]`, `worst[1]`) fell by
 /// [`SQUARED_FALL`] along each axis the last refinement halved (`refined`, from `before`).
 fn falls_squared(before: [f64; 3], worst: [f64; 3], (r, mu): (bool, bool)) -> bool {
@@ -229,9 +235,7 @@ impl TransmittanceTable {
                 None => Ok(values),
             }
         };
-        let everywhere: Vec<(usize, usize)> = (0..rows)
-            .flat_map(|i| (0..cols).map(move |j| (i, j)))
-            .collect();
+        let everywhere: Vec<(usize, usize)> = grid_points(rows, cols).collect();
         fine.extend(evaluate(&mut table, &everywhere, rows, cols)?);
         loop {
             // The coarse grid is the fine one's even rows and columns.
@@ -307,8 +311,7 @@ impl TransmittanceTable {
                 };
                 Some(old_i? * cols + old_j?)
             };
-            let new_points: Vec<(usize, usize)> = (0..new_rows)
-                .flat_map(|i| (0..new_cols).map(move |j| (i, j)))
+            let new_points: Vec<(usize, usize)> = grid_points(new_rows, new_cols)
                 .filter(|&(i, j)| old_index(i, j).is_none())
                 .collect();
             let mut new_values = evaluate(&mut table, &new_points, new_rows, new_cols)?.into_iter();
