@@ -45,7 +45,10 @@ pub struct Atmosphere {
     light_table: Option<Arc<TransmittanceTable>>,
     /// For single scattering without it: the light's extinction by the method, every
     /// channel within a bounded ε.
-    light_path: Option<Arc<LightPath>>,
+    light_path: Option<Arc<PreparedPath>>,
+    /// For the haze by `bounded`: the camera ray's per-channel τ, every channel's
+    /// transmittance within ε (τ by the method alone certifies e^(−τ) only).
+    haze_path: Option<Arc<PreparedPath>>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
@@ -63,6 +66,51 @@ pub struct Atmosphere {
     /// The scene reader sets it from the lights; a caller that brightens them should set
     /// it again.
     pub light_bound: Rgb,
+}
+
+/// A [`LightPath`] with what it was prepared from, so that an atmosphere whose public
+/// fields changed since is not served a stale one.
+#[derive(Clone, Debug, PartialEq)]
+struct PreparedPath {
+    model: DensityModel,
+    method: Method,
+    extinction: Rgb,
+    path: LightPath,
+}
+
+impl PreparedPath {
+    fn new(model: &DensityModel, method: &Method, extinction: Rgb) -> Result<Self, DepthError> {
+        Ok(Self {
+            model: model.clone(),
+            method: *method,
+            extinction,
+            path: LightPath::new(model, extinction, method)?,
+        })
+    }
+
+    /// The prepared path if `cache` was made from these, else one made now in `owned`.
+    fn of<'p>(
+        cache: Option<&'p Self>,
+        model: &DensityModel,
+        method: &Method,
+        extinction: Rgb,
+        owned: &'p mut Option<LightPath>,
+    ) -> Result<&'p LightPath, DepthError> {
+        match cache {
+            Some(p) if p.extinction == extinction && p.method == *method && p.model == *model => {
+                Ok(&p.path)
+            }
+            _ => Ok(owned.insert(LightPath::new(model, extinction, method)?)),
+        }
+    }
+}
+
+/// Whether the haze's channels are certified one by one under `method`: `bounded`'s ε
+/// holds for every channel's e^(−k_c·τ). (`bounded_chapter` keeps the chapter's
+/// certificate, on e^(−τ): at the finer ε′ = ε/(2·k_max/k_min) the per-channel one needs,
+/// the chapter's method fails on many rays, 1/512 against the haze's default ratios.)
+fn certifies_per_channel(method: &Method) -> bool {
+    matches!(method, Method::Bounded { .. })
 }
 
 /// What the far end of an unbounded single-scattering march may leave out of a pixel's
@@ -204,6 +252,15 @@ impl Atmosphere {
         let probe = Ray::new(DVec3::ZERO, DVec3::new(0.0, 0.6, 0.8)).expect("unit probe");
         model.optical_depth(&probe, 1.0, &method)?;
         let reach = gaussian_reach(&model);
+        let haze_path = if certifies_per_channel(&method) {
+            Some(Arc::new(PreparedPath::new(
+                &model,
+                &method,
+                haze.extinction(),
+            )?))
+        } else {
+            None
+        };
         Ok(Self {
             model,
             method,
@@ -212,6 +269,7 @@ impl Atmosphere {
             physical: None,
             light_table: None,
             light_path: None,
+            haze_path,
             reach,
             shadows: ShadowRegion::Anywhere,
             light_bound: Rgb::splat(f64::INFINITY),
@@ -231,6 +289,7 @@ impl Atmosphere {
             physical: Some(sky),
             light_table: None,
             light_path: None,
+            haze_path: None,
             reach: None,
             shadows: ShadowRegion::Anywhere,
             light_bound: Rgb::splat(f64::INFINITY),
@@ -281,10 +340,10 @@ impl Atmosphere {
     /// The shader's parameters are out of range.
     pub fn with_single_scattering(mut self, shader: SingleScattering) -> Result<Self, DepthError> {
         shader.validate()?;
-        self.light_path = Some(Arc::new(LightPath::new(
+        self.light_path = Some(Arc::new(PreparedPath::new(
             &self.model,
-            shader.extinction,
             &self.method,
+            shader.extinction,
         )?));
         self.single = Some(shader);
         Ok(self)
@@ -385,10 +444,13 @@ impl Atmosphere {
             .is_some_and(|(center, r2)| closest_approach_squared(ray, center) > r2)
     }
 
-    /// Only the haze: neither single scattering nor the physical sky.
+    /// Only the haze (neither single scattering nor the physical sky), not by `bounded`:
+    /// its τ may be summed with other such atmospheres' of the same haze and composited
+    /// once. (A `bounded` τ certifies e^(−τ) alone, so a `bounded` haze takes
+    /// [`Atmosphere::composite`]'s per-channel path, ray by ray.)
     #[inline]
     pub(crate) fn is_plain_haze(&self) -> bool {
-        self.single.is_none() && self.physical.is_none()
+        self.single.is_none() && self.physical.is_none() && !certifies_per_channel(&self.method)
     }
 
     /// `color` seen through this atmosphere from the ray's origin to `t_end`. `lights`
@@ -421,7 +483,19 @@ impl Atmosphere {
             return Ok(inscatter.composite(surface));
         }
         let Some(shader) = &self.single else {
-            return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
+            if !certifies_per_channel(&self.method) {
+                return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
+            }
+            let mut owned = None;
+            let path = PreparedPath::of(
+                self.haze_path.as_deref(),
+                &self.model,
+                &self.method,
+                self.haze.extinction(),
+                &mut owned,
+            )?;
+            let tau = path.optical_depth_along(ray, t_end)?;
+            return Ok(self.haze.blend((-tau).exp(), color));
         };
         let t_end = self.march_end(ray, t_end, shader, color);
         if t_end == 0.0 {
@@ -446,15 +520,16 @@ impl Atmosphere {
                 })?;
             return Ok(inscatter.composite(color));
         }
-        // Prepared by `with_single_scattering`; made here if `single` was set directly.
-        let owned;
-        let path = match self.light_path.as_deref() {
-            Some(path) => path,
-            None => {
-                owned = LightPath::new(&self.model, shader.extinction, &self.method)?;
-                &owned
-            }
-        };
+        // Prepared by `with_single_scattering`; made here if `single` (or what the path
+        // depends on) was set directly.
+        let mut owned = None;
+        let path = PreparedPath::of(
+            self.light_path.as_deref(),
+            &self.model,
+            &self.method,
+            shader.extinction,
+            &mut owned,
+        )?;
         // The march stops at the first light ray that fails (each may spend its budget).
         let inscatter =
             shader.try_march_shadowed_within(&self.model, ray, t_end, shadows, |p| {
@@ -1358,6 +1433,58 @@ mod tests {
                 assert_ne!(merged, surface, "the test ray must see the air");
             }
         }
+    }
+
+    /// A haze integrated by `bounded` has every channel within ε of the closed form's
+    /// (a radial Gaussian has both), through `Atmosphere::composite` and through a
+    /// `Composition` of two such atmospheres: τ by `bounded` alone certifies e^(−τ), and
+    /// blue's e^(−60·τ) strayed up to several ε. Also after the public `haze` is changed
+    /// (the prepared path must not be stale).
+    #[test]
+    fn a_bounded_haze_is_within_epsilon_in_every_channel() {
+        let model: DensityModel = GaussianRadial::new(0.5, 6.0, DVec3::ZERO).unwrap().into();
+        let surface = Rgb::new(0.05, 0.12, 0.9);
+        let mut plain_worst = 0.0f64;
+        for epsilon in [1.0 / 512.0, 1e-4] {
+            let mut a =
+                Atmosphere::new(model.clone(), Method::Bounded { epsilon }, Haze::default())
+                    .unwrap();
+            for haze in [
+                Haze::default(),
+                Haze::new(Rgb::ONE, Rgb::new(0.5, 20.0, 2.0)).unwrap(),
+            ] {
+                a.haze = haze;
+                let twice = [a.clone(), a.clone()];
+                let mut worst = 0.0f64;
+                for i in 0..400 {
+                    let y = -1.2 + 2.4 * (f64::from(i) + 0.5) / 400.0;
+                    let ray =
+                        Ray::new(DVec3::new(-5.0, y, 0.1), DVec3::new(1.0, 0.0, 0.02)).unwrap();
+                    let t_end = if i % 2 == 0 { f64::INFINITY } else { 5.0 };
+                    let tau = model.closed_form_optical_depth(&ray, t_end).unwrap();
+                    let expected = haze.composite(surface, tau);
+                    let got = a.composite(&ray, t_end, surface, &|_, _| {}).unwrap();
+                    // Each channel's colour moves by |ΔT|·|surface − air colour|.
+                    let scale = (surface - haze.color()).abs().max_element();
+                    worst = worst.max((got - expected).abs().max_element() / scale);
+                    let both = composite_all(&twice, &ray, t_end, surface, &|_, _| {}).unwrap();
+                    let expected_both = haze.composite(haze.composite(surface, tau), tau);
+                    worst = worst.max((both - expected_both).abs().max_element() / (2.0 * scale));
+                    let bounded = a.optical_depth(&ray, t_end).unwrap();
+                    let plain = haze.composite(surface, bounded);
+                    plain_worst =
+                        plain_worst.max((plain - expected).abs().max_element() / (scale * epsilon));
+                }
+                assert!(
+                    worst <= epsilon * (1.0 + 1e-9),
+                    "ε = {epsilon}, {haze:?}: {worst}"
+                );
+            }
+        }
+        assert!(
+            plain_worst > 1.5,
+            "the plain τ's worst {plain_worst} ε: the test would not see the fault"
+        );
     }
 
     /// The cull from the prepared origin, |v|² − (d·v)² with its margin, against the

@@ -86,6 +86,19 @@ pub(crate) fn unit_vector(v: DVec3) -> Result<DVec3, UnitVectorError> {
     unit_vector_scaled(v)
 }
 
+/// `v` as a unit vector, kept bit for bit when it is one to rounding (|v|² within 4ε of
+/// 1, as any normalised vector is), else [`unit_vector`]: so that normalising twice (a
+/// model read back from its own serialisation, a caller's unit vector passed in) changes
+/// nothing.
+#[inline]
+pub(crate) fn as_unit(v: DVec3) -> Result<DVec3, UnitVectorError> {
+    if (v.length_squared() - 1.0).abs() <= 4.0 * f64::EPSILON {
+        Ok(v)
+    } else {
+        unit_vector(v)
+    }
+}
+
 /// |`v`| without overflow: from |v|² where that is finite, else after scaling by the
 /// largest component (finite for any finite `v`).
 #[inline]

@@ -251,3 +251,61 @@ fn the_certified_bracket_contains_the_closed_form_transmittance() {
     }
     assert_eq!(checked, 3 * 150 * 6);
 }
+
+/// A haze's channels through a bounded τ: `LightPath::optical_depth_along` certifies every
+/// channel's e^(−k_c·τ) within ε, where the plain τ (certified for e^(−τ) only) let blue,
+/// k = 60, stray by several ε. Grazing and finite rays through the chapter's planet
+/// (e^(−200·(r − 1)), no closed form) against the reference integrator, with the haze's
+/// default ratios (3, 7.5, 60) and with ratios below 1 (0.25, 0.5, 1).
+#[test]
+fn haze_channels_along_a_ray_are_certified_per_channel_against_the_reference() {
+    use aerial::density::{DensityModel, ExponentialRadial};
+    use aerial::scatter::{Haze, LightPath, Rgb};
+    use aerial::{DVec3, Ray};
+    let air =
+        DensityModel::from(ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO).unwrap());
+    let reference = Method::Reference { rel_tol: 1e-12 };
+    let mut plain_worst = 0.0f64;
+    for ratios in [Rgb::new(3.0, 7.5, 60.0), Rgb::new(0.25, 0.5, 1.0)] {
+        let haze = Haze::new(Rgb::new(1.0, 0.65, 0.5), ratios).unwrap();
+        for epsilon in [1.0 / 512.0, 1e-5] {
+            let method = Method::Bounded { epsilon };
+            let path = LightPath::new(&air, ratios, &method).unwrap();
+            let mut worst = 0.0f64;
+            for i in 0..1500 {
+                let y = 1.0 + 0.05 * (f64::from(i) + 0.5) / 1500.0;
+                let ray = Ray::new(
+                    DVec3::new(-2.0, y, 0.0),
+                    DVec3::new(1.0, 0.01 * f64::from(i % 7), 0.0),
+                )
+                .unwrap();
+                let t_end = if i % 3 == 0 {
+                    f64::INFINITY
+                } else {
+                    1.0 + f64::from(i % 5)
+                };
+                let exact = air.optical_depth(&ray, t_end, &reference).unwrap().tau;
+                let expected = haze.transmittance(exact);
+                let got = (-path.optical_depth_along(&ray, t_end).unwrap()).exp();
+                worst = worst.max((got - expected).abs().max_element());
+                let plain = air.optical_depth(&ray, t_end, &method).unwrap().tau;
+                plain_worst = plain_worst
+                    .max((haze.transmittance(plain) - expected).abs().max_element() / epsilon);
+            }
+            assert!(
+                worst <= epsilon + REFERENCE_SLACK,
+                "{ratios} at ε = {epsilon}: {worst}"
+            );
+        }
+    }
+    // What the test guards against: the plain τ strays beyond ε in some channel.
+    assert!(
+        plain_worst > 1.5,
+        "plain τ's worst channel error {plain_worst} ε"
+    );
+    // And the segment form checks its bounds as every entry point does.
+    let path = LightPath::new(&air, Rgb::ONE, &Method::Bounded { epsilon: 1e-3 }).unwrap();
+    let ray = Ray::new(DVec3::new(-2.0, 1.0, 0.0), DVec3::X).unwrap();
+    assert!(path.optical_depth_along(&ray, -1.0).is_err());
+    assert!(path.optical_depth_along(&ray, f64::NAN).is_err());
+}

@@ -927,18 +927,26 @@ mod scattering {
     }
 
     /// The two `scattering` fuzz crashes (NaN colours): the Earth sky seen from 10³⁰⁰ away
-    /// (b² − c was ∞ − ∞ in the sphere test) and at 4.8·10⁻²⁹⁹ m per unit (the top
-    /// sphere's half chord √(R² − r_c²) overflowed): both rays miss the air or leave it at
-    /// once, so nothing is added and everything passes.
+    /// (b² − c was ∞ − ∞ in the sphere test), whose ray misses the air, so nothing is
+    /// added and everything passes; and at 4.8·10⁻²⁹⁹ m per unit (the top sphere's half
+    /// chord √(R² − r_c²) overflowed), whose ray starts 10⁻²⁰⁹ units from the centre of a
+    /// planet 1.3·10³⁰⁵ units across, below its ground, so it sees nothing: colour 0,
+    /// transmittance 0 (as `PhysicalSky::center` documents).
     #[test]
     fn the_physical_sky_far_away_and_at_tiny_units_adds_nothing() {
-        for (mpu, origin, d) in [
+        for (mpu, origin, d, transmittance) in [
             (
                 1.0,
                 DVec3::new(0.0, -1e300, 0.0),
                 DVec3::new(1.0, 1.1e-13, 0.0),
+                Rgb::ONE,
             ),
-            (4.7783097267017134e-299, DVec3::splat(-1.565e-209), DVec3::X),
+            (
+                4.7783097267017134e-299,
+                DVec3::splat(-1.565e-209),
+                DVec3::X,
+                Rgb::ZERO,
+            ),
         ] {
             let sky = PhysicalSky {
                 meters_per_unit: mpu,
@@ -951,7 +959,7 @@ mod scattering {
                 .unwrap()
                 .march(&ray, f64::INFINITY, |_, visit| visit(DVec3::Z, Rgb::ONE))
                 .unwrap();
-            assert_eq!((got.color, got.transmittance), (Rgb::ZERO, Rgb::ONE));
+            assert_eq!((got.color, got.transmittance), (Rgb::ZERO, transmittance));
         }
     }
 
@@ -1431,6 +1439,29 @@ fn every_integrator_refuses_what_its_method_refuses() {
         m.closed_form_optical_depth(&ray, -1.0),
         Err(DepthError::BadParameter { field: "t_end", .. })
     ));
+    // The segment form: a NaN, reversed or infinite-start segment is refused (it answered
+    // Ok(0), the trait's lenient value), also within a sum; an empty one is τ = 0.
+    let sum = DensityModel::from(aerial::density::Sum::new(vec![m.clone(), m.clone()]).unwrap());
+    for model in [&m, &sum] {
+        for (t_start, t_end, field) in [
+            (0.0, f64::NAN, "t_end"),
+            (0.0, -5.0, "t_end"),
+            (3.0, 2.0, "t_end"),
+            (f64::NAN, 1.0, "t_start"),
+            (f64::NEG_INFINITY, 1.0, "t_start"),
+            (f64::INFINITY, f64::INFINITY, "t_start"),
+        ] {
+            let r = model.closed_form_optical_depth_between(&ray, t_start, t_end);
+            assert!(
+                matches!(r, Err(DepthError::BadParameter { field: f, .. }) if f == field),
+                "[{t_start}, {t_end}]: {r:?}"
+            );
+        }
+        assert_eq!(
+            model.closed_form_optical_depth_between(&ray, 2.0, 2.0),
+            Ok(0.0)
+        );
+    }
     // And they agree with each other where the parameters are good (the closed form as
     // the reference).
     let exact = m.closed_form_optical_depth(&ray, 10.0).unwrap();

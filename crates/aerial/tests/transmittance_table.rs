@@ -279,3 +279,24 @@ fn a_table_finer_than_its_nodes_can_be_certified_is_refused() {
         Err(aerial::depth::DepthError::TableTooFine { .. })
     ));
 }
+
+/// A node whose τ is NaN in one channel only is refused, naming that channel's value: the
+/// check took the channels' `min_element`, which skips a NaN, and built on it.
+#[test]
+fn a_node_nan_in_one_channel_is_refused() {
+    for bad in [
+        Rgb::new(0.1, f64::NAN, 0.2),
+        Rgb::new(f64::NAN, 0.1, 0.2),
+        Rgb::new(0.1, 0.2, -1.0),
+    ] {
+        let built = TransmittanceTable::build(DVec3::ZERO, 1.0, 1.05, 1e-3, |_, _| Ok(bad));
+        match built {
+            Err(aerial::depth::DepthError::BadParameter {
+                field: "tau",
+                value,
+                ..
+            }) => assert!(value.is_nan() || value == -1.0, "{value}"),
+            other => panic!("{bad}: {other:?}"),
+        }
+    }
+}

@@ -1009,7 +1009,10 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
 
     let toward: Vec<_> = lights_read.iter().map(|l| l.direction()).collect();
     // Air that marches casts many shadow rays from each camera ray.
-    if scene_atmospheres.iter().any(|a| !a.is_plain_haze()) {
+    if scene_atmospheres
+        .iter()
+        .any(|a| a.single.is_some() || a.physical.is_some())
+    {
         for object in &mut scene_objects {
             object.prepare_for_lights(&toward);
         }

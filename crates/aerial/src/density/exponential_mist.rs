@@ -1,5 +1,5 @@
 use super::{Density, ModelError, Rule, check};
-use crate::ray::{UnitVectorError, unit_vector};
+use crate::ray::{UnitVectorError, as_unit};
 use glam::DVec3;
 
 /// Exponential mist over a plane: σ = A·e^(−B·h), h = up·x − base the altitude above the
@@ -26,7 +26,8 @@ impl ExponentialMist {
         Self::with_plane(density, falloff, DVec3::Z, 0.0)
     }
 
-    /// Mist over the plane `up·x = base`; `up` is normalised here.
+    /// Mist over the plane `up·x = base`; `up` is normalised here (kept as given when it
+    /// is unit to rounding, so that a model rebuilt from its own [`up`](Self::up) is equal).
     ///
     /// # Errors
     /// As [`new`](Self::new), and `up` zero or not finite, `base` not finite.
@@ -38,7 +39,7 @@ impl ExponentialMist {
     ) -> Result<Self, ModelError> {
         let density = check::non_negative(NAME, "density", density)?;
         let falloff = check::positive(NAME, "falloff", falloff)?;
-        let up = unit_vector(check::finite_point(NAME, "up", up)?).map_err(|e| match e {
+        let up = as_unit(check::finite_point(NAME, "up", up)?).map_err(|e| match e {
             UnitVectorError::Zero | UnitVectorError::NonFinite => {
                 ModelError::new(NAME, "up", Rule::ZeroVector)
             }

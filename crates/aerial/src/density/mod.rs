@@ -31,7 +31,9 @@ use glam::DVec3;
 
 /// A density field σ(x) ≥ 0: extinction per unit length at a point.
 pub trait Density {
-    /// σ at `point`; finite and ≥ 0 for every finite point.
+    /// σ at `point`: ≥ 0 for every finite point, and +∞ where the model's exponent
+    /// overflows (a mist far below its base, a radial exponential near its centre); NaN or
+    /// 0 for a NaN point, never a panic.
     fn density(&self, point: DVec3) -> f64;
 }
 

@@ -92,9 +92,13 @@ impl RadialProfile {
         *self.radii.last().expect("validated non-empty")
     }
 
-    /// σ at distance `r` from the centre: linear interpolation between samples.
+    /// σ at distance `r` from the centre: linear interpolation between samples. NaN for a
+    /// NaN `r` (as the other models give NaN, or 0, for a NaN point; never a panic).
     pub fn density_at_radius(&self, r: f64) -> f64 {
         let radii = &self.radii;
+        if r.is_nan() {
+            return f64::NAN;
+        }
         if r <= radii[0] {
             return self.densities[0];
         }
@@ -130,6 +134,15 @@ mod tests {
         assert_eq!(p.density_at_radius(3.0), 0.75);
         assert_eq!(p.density_at_radius(4.0), 0.5);
         assert_eq!(p.density_at_radius(4.000001), 0.0);
+    }
+
+    /// A NaN radius or point gives NaN; it indexed `radii[-1]` and panicked.
+    #[test]
+    fn a_nan_radius_is_nan_not_a_panic() {
+        let p = RadialProfile::new(DVec3::ZERO, vec![1.0, 2.0], vec![3.0, 1.0]).unwrap();
+        assert!(p.density_at_radius(f64::NAN).is_nan());
+        assert!(p.density(DVec3::NAN).is_nan());
+        assert_eq!(p.density_at_radius(f64::INFINITY), 0.0);
     }
 
     #[test]

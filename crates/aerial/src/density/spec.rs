@@ -190,6 +190,33 @@ mod tests {
         assert_eq!(back, m);
     }
 
+    /// A mist over a tilted plane reads back equal to itself, and `scaled` keeps its `up`:
+    /// normalising the stored unit vector again changed its low bits (4431 of 10 000 such
+    /// round trips compared unequal), and serde_json without its `float_roundtrip`
+    /// feature read some shortest decimals back 1 ulp off (the workspace turns it on, for
+    /// `aerial depth`'s input too). Directions from a fixed-seed proptest runner.
+    #[test]
+    fn a_tilted_mist_round_trips_bit_for_bit() {
+        use proptest::strategy::{Strategy, ValueTree};
+        let mut runner = proptest::test_runner::TestRunner::deterministic();
+        let component = -1.0e3..1.0e3f64;
+        let strategy = (component.clone(), component.clone(), component);
+        for _ in 0..10_000 {
+            let (x, y, z) = strategy.new_tree(&mut runner).unwrap().current();
+            let Ok(mist) = ExponentialMist::with_plane(0.5, 0.3, DVec3::new(x, y, z), 1.5) else {
+                continue; // (a zero vector)
+            };
+            let m = DensityModel::from(mist);
+            let back: DensityModel =
+                serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+            assert_eq!(back, m, "up {:?}", mist.up());
+            let DensityModel::ExponentialMist(scaled) = m.scaled(2.0).unwrap() else {
+                panic!()
+            };
+            assert_eq!(scaled.up(), mist.up());
+        }
+    }
+
     #[test]
     fn applies_defaults() {
         let m =

@@ -110,15 +110,44 @@ impl DensityModel {
     /// every method's entry point).
     pub fn closed_form_optical_depth(&self, ray: &Ray, t_end: f64) -> Result<f64, DepthError> {
         method::checked(t_end, &Method::ClosedForm)?;
-        self.closed_form_optical_depth_between(ray, 0.0, t_end)
+        self.closed_form_between_checked(ray, 0.0, t_end)
     }
 
     /// Exact τ over [`t_start`, `t_end`]; see [`ClosedForm::optical_depth_between`] for the
-    /// contract.
+    /// accuracy.
     ///
     /// # Errors
-    /// As [`closed_form_optical_depth`](Self::closed_form_optical_depth).
+    /// [`DepthError::NoClosedForm`] as
+    /// [`closed_form_optical_depth`](Self::closed_form_optical_depth);
+    /// [`DepthError::BadParameter`] for a `t_start` that is not finite, or a `t_end` that is
+    /// NaN or below `t_start` (the trait's lenient τ = 0 for such segments is for callers
+    /// that have checked their own bounds).
     pub fn closed_form_optical_depth_between(
+        &self,
+        ray: &Ray,
+        t_start: f64,
+        t_end: f64,
+    ) -> Result<f64, DepthError> {
+        if !t_start.is_finite() {
+            return Err(DepthError::BadParameter {
+                field: "t_start",
+                rule: "must be finite",
+                value: t_start,
+            });
+        }
+        if !(t_end >= t_start) {
+            return Err(DepthError::BadParameter {
+                field: "t_end",
+                rule: "must be ≥ t_start",
+                value: t_end,
+            });
+        }
+        self.closed_form_between_checked(ray, t_start, t_end)
+    }
+
+    /// [`closed_form_optical_depth_between`](Self::closed_form_optical_depth_between) once
+    /// its bounds are checked.
+    fn closed_form_between_checked(
         &self,
         ray: &Ray,
         t_start: f64,
@@ -136,7 +165,7 @@ impl DensityModel {
                 let mut tau = 0.0;
                 for (i, layer) in sum.layers().iter().enumerate() {
                     tau += layer
-                        .closed_form_optical_depth_between(ray, t_start, t_end)
+                        .closed_form_between_checked(ray, t_start, t_end)
                         .map_err(|e| match e {
                             DepthError::NoClosedForm { model, path } => DepthError::NoClosedForm {
                                 model,

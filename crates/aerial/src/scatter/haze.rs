@@ -81,6 +81,12 @@ impl Haze {
     /// `surface`. (A τ < 0 or NaN is no optical depth: every integrator of
     /// [`depth`](crate::depth) returns τ ≥ 0, and the result of another would exceed the
     /// surface's and the air's colours, or be NaN.)
+    ///
+    /// A `tau` from `bounded` at ε certifies e^(−τ) within ε, not e^(−k_c·τ): a channel
+    /// with k_c > 1 may be off by up to k_c·ε (measured 6.8ε in blue, k = 60, on grazing
+    /// planetary rays). For every channel within ε, take the depths from
+    /// [`LightPath::optical_depth_along`](super::LightPath::optical_depth_along) with these
+    /// ratios and [`Haze::blend`] their e^(−τ_c).
     pub fn composite(&self, surface: Rgb, tau: f64) -> Rgb {
         self.blend(self.transmittance(tau), surface)
     }

@@ -39,6 +39,17 @@ pub fn transmittance(tau: f64) -> f64 {
     (-tau).exp()
 }
 
+/// The first channel of `v` that fails `ok`, to name in an error (a NaN among finite
+/// channels is the one reported: `min_element` would skip it).
+pub(crate) fn first_failing(v: Rgb, ok: impl Fn(f64) -> bool) -> Option<f64> {
+    v.to_array().into_iter().find(|&x| !ok(x))
+}
+
+/// Finite and ≥ 0: the rule for extinction ratios and colours.
+pub(crate) fn finite_non_negative(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
+}
+
 /// The smallest channel of `v` above 0 (+∞ if none is).
 pub(crate) fn least_positive(v: Rgb) -> f64 {
     v.to_array()

@@ -30,10 +30,12 @@
 //! **Units.** Physical fields are in metres, m⁻¹, radians and W·m⁻²·nm⁻¹; positions
 //! (`center`, rays) are in scene units, `meters_per_unit` metres each.
 
+use super::table::GROUND_TOLERANCE;
 use super::{Inscatter, Rgb, TransmittanceTable, extinguish};
 use crate::Ray;
 use crate::density::{Density, DensityModel, ExponentialRadial};
 use crate::depth::{DepthError, Method};
+use crate::ray::RayError;
 use glam::DVec3;
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -241,26 +243,27 @@ fn bad(field: &'static str, rule: &'static str, value: f64) -> DepthError {
     DepthError::BadParameter { field, rule, value }
 }
 
-/// The ray from `point` along `direction`, or an error naming `direction`.
+/// The ray from `point` along `direction`, or an error naming the one that is wrong.
 fn ray_toward(point: DVec3, direction: DVec3) -> Result<Ray, DepthError> {
-    Ray::new(point, direction).map_err(|_| {
-        bad(
+    Ray::new(point, direction).map_err(|e| match e {
+        RayError::NonFiniteOrigin(_) => bad("point", "must be finite", crate::ray::length(point)),
+        RayError::NonFiniteDirection(_) | RayError::ZeroDirection(_) => bad(
             "direction",
             "must be a finite non-zero vector",
-            direction.length(),
-        )
+            crate::ray::length(direction),
+        ),
     })
 }
 
+/// `v` as a unit vector (see `ray::as_unit`); `None` for a zero or non-finite `v`.
+fn as_unit(v: DVec3) -> Option<DVec3> {
+    crate::ray::as_unit(v).ok()
+}
+
 fn check_rgb(field: &'static str, v: Rgb) -> Result<(), DepthError> {
-    if v.is_finite() && v.min_element() >= 0.0 {
-        Ok(())
-    } else {
-        Err(bad(
-            field,
-            "must be finite and ≥ 0 in every channel",
-            v.min_element(),
-        ))
+    match super::first_failing(v, super::finite_non_negative) {
+        None => Ok(()),
+        Some(value) => Err(bad(field, "must be finite and ≥ 0 in every channel", value)),
     }
 }
 
@@ -789,12 +792,33 @@ impl Sky {
         self.table.as_deref()
     }
 
-    /// e^(−τ) per channel from `point` toward the light in the unit `direction` (0 where
-    /// the ground blocks it): from the table when there is one, else integrated.
+    /// e^(−τ) per channel from `point` toward the light along `direction` (any length;
+    /// normalised here), 0 where the ground blocks it: from the table when there is one,
+    /// else integrated.
     ///
     /// # Errors
-    /// As [`Sky::optical_depth_to_space`] (never with the table).
+    /// As [`Sky::optical_depth_to_space`]; with the table, only for a `point` or
+    /// `direction` that is not finite (or a zero `direction`).
     pub fn transmittance_to_space(
+        &self,
+        point: DVec3,
+        direction: DVec3,
+    ) -> Result<Rgb, DepthError> {
+        if !point.is_finite() {
+            return Err(bad("point", "must be finite", crate::ray::length(point)));
+        }
+        let Some(direction) = as_unit(direction) else {
+            return Err(bad(
+                "direction",
+                "must be a finite non-zero vector",
+                crate::ray::length(direction),
+            ));
+        };
+        self.transmittance_to_space_unit(point, direction)
+    }
+
+    /// [`Sky::transmittance_to_space`] along a `direction` already unit, `point` finite.
+    fn transmittance_to_space_unit(
         &self,
         point: DVec3,
         direction: DVec3,
@@ -812,10 +836,15 @@ impl Sky {
         })
     }
 
-    /// The sun's disc seen along the unit `view` direction for a light toward the unit
-    /// `to_light` with colour·intensity `radiance`: exposure·sun_disc_scale·E/Ω inside the
-    /// disc (Ω = 2π(1 − cos α) its solid angle), 0 outside; not yet extinguished by the air.
+    /// The sun's disc seen along the `view` direction for a light toward `to_light` with
+    /// colour·intensity `radiance` (both directions of any length: normalised here, as
+    /// [`Sky::march`]'s are): exposure·sun_disc_scale·E/Ω inside the disc (Ω = 2π(1 − cos α)
+    /// its solid angle), 0 outside or for a zero or non-finite direction; not yet
+    /// extinguished by the air.
     pub fn sun_disc(&self, view: DVec3, to_light: DVec3, radiance: Rgb) -> Rgb {
+        let (Some(view), Some(to_light)) = (as_unit(view), as_unit(to_light)) else {
+            return Rgb::ZERO;
+        };
         if view.dot(to_light) >= self.cos_sun {
             self.exposure * self.disc_scale * self.irradiance * radiance / self.solid_angle
         } else {
@@ -839,6 +868,14 @@ impl Sky {
     ) -> Result<Inscatter, DepthError> {
         if !(t_end >= 0.0) {
             return Err(bad("t_end", "must be ≥ 0", t_end));
+        }
+        // Below the ground (beyond a hit's rounding, as the table's rule): nothing is seen.
+        if (ray.origin() - self.center).length() < self.ground * (1.0 - GROUND_TOLERANCE) {
+            return Ok(Inscatter {
+                color: Rgb::ZERO,
+                transmittance: Rgb::ZERO,
+                evaluations: 0,
+            });
         }
         let mut result = Inscatter {
             color: Rgb::ZERO,
@@ -904,22 +941,15 @@ impl Sky {
                     // The phase functions need the cosine of a unit direction (one that is
                     // unit to rounding is taken as it is, bits unchanged; any other finite,
                     // non-zero one normalised without overflow or underflow).
-                    let toward = if (toward.length_squared() - 1.0).abs() <= 4.0 * f64::EPSILON {
-                        toward
-                    } else {
-                        match crate::ray::unit_vector(toward) {
-                            Ok(unit) => unit,
-                            Err(_) => {
-                                failure = Some(DepthError::BadParameter {
-                                    field: "toward",
-                                    rule: "must be a finite, non-zero direction",
-                                    value: crate::ray::length(toward),
-                                });
-                                return;
-                            }
-                        }
+                    let Some(toward) = as_unit(toward) else {
+                        failure = Some(DepthError::BadParameter {
+                            field: "toward",
+                            rule: "must be a finite, non-zero direction",
+                            value: crate::ray::length(toward),
+                        });
+                        return;
                     };
-                    match self.transmittance_to_space(p, toward) {
+                    match self.transmittance_to_space_unit(p, toward) {
                         Ok(t) => {
                             let mu = view.dot(toward);
                             let phase = beta_r * rayleigh_phase(mu)
@@ -1116,6 +1146,85 @@ mod tests {
         // Below the horizon the ground blocks it.
         let below = DVec3::new(0.0, 1.0, -0.01).normalize();
         assert_eq!(sky.transmittance_to_space(eye, below).unwrap(), Rgb::ZERO);
+    }
+
+    /// Directions of any length give what their unit vectors give: the table's lookup
+    /// took `v·direction` as given (a direction 3 long read 0.657 for an exact 0.413), and
+    /// the sun's disc compared a cosine with unnormalised vectors (the README's sun of
+    /// length 1.001 showed a disc 2.8° wide). The unit vector's own answer is the reference.
+    #[test]
+    fn directions_of_any_length_are_normalised() {
+        let params = PhysicalSky::default();
+        let exact = params.build().unwrap();
+        let table = params.build().unwrap().with_transmittance_table().unwrap();
+        let eye = DVec3::new(0.0, 0.0, params.ground_radius + 50.0);
+        let unit = DVec3::new(0.0, 1.0, 0.05).normalize();
+        for sky in [&exact, &table] {
+            let reference = sky.transmittance_to_space(eye, unit).unwrap();
+            for scale in [3.0, 1e-3, 1e150] {
+                let got = sky.transmittance_to_space(eye, scale * unit).unwrap();
+                let relative = (got / reference - Rgb::ONE).abs().max_element();
+                assert!(relative < 1e-12, "{scale}: {got} against {reference}");
+            }
+        }
+        let sun = DVec3::new(0.0, 1.0, 0.05);
+        let radiance = Rgb::ONE;
+        let centre = exact.sun_disc(sun, sun, radiance);
+        assert!(centre.min_element() > 0.0);
+        assert_eq!(exact.sun_disc(3.0 * sun, 0.5 * sun, radiance), centre);
+        // 2° off the sun (4.3 disc radii): outside, whatever the vectors' lengths.
+        let off = DVec3::new(0.0, 1.0, (0.05f64.atan() + 2f64.to_radians()).tan());
+        for (view, light) in [(off, sun), (off * 0.999, sun * 0.999), (off * 7.0, sun)] {
+            assert_eq!(exact.sun_disc(view, light, radiance), Rgb::ZERO);
+        }
+        // Just inside the disc at a length far from 1.
+        let inside = DVec3::new(0.0, 1.0, (0.05f64.atan() + 0.9 * 0.004675).tan());
+        assert_eq!(
+            exact.sun_disc(inside * 0.999, sun * 0.999, radiance),
+            centre
+        );
+        assert_eq!(exact.sun_disc(DVec3::ZERO, sun, radiance), Rgb::ZERO);
+        assert_eq!(exact.sun_disc(DVec3::NAN, sun, radiance), Rgb::ZERO);
+    }
+
+    /// A ray from below the ground sees nothing, as the `center` field's doc says (it was
+    /// marched from the ground's far side, seeing sky through the planet).
+    #[test]
+    fn a_ray_from_below_the_ground_sees_nothing() {
+        let params = PhysicalSky::default();
+        let sky = params.build().unwrap();
+        let light = |_: DVec3, visit: &mut dyn FnMut(DVec3, Rgb)| visit(DVec3::Z, Rgb::ONE);
+        let below = Ray::new(DVec3::new(0.0, 0.0, params.ground_radius - 1.0), DVec3::Z).unwrap();
+        let got = sky.march(&below, f64::INFINITY, light).unwrap();
+        assert_eq!((got.color, got.transmittance), (Rgb::ZERO, Rgb::ZERO));
+        // A point on the ground rounded just below it (a hit) still sees the sky.
+        let on = DVec3::new(0.0, 0.0, params.ground_radius * (1.0 - 1e-12));
+        let got = sky
+            .march(&Ray::new(on, DVec3::Z).unwrap(), f64::INFINITY, light)
+            .unwrap();
+        assert!(got.color.min_element() > 0.0 && got.transmittance.min_element() > 0.0);
+    }
+
+    /// A NaN point is named as the point, not as the direction.
+    #[test]
+    fn a_bad_point_is_named_as_the_point() {
+        let sky = PhysicalSky::default().build().unwrap();
+        for call in [
+            sky.transmittance_to_space(DVec3::NAN, DVec3::Z).map(|_| ()),
+            sky.optical_depth_to_space(DVec3::NAN, DVec3::Z).map(|_| ()),
+        ] {
+            assert!(
+                matches!(call, Err(DepthError::BadParameter { field: "point", .. })),
+                "{call:?}"
+            );
+        }
+        assert!(matches!(
+            sky.transmittance_to_space(DVec3::ZERO, DVec3::ZERO),
+            Err(DepthError::BadParameter {
+                field: "direction",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -400,11 +400,11 @@ impl SingleScattering {
     /// # Errors
     /// [`DepthError::BadParameter`] naming the parameter.
     pub fn validate(&self) -> Result<(), DepthError> {
-        if !self.extinction.is_finite() || self.extinction.min_element() < 0.0 {
+        if let Some(value) = super::first_failing(self.extinction, super::finite_non_negative) {
             return Err(DepthError::BadParameter {
                 field: "extinction",
                 rule: "must be finite and ≥ 0 in every channel",
-                value: self.extinction.min_element(),
+                value,
             });
         }
         if !(self.exposure >= 0.0 && self.exposure.is_finite()) {
@@ -710,11 +710,11 @@ impl LightPath {
     /// Ratios out of range or overflowing the model once scaled; the method's parameters.
     pub fn new(model: &DensityModel, extinction: Rgb, method: &Method) -> Result<Self, DepthError> {
         method.validate()?;
-        if !(extinction.is_finite() && extinction.min_element() >= 0.0) {
+        if let Some(value) = super::first_failing(extinction, super::finite_non_negative) {
             return Err(DepthError::BadParameter {
                 field: "extinction",
                 rule: "must be finite and ≥ 0 in every channel",
-                value: extinction.min_element(),
+                value,
             });
         }
         let k_max = extinction.max_element();
@@ -785,10 +785,17 @@ impl LightPath {
     /// # Errors
     /// As [`LightPath::transmittance`].
     pub fn optical_depth(&self, point: DVec3, to_light: DVec3) -> Result<Rgb, DepthError> {
-        let ray = Ray::new(point, to_light).map_err(|_| DepthError::BadParameter {
-            field: "to_light",
-            rule: "must be a finite non-zero vector",
-            value: to_light.length(),
+        let ray = Ray::new(point, to_light).map_err(|e| match e {
+            crate::ray::RayError::NonFiniteOrigin(_) => DepthError::BadParameter {
+                field: "point",
+                rule: "must be finite",
+                value: crate::ray::length(point),
+            },
+            _ => DepthError::BadParameter {
+                field: "to_light",
+                rule: "must be a finite non-zero vector",
+                value: crate::ray::length(to_light),
+            },
         })?;
         if self.ratios == Rgb::ZERO {
             return Ok(Rgb::ZERO);
@@ -803,6 +810,25 @@ impl LightPath {
             )?
             .tau;
         // (0, not 0·∞, in a channel without extinction where τ = ∞.)
+        Ok(-extinguish(self.ratios, tau))
+    }
+
+    /// k_c·τ per channel along `ray` over [0, `t_end`] (`f64::INFINITY`: unbounded), with
+    /// the same per-channel certificate as [`LightPath::transmittance`]: every channel's
+    /// e^(−k_c·τ) within a `bounded` ε. The segment form, for a camera ray seen through
+    /// a [`Haze`](super::Haze) of these ratios: `haze.blend((−depths).exp(), surface)`
+    /// (τ from [`DensityModel::optical_depth`] at ε certifies e^(−τ) alone; with the
+    /// haze's default ratios (3, 7.5, 60) blue's e^(−60·τ) may then be off by up to
+    /// 60·ε).
+    ///
+    /// # Errors
+    /// As [`DensityModel::optical_depth`] (its full evaluation budget).
+    pub fn optical_depth_along(&self, ray: &Ray, t_end: f64) -> Result<Rgb, DepthError> {
+        if self.ratios == Rgb::ZERO {
+            crate::depth::method::checked(t_end, &self.method)?;
+            return Ok(Rgb::ZERO);
+        }
+        let tau = self.model.optical_depth(ray, t_end, &self.method)?.tau;
         Ok(-extinguish(self.ratios, tau))
     }
 }
@@ -1256,5 +1282,48 @@ mod tests {
         ] {
             assert!(bad.validate().is_err(), "{bad:?}");
         }
+    }
+
+    /// A bad channel is the one reported: a NaN among good ones was reported as the good
+    /// channels' least (`min_element` skips NaN), so the message said "got 1".
+    #[test]
+    fn the_bad_channel_is_the_one_named() {
+        let model: DensityModel = crate::density::Homogeneous::new(1.0).unwrap().into();
+        for (extinction, expected) in [
+            (Rgb::new(f64::NAN, 1.0, 1.0), f64::NAN),
+            (Rgb::new(1.0, 2.0, -3.0), -3.0),
+            (Rgb::new(1.0, f64::INFINITY, 2.0), f64::INFINITY),
+        ] {
+            let shader = SingleScattering {
+                extinction,
+                ..SingleScattering::default()
+            };
+            let light = LightPath::new(&model, extinction, &Method::ClosedForm);
+            for got in [shader.validate(), light.map(|_| ())] {
+                match got {
+                    Err(DepthError::BadParameter {
+                        field: "extinction",
+                        value,
+                        ..
+                    }) => assert!(
+                        value == expected || (value.is_nan() && expected.is_nan()),
+                        "{extinction}: got {value}"
+                    ),
+                    other => panic!("{extinction}: {other:?}"),
+                }
+            }
+        }
+        let light = LightPath::new(&model, Rgb::ONE, &Method::ClosedForm).unwrap();
+        assert!(matches!(
+            light.optical_depth(DVec3::NAN, DVec3::Z),
+            Err(DepthError::BadParameter { field: "point", .. })
+        ));
+        assert!(matches!(
+            light.optical_depth(DVec3::ZERO, DVec3::ZERO),
+            Err(DepthError::BadParameter {
+                field: "to_light",
+                ..
+            })
+        ));
     }
 }

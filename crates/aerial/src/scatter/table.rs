@@ -208,12 +208,9 @@ impl TransmittanceTable {
                 let x_mu = j as f64 / (cols - 1) as f64;
                 let (r, mu) = shell.unmap(x_r, x_mu);
                 let (p, w) = node_ray(center, r, mu);
-                let t = tau(p, w).and_then(|t| {
-                    if t.min_element() >= 0.0 {
-                        Ok(t)
-                    } else {
-                        Err(bad("tau", "must be ≥ 0 and not NaN", t.min_element()))
-                    }
+                let t = tau(p, w).and_then(|t| match super::first_failing(t, |x| x >= 0.0) {
+                    None => Ok(t),
+                    Some(value) => Err(bad("tau", "must be ≥ 0 and not NaN", value)),
                 });
                 match t {
                     Ok(t) => *value = t,
