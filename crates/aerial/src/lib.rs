@@ -17,11 +17,16 @@
 //!    chapter's), a physical Rayleigh + Mie + ozone sky in physical units, and a
 //!    precomputed transmittance table for the light's way through radial atmospheres.
 //!
-//! Beside them: [`lanes`], `exp` and erfcx for 32 values at once, for the batched forms
+//! Beside them: [`lanes`], `exp` and erfcx for arrays of values at once (erfcx on
+//! [0, 8) only: [`special::erfcx`] is the scalar one for every x), for the batched forms
 //! of the depths (many camera rays from one origin, e.g.
 //! [`MistFromOrigin`](depth::MistFromOrigin)); [`special`], the erf family. The
 //! chapter's misprints and their corrections are listed in the repository's
 //! `docs/errata.md`.
+//!
+//! Features (both default): `serde`, the models' and the physical sky's serialised shapes
+//! (checked on reading as their constructors check); `parallel`, the transmittance table
+//! built on rayon's pool (without it, on the calling thread: the same table).
 //!
 //! Conventions: right-handed world, z up; all maths in `f64`; a [`Ray`] has a unit direction
 //! and `t` is distance along it; colours are linear RGB. Units are the caller's own: a

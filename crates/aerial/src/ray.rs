@@ -9,6 +9,7 @@ pub struct Ray {
 
 /// Why a [`Ray`] could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum RayError {
     /// The origin has a NaN or infinite component.
     #[error("ray origin must be finite, got {0:?}")]

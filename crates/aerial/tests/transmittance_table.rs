@@ -300,3 +300,50 @@ fn a_node_nan_in_one_channel_is_refused() {
         }
     }
 }
+
+/// `values()` holds the nodes as documented: a lookup written here from the module's
+/// parametrisation (x_r = ρ/H, x_μ = (d − d_min)/(d_max − d_min)) and the documented layout
+/// (node (i, j) at `values()[i·n_μ + j]`), bilinear in (x_r, x_μ), gives what
+/// `optical_depth` gives, as a caller uploading the table would need.
+#[test]
+fn the_exported_nodes_interpolate_as_the_table_does() {
+    let model: DensityModel = ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO)
+        .unwrap()
+        .into();
+    let table =
+        TransmittanceTable::for_model(&model, Rgb::new(1.0, 2.25, 21.0), 1.0 / 64.0).unwrap();
+    let (center, ground, top) = table.shell();
+    assert_eq!((center, ground, top), (DVec3::ZERO, 1.0, 1.05));
+    let (n_r, n_mu) = table.resolution();
+    let values = table.values();
+    assert_eq!(values.len(), n_r * n_mu);
+    let lookup = |p: DVec3, w: DVec3| {
+        let r = p.length();
+        let mu = p.dot(w) / r;
+        let h = (top * top - ground * ground).sqrt();
+        let rho = (r * r - ground * ground).max(0.0).sqrt();
+        let d = (r * r * (mu * mu - 1.0) + top * top).max(0.0).sqrt() - r * mu;
+        let (d_min, d_max) = (top - r, rho + h);
+        let u = (rho / h).clamp(0.0, 1.0) * (n_r - 1) as f64;
+        let v = ((d - d_min) / (d_max - d_min)).clamp(0.0, 1.0) * (n_mu - 1) as f64;
+        let (i, j) = ((u as usize).min(n_r - 2), (v as usize).min(n_mu - 2));
+        let (fu, fv) = (u - i as f64, v - j as f64);
+        let at = |i: usize, j: usize| values[i * n_mu + j];
+        let lower = at(i, j) * (1.0 - fv) + at(i, j + 1) * fv;
+        let upper = at(i + 1, j) * (1.0 - fv) + at(i + 1, j + 1) * fv;
+        lower * (1.0 - fu) + upper * fu
+    };
+    let mut rng = SplitMix(11);
+    for n in 0..2000 {
+        let (p, w) = random_ray(&mut rng, ground, top, n);
+        let got = table
+            .optical_depth(p, w)
+            .expect("the ray misses the ground");
+        let mine = lookup(p, w);
+        let scale = got.abs().max_element().max(1e-300);
+        assert!(
+            (got - mine).abs().max_element() <= 1e-9 * scale,
+            "{p} {w}: table {got}, from values() {mine}"
+        );
+    }
+}

@@ -8,7 +8,8 @@ use std::fmt;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("`{field}` {rule} (in {model})")]
 pub struct ModelError {
-    /// The model kind whose parameter is wrong, e.g. `"exponential_mist"`.
+    /// The model kind whose parameter is wrong, e.g. `"exponential_mist"`, or, for an
+    /// argument of a function on models, that function (`"DensityModel::scaled"`).
     pub model: &'static str,
     /// Path of the offending field.
     pub field: String,
@@ -35,6 +36,7 @@ impl ModelError {
 
 /// The validation rules of the density models.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Rule {
     /// Must be a finite number.
     NotFinite {

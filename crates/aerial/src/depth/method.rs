@@ -177,8 +177,11 @@ impl DensityModel {
     /// τ from t = 0 to `t_end` (`f64::INFINITY`: unbounded) by `method`.
     ///
     /// # Errors
-    /// The method's parameters are out of range, the method cannot serve this model
-    /// (no closed form), or a bounded method could not certify its ε.
+    /// [`DepthError::BadParameter`] for the method's parameters out of range or a `t_end`
+    /// that is NaN or < 0; [`DepthError::NoClosedForm`] where the method cannot serve this
+    /// model; [`DepthError::TooManyLayers`] for a sum beyond [`MAX_LAYERS`](super::MAX_LAYERS)
+    /// leaf layers (the numerical methods); [`DepthError::EpsilonNotMet`] where a bounded
+    /// method could not certify its ε within the evaluation budget.
     pub fn optical_depth(
         &self,
         ray: &Ray,

@@ -1,6 +1,7 @@
 //! Optical depth τ = ∫ σ(o + t·d) dt along a ray (the chapter's second element).
 //!
-//! - [`ClosedForm`]: exact to a few ulps for the models whose integral has a closed form
+//! - [`ClosedForm`]: exact to 1e−12 relative (where the inputs' conditioning allows it:
+//!   see its contract), for the models whose integral has a closed form
 //!   (homogeneous, exponential mist, radial Gaussian, and sums of them).
 //! - [`bounded`]: any model, transmittance certified within ε, second-order bracket.
 //! - [`chapter`]: the chapter's bounded method (first order), for comparison.
@@ -29,6 +30,7 @@ use crate::density::DensityModel;
 
 /// Why an optical depth could not be computed as asked.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DepthError {
     /// The model (or a layer of a sum, named by `path`) has no closed-form optical depth.
     #[error("model `{model}`{} has no closed-form optical depth; use a numerical method such as `bounded`", path_suffix(.path))]
@@ -46,7 +48,7 @@ pub enum DepthError {
     },
     /// The method could not certify the requested tolerance within its budget.
     #[error(
-        "could not meet epsilon = {epsilon:e} (best certified error {achieved:e}); raise epsilon or use `bounded`"
+        "could not meet epsilon = {epsilon:e} within the evaluation budget (best certified error {achieved:e}); raise epsilon (`bounded_chapter`: or use `bounded`, which needs far fewer evaluations)"
     )]
     EpsilonNotMet {
         /// The tolerance asked for.
@@ -58,7 +60,7 @@ pub enum DepthError {
     /// the largest grid built, or foreseen from a smaller one (see
     /// [`TransmittanceTable::build`](crate::scatter::TransmittanceTable::build)).
     #[error(
-        "the transmittance table cannot meet epsilon = {epsilon:e} within its {max_nodes} nodes (interpolation error {measured:.2e} at {nodes} nodes{}); raise epsilon, or integrate the light's path instead of tabulating it (transmittance = \"exact\" in a scene)",
+        "the transmittance table cannot meet epsilon = {epsilon:e} within its {max_nodes} nodes (interpolation error {measured:.2e} at {nodes} nodes{}); raise epsilon, or integrate the light's path instead of tabulating it (in an `aerial` scene: transmittance = \"exact\")",
         if *.foreseen { ", falling with the nodes' spacing squared" } else { "" }
     )]
     TableTooFine {
@@ -75,7 +77,7 @@ pub enum DepthError {
     },
     /// The transmittance table was asked for a model it cannot tabulate.
     #[error(
-        "model `{model}` has no transmittance table: it needs exponential_radial, radial_profile or a sum of them about one centre; use `exact`"
+        "model `{model}` has no transmittance table: it needs exponential_radial, radial_profile or a sum of them about one centre; integrate the light's path instead (in an `aerial` scene: transmittance = \"exact\")"
     )]
     NoTable {
         /// The kind of the model.

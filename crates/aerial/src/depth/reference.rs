@@ -94,7 +94,7 @@ pub fn optical_depth(
 
 /// As [`optical_depth`], with `max_evaluations` in place of [`MAX_EVALUATIONS`]: past it
 /// the intervals are accepted as they stand (best effort; each piece not yet begun still
-/// gets its first three 10-point rules). `rel_tol` is not range-checked here.
+/// gets its first three 10-point rules).
 pub fn optical_depth_within(
     model: &DensityModel,
     ray: &Ray,

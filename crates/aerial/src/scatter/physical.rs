@@ -770,8 +770,8 @@ impl Sky {
             return Err(bad(
                 "epsilon",
                 "must be ≥ 6.4·10⁻⁸ times the largest over smallest extinction of a species \
-                 for a transmittance table: its nodes are certified to ε/16 (take \
-                 transmittance = \"exact\" for a finer ε)",
+                 for a transmittance table: its nodes are certified to ε/16 (for a finer ε, \
+                 integrate the light's path without the table)",
                 self.epsilon,
             ));
         }

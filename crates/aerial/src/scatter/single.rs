@@ -296,7 +296,9 @@ pub struct Inscatter {
     pub color: Rgb,
     /// 1 − O per channel: the fraction of the surface (or background) colour that gets through.
     pub transmittance: Rgb,
-    /// Density evaluations spent (one per sample; the caller's light evaluations not counted).
+    /// Density evaluations spent: one per sample of [`SingleScattering::march`], two per
+    /// step of [`Sky::march`](super::Sky::march) (Rayleigh and Mie); the light rays'
+    /// evaluations not counted.
     pub evaluations: u64,
 }
 
@@ -418,8 +420,10 @@ impl SingleScattering {
     }
 
     /// Marches `ray` over [0, `t_end`] (`f64::INFINITY`: until the air ends or is opaque)
-    /// through `model`, with `light(p)` the per-channel light reaching p (called once per
-    /// sample, in order along the ray).
+    /// through `model`, with `light(p)` the per-channel light reaching p (called for each
+    /// sample: in no particular order along the ray, as the adaptive rule refines between
+    /// samples it has taken, and possibly more than once at a point; a `light` that keeps
+    /// state along the ray must not rely on the order).
     ///
     /// # Errors
     /// [`DepthError::BadParameter`] for parameters out of range ([`Self::validate`]) or a

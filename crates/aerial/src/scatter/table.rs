@@ -39,6 +39,7 @@ use super::{LightPath, Rgb};
 use crate::DVec3;
 use crate::density::DensityModel;
 use crate::depth::{DepthError, Method};
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -136,8 +137,9 @@ impl TransmittanceTable {
     /// `tau(point, direction)` is the per-channel optical depth from `point` along the unit
     /// `direction` to the top of the atmosphere, ignoring the ground; it must be within
     /// ε/16 in transmittance of the truth in every channel, finite and ≥ 0. It is called
-    /// on rayon's current pool, in no set order (the nodes are independent): the table,
-    /// and which error is returned, are the same whatever the threads.
+    /// on rayon's current pool (with the default feature `parallel`; without it, on the
+    /// calling thread), in no set order (the nodes are independent): the table, and which
+    /// error is returned, are the same whatever the threads.
     ///
     /// Each refinement halves the spacing along x_r, x_μ or both, and each node costs a
     /// call of `tau` (a [`LightPath`] integration for [`TransmittanceTable::for_model`],
@@ -199,7 +201,7 @@ impl TransmittanceTable {
             let mut values = vec![Rgb::ZERO; points.len()];
             let first_failure = AtomicUsize::new(usize::MAX);
             let failure: Mutex<Option<DepthError>> = Mutex::new(None);
-            values.par_iter_mut().enumerate().for_each(|(k, value)| {
+            let node = |(k, value): (usize, &mut Rgb)| {
                 if k > first_failure.load(Ordering::Relaxed) {
                     return;
                 }
@@ -223,7 +225,11 @@ impl TransmittanceTable {
                         }
                     }
                 }
-            });
+            };
+            #[cfg(feature = "parallel")]
+            values.par_iter_mut().enumerate().for_each(node);
+            #[cfg(not(feature = "parallel"))]
+            values.iter_mut().enumerate().for_each(node);
             match failure
                 .into_inner()
                 .unwrap_or_else(|poison| poison.into_inner())
@@ -494,6 +500,14 @@ impl TransmittanceTable {
         (self.n_r, self.n_mu)
     }
 
+    /// The nodes' per-channel τ, row by row: node (i, j), at x_r = i/(n_r − 1) and
+    /// x_μ = j/(n_μ − 1) (the module's parametrisation), is `values()[i·n_μ + j]`. For a
+    /// caller that caches the table or uploads it as a texture and interpolates it as
+    /// [`TransmittanceTable::optical_depth`] does (bilinearly in (x_r, x_μ)).
+    pub fn values(&self) -> &[Rgb] {
+        &self.values
+    }
+
     /// The ε the table was built for.
     pub fn epsilon(&self) -> f64 {
         self.epsilon
@@ -669,6 +683,7 @@ mod tests {
     /// The nodes are integrated on rayon's pool: one thread (the nodes in order) and
     /// three give the same table, and the same error where several nodes fail.
     #[test]
+    #[cfg(feature = "parallel")]
     fn the_table_and_its_errors_do_not_depend_on_the_threads() {
         let on =
             |threads: usize,
