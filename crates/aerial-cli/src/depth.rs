@@ -232,7 +232,8 @@ fn next_line(input: &mut impl BufRead, buf: &mut Vec<u8>) -> io::Result<Option<b
 }
 
 /// Runs `aerial depth` over `input`, writing answers to `output`.
-pub fn run(mut input: impl BufRead, output: impl Write) -> ExitCode {
+pub fn run(input: impl io::Read, output: impl Write) -> ExitCode {
+    let mut input = io::BufReader::new(input);
     let mut output = io::BufWriter::new(output);
     let mut buf = Vec::new();
     let mut any_error = false;
@@ -261,10 +262,15 @@ pub fn run(mut input: impl BufRead, output: impl Write) -> ExitCode {
         let written = serde_json::to_writer(&mut output, &answer)
             .map_err(io::Error::from)
             .and_then(|()| output.write_all(b"\n"))
-            // Answer promptly when the caller waits for us (nothing more buffered to read).
-            .and_then(|()| match input.fill_buf() {
-                Ok(rest) if !rest.is_empty() => Ok(()),
-                _ => output.flush(),
+            // Answer promptly when the caller may be waiting for us: nothing more is
+            // buffered to read (asking the input for more would block until the caller
+            // writes again, which it may not do before it has this answer).
+            .and_then(|()| {
+                if input.buffer().is_empty() {
+                    output.flush()
+                } else {
+                    Ok(())
+                }
             });
         match written {
             Ok(()) => {}

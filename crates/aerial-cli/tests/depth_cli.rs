@@ -250,3 +250,41 @@ fn method_parameters_are_checked() {
         assert!(error.contains(wanted), "{error} should contain {wanted}");
     }
 }
+
+/// A caller that waits for each answer before it writes the next query (a program driving
+/// `aerial depth` over pipes) gets each answer at once: the output was flushed only when
+/// the next read found nothing buffered, and that read blocked until the next query, so
+/// the caller and the tool waited on each other until stdin closed.
+#[test]
+fn answers_each_line_while_the_caller_waits() {
+    use std::io::BufRead;
+    use std::sync::mpsc;
+    use std::time::Duration;
+    let mut child = common::spawn_depth();
+    let mut stdin = child.stdin.take().unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (send, answers) = mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines() {
+            if send.send(line.unwrap()).is_err() {
+                break;
+            }
+        }
+    });
+    for t_end in [1, 2, 3] {
+        writeln!(
+            stdin,
+            r#"{{"model":{{"kind":"homogeneous","density":0.5}},"origin":[0,0,0],"direction":[1,0,0],"t_end":{t_end}}}"#
+        )
+        .unwrap();
+        stdin.flush().unwrap();
+        let answer = answers
+            .recv_timeout(Duration::from_secs(20))
+            .expect("an answer while stdin stays open");
+        let value: serde_json::Value = serde_json::from_str(&answer).unwrap();
+        assert_eq!(value["tau"], 0.5 * f64::from(t_end), "{answer}");
+    }
+    drop(stdin);
+    assert!(child.wait().unwrap().success());
+    reader.join().unwrap();
+}
