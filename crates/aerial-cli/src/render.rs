@@ -2,7 +2,7 @@
 
 use aerial_render::output::{OutputError, check_writable, write_image_unless};
 use aerial_render::render::{RenderError, RenderOptions};
-use aerial_render::scene::{Scene, builtin};
+use aerial_render::scene::{ImageSettings, Scene, Source, builtin};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -21,6 +21,12 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// flag: a signal then ends the process at once (nothing is written yet).
 static PREPARING: AtomicBool = AtomicBool::new(true);
 
+/// Whether the picture is being written to its temporary file: a signal then only sets
+/// [`INTERRUPTED`] (every write checks it, so the encoder stops within a buffer and the
+/// temporary file is removed), however many arrive; ending the process at once would
+/// leave the temporary file behind.
+static WRITING: AtomicBool = AtomicBool::new(false);
+
 /// Exit status of a usage or input error (bad flags, bad scene file, a request over a limit).
 pub const EXIT_USAGE: u8 = 2;
 /// Exit status of a render stopped by a signal.
@@ -30,7 +36,7 @@ pub const EXIT_INTERRUPTED: u8 = 130;
 #[derive(clap::Args, Debug, Default)]
 pub struct RenderArgs {
     /// A scene file (TOML) or the name of a built-in scene (`aerial scenes` lists them).
-    #[arg(default_value = builtin::DEFAULT)]
+    #[arg(default_value = builtin::DEFAULT_SOURCE)]
     pub scene: String,
     /// Output file: .png (8-bit sRGB, dithered) or .exr (linear float). Default: the
     /// scene's `image.output`, else `aerial.png`.
@@ -61,7 +67,7 @@ impl RenderArgs {
     /// What `aerial` with no arguments does: the default scene to `aerial.png`.
     pub fn default_render() -> Self {
         Self {
-            scene: builtin::DEFAULT.to_owned(),
+            scene: builtin::DEFAULT_SOURCE.to_owned(),
             max_pixels: MAX_PIXELS,
             max_rays: MAX_RAYS,
             ..Self::default()
@@ -99,11 +105,15 @@ pub fn run(args: RenderArgs) -> ExitCode {
     }
 }
 
-/// Stops the render at the first signal; a second one, or one while the scene is being
-/// prepared, ends the process at once.
+/// Stops the render (or the writing of its picture) at the first signal; a second one
+/// while rendering, or one while the scene is being prepared, ends the process at once.
 fn install_interrupt_handler() {
     // Failing to install it (a handler already set) only loses clean interruption.
     let _ = ctrlc::set_handler(|| {
+        if WRITING.load(Ordering::SeqCst) {
+            INTERRUPTED.store(true, Ordering::SeqCst);
+            return;
+        }
         if PREPARING.load(Ordering::SeqCst) {
             eprintln!("\naerial render: interrupted; no picture written");
             std::process::exit(i32::from(EXIT_INTERRUPTED));
@@ -115,8 +125,12 @@ fn install_interrupt_handler() {
 }
 
 /// The scene read and prepared, with a spinner on a terminal while that takes long (a
-/// fine transmittance table takes seconds to minutes), and how long it took.
-fn open_scene(name: &str) -> Result<(Scene, std::time::Duration), Failure> {
+/// fine transmittance table takes seconds to minutes), and how long it took; `None` if
+/// `before_building` stopped it (see [`Scene::open_with`]).
+fn open_scene(
+    name: &str,
+    before_building: &mut (dyn FnMut(&ImageSettings) -> bool + Send),
+) -> Result<(Option<Scene>, std::time::Duration), Failure> {
     let start = std::time::Instant::now();
     let spinner = if std::io::stderr().is_terminal() {
         let spinner = ProgressBar::new_spinner();
@@ -126,7 +140,7 @@ fn open_scene(name: &str) -> Result<(Scene, std::time::Duration), Failure> {
     } else {
         ProgressBar::hidden()
     };
-    let scene = Scene::open(name);
+    let scene = Scene::open_with(name, before_building);
     spinner.finish_and_clear();
     PREPARING.store(false, Ordering::SeqCst);
     let scene = scene.map_err(|e| Failure::Input(e.to_string()))?;
@@ -141,46 +155,90 @@ fn output_failure(e: OutputError) -> Failure {
     }
 }
 
+/// What the command line asks of a scene whose file says `image`: its size and sampling
+/// with the flags applied, within the limits, and a writable output path.
+struct Request {
+    width: u32,
+    height: u32,
+    samples: u32,
+    output: PathBuf,
+}
+
+impl Request {
+    /// # Errors
+    /// A size over `--max-pixels` or `--max-rays` (input), an output name of no known
+    /// format (input) or an unwritable destination (running).
+    fn of(args: &RenderArgs, image: &ImageSettings) -> Result<Self, Failure> {
+        let w = args.width.unwrap_or(image.width);
+        let h = args.height.unwrap_or(image.height);
+        let spp = args.samples.unwrap_or(image.samples);
+        let output = args
+            .output
+            .clone()
+            .or_else(|| image.output.clone())
+            .unwrap_or_else(|| PathBuf::from("aerial.png"));
+        let pixels = u64::from(w) * u64::from(h);
+        if pixels > args.max_pixels {
+            return Err(Failure::Input(format!(
+                "{w}×{h} is {pixels} pixels, over the limit of {} (raise it with --max-pixels)",
+                args.max_pixels
+            )));
+        }
+        let rays = pixels * u64::from(spp);
+        if rays > args.max_rays {
+            return Err(Failure::Input(format!(
+                "{w}×{h} at {spp} samples per pixel is {rays} camera rays, over the limit of {} \
+                 (raise it with --max-rays)",
+                args.max_rays
+            )));
+        }
+        check_writable(&output).map_err(output_failure)?;
+        Ok(Self {
+            width: w,
+            height: h,
+            samples: spp,
+            output,
+        })
+    }
+}
+
 fn render(args: RenderArgs) -> Result<(), Failure> {
     install_interrupt_handler();
+    if let Ok(Source::File(path)) = Source::of(&args.scene)
+        && builtin::find(&args.scene).is_some()
+    {
+        eprintln!(
+            "aerial render: reading the file `{}`, not the built-in scene of that name \
+             (builtin:{} names the built-in)",
+            path.display(),
+            args.scene
+        );
+    }
+    // The size limits and the output are checked as soon as the scene's image settings
+    // are read, before the slow part of preparing it (a terrain, a transmittance table).
+    let mut request = None;
+    let mut before_building = |image: &ImageSettings| {
+        let checked = Request::of(&args, image);
+        let go_on = checked.is_ok();
+        request = Some(checked);
+        go_on
+    };
     // Tables are built on rayon's pool: on `--threads` threads where asked.
-    let (mut scene, prepared_in) = match args.threads {
+    let (scene, prepared_in) = match args.threads {
         Some(threads) => aerial_render::render::thread_pool(threads as usize)
             .map_err(|e| Failure::Running(e.to_string()))?
-            .install(|| open_scene(&args.scene))?,
-        None => open_scene(&args.scene)?,
+            .install(|| open_scene(&args.scene, &mut before_building))?,
+        None => open_scene(&args.scene, &mut before_building)?,
     };
-    if let Some(w) = args.width {
-        scene.image.width = w;
-    }
-    if let Some(h) = args.height {
-        scene.image.height = h;
-    }
-    if let Some(s) = args.samples {
-        scene.image.samples = s;
-    }
-    let output = args
-        .output
-        .or_else(|| scene.image.output.clone())
-        .unwrap_or_else(|| PathBuf::from("aerial.png"));
-    let (w, h, spp) = (scene.image.width, scene.image.height, scene.image.samples);
-    let pixels = u64::from(w) * u64::from(h);
-    if pixels > args.max_pixels {
-        return Err(Failure::Input(format!(
-            "{w}×{h} is {pixels} pixels, over the limit of {} (raise it with --max-pixels)",
-            args.max_pixels
-        )));
-    }
-    let rays = pixels * u64::from(spp);
-    if rays > args.max_rays {
-        return Err(Failure::Input(format!(
-            "{w}×{h} at {spp} samples per pixel is {rays} camera rays, over the limit of {} \
-             (raise it with --max-rays)",
-            args.max_rays
-        )));
-    }
-    // Fail on a bad file name or an unwritable destination before spending the render time.
-    check_writable(&output).map_err(output_failure)?;
+    let request = request.expect("the scene's image settings were read")?;
+    let mut scene = scene.expect("built once the request was checked");
+    let Request {
+        width: w,
+        height: h,
+        samples: spp,
+        output,
+    } = request;
+    (scene.image.width, scene.image.height, scene.image.samples) = (w, h, spp);
     if INTERRUPTED.load(Ordering::SeqCst) {
         return Err(Failure::Interrupted);
     }
@@ -212,7 +270,10 @@ fn render(args: RenderArgs) -> Result<(), Failure> {
         RenderError::Size { .. } | RenderError::Memory { .. } => Failure::Input(e.to_string()),
         _ => Failure::Running(e.to_string()),
     })?;
-    write_image_unless(&film, &output, Some(&INTERRUPTED)).map_err(output_failure)?;
+    WRITING.store(true, Ordering::SeqCst);
+    let written = write_image_unless(&film, &output, Some(&INTERRUPTED));
+    WRITING.store(false, Ordering::SeqCst);
+    written.map_err(output_failure)?;
     eprintln!(
         "{}: {w}×{h}, {spp} sample{} per pixel, in {:.2} s: {} rays ({:.2} M rays/s) → {}",
         scene.name,

@@ -133,22 +133,30 @@ fn render_writes_png_and_exr_and_reports_time_and_rays_per_second() {
     );
 }
 
+/// The same files byte for byte, PNG and EXR (whose blocks were written in the order the
+/// encoder's threads finished them, a different file each run).
 #[test]
 fn same_picture_whatever_the_thread_count() {
     let dir = tempfile::tempdir().unwrap();
-    for threads in ["1", "2"] {
-        let name = format!("t{threads}.png");
+    for (threads, name) in [
+        ("1", "t1.png"),
+        ("2", "t2.png"),
+        ("1", "t1.exr"),
+        ("2", "t2.exr"),
+        ("2", "again.exr"),
+    ] {
         let out = aerial(
             dir.path(),
             &[
                 "render",
                 "planes",
                 "-o",
-                &name,
+                name,
+                // Large enough for many EXR blocks (64 tiles of 64², as it was).
                 "--width",
-                "40",
+                "512",
                 "--height",
-                "24",
+                "512",
                 "--samples",
                 "4",
                 "--threads",
@@ -157,10 +165,10 @@ fn same_picture_whatever_the_thread_count() {
         );
         assert!(out.status.success(), "{}", stderr(&out));
     }
-    assert_eq!(
-        std::fs::read(dir.path().join("t1.png")).unwrap(),
-        std::fs::read(dir.path().join("t2.png")).unwrap()
-    );
+    let read = |name: &str| std::fs::read(dir.path().join(name)).unwrap();
+    assert_eq!(read("t1.png"), read("t2.png"));
+    assert_eq!(read("t1.exr"), read("t2.exr"));
+    assert_eq!(read("t2.exr"), read("again.exr"));
 }
 
 #[test]
@@ -219,4 +227,121 @@ fn with_no_arguments_it_renders_the_default_landscape_to_aerial_png() {
         .unwrap()
         .into_rgb8();
     assert_eq!(img.dimensions(), (960, 540));
+}
+
+/// The size limits and the output are checked once the image settings are read, before
+/// the objects and atmospheres are built: a scene whose object is wrong, asked for a
+/// `.jpg` or an oversized frame, gets the request's error, not the object's (it was built
+/// first, so a slow terrain or table cost its whole time before a typo in `-o` showed).
+#[test]
+fn the_request_is_checked_before_the_scene_is_built() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bad-object.toml"),
+        "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\n\n[[object]]\nkind = \"sphere\"\nradius = -2\n",
+    )
+    .unwrap();
+    let out = aerial(dir.path(), &["render", "bad-object.toml", "-o", "x.jpg"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains(".png or .exr"), "{}", stderr(&out));
+    assert!(!stderr(&out).contains("radius"), "{}", stderr(&out));
+    let out = aerial(
+        dir.path(),
+        &[
+            "render",
+            "bad-object.toml",
+            "--width",
+            "60000",
+            "--height",
+            "60000",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--max-pixels"), "{}", stderr(&out));
+    let out = aerial(
+        dir.path(),
+        &["render", "bad-object.toml", "-o", "no/such/folder/x.png"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!stderr(&out).contains("radius"), "{}", stderr(&out));
+    // With a good request the object's own error is reported as before.
+    let out = aerial(dir.path(), &["render", "bad-object.toml", "-o", "x.png"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("bad-object.toml:7:10"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+/// A folder named like a built-in does not hide it; a file named like one is read, with a
+/// note; `builtin:NAME` is the built-in whatever files there are, and plain `aerial`
+/// always renders the built-in default.
+#[test]
+fn names_that_are_both_a_file_and_a_built_in() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("planes")).unwrap();
+    let small = ["--width", "16", "--height", "9", "--samples", "1"];
+    let run = |args: &[&str]| aerial(dir.path(), &[args, &small[..]].concat());
+    let out = run(&["render", "planes", "-o", "a.png"]);
+    assert!(
+        out.status.success(),
+        "a folder hid the built-in: {}",
+        stderr(&out)
+    );
+    std::fs::write(
+        dir.path().join("landscape"),
+        "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\n",
+    )
+    .unwrap();
+    let out = run(&["render", "landscape", "-o", "file.png"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("not the built-in"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(stderr(&out).contains("landscape: 16×9"), "{}", stderr(&out));
+    let out = run(&["render", "builtin:landscape", "-o", "builtin.png"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("builtin:landscape: 16×9"),
+        "{}",
+        stderr(&out)
+    );
+    assert_ne!(
+        std::fs::read(dir.path().join("file.png")).unwrap(),
+        std::fs::read(dir.path().join("builtin.png")).unwrap()
+    );
+    let out = run(&["render", "builtin:nothing"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("not a built-in scene"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+/// A scene path that is not a short text file is refused without reading it all
+/// (`/dev/zero` grew until memory ran out), and text that is not UTF-8 is placed.
+#[test]
+fn huge_and_binary_scene_files_are_refused_with_a_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    if std::path::Path::new("/dev/zero").exists() {
+        let out = aerial(dir.path(), &["render", "/dev/zero"]);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(stderr(&out).contains("larger than"), "{}", stderr(&out));
+    }
+    std::fs::write(
+        dir.path().join("latin1.toml"),
+        b"[image]\nwidth = 16 # caf\xe9\n",
+    )
+    .unwrap();
+    let out = aerial(dir.path(), &["render", "latin1.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("not valid UTF-8 at line 2, byte 17"),
+        "{}",
+        stderr(&out)
+    );
 }

@@ -75,6 +75,43 @@ impl Format {
     }
 }
 
+/// The destination's temporary file as the encoders see it: every write fails once
+/// `cancel` is set, so that a long encode (a PNG of 16384 × 8192 takes ~6 s) stops within
+/// one buffer of the signal instead of running to its end.
+struct Cancellable<'a, W> {
+    inner: W,
+    cancel: Option<&'a AtomicBool>,
+}
+
+impl<W> Cancellable<'_, W> {
+    fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::SeqCst))
+    }
+}
+
+impl<W: Write> Write for Cancellable<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if self.cancelled() {
+            return Err(std::io::Error::other("cancelled"));
+        }
+        self.inner.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<W: std::io::Seek> std::io::Seek for Cancellable<'_, W> {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.inner.seek(pos)
+    }
+}
+
+/// The largest finite `f32`: film values beyond it (an exposure of 10³⁰⁰) are written
+/// as it, not as +∞, in EXR files.
+const LARGEST_F32: f32 = f32::MAX;
+
 /// The sRGB transfer function of a linear value in [0, 1].
 #[inline]
 pub fn srgb_encode(linear: f32) -> f32 {
@@ -209,10 +246,28 @@ pub fn write_image_unless(
         source,
     };
     let mut tmp = temporary_beside(path)?;
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::SeqCst));
+    let encode_error = |message: String| {
+        if cancelled() {
+            OutputError::Cancelled(path.to_owned())
+        } else {
+            OutputError::Encode {
+                path: path.to_owned(),
+                message,
+            }
+        }
+    };
+    let file = Cancellable {
+        inner: tmp.as_file_mut(),
+        cancel,
+    };
     match format {
         Format::Png => {
             let bytes = to_srgb8(film);
-            let mut w = BufWriter::new(tmp.as_file_mut());
+            if cancelled() {
+                return Err(OutputError::Cancelled(path.to_owned()));
+            }
+            let mut w = BufWriter::new(file);
             let encoder = image::codecs::png::PngEncoder::new(&mut w);
             image::ImageEncoder::write_image(
                 encoder,
@@ -221,26 +276,40 @@ pub fn write_image_unless(
                 film.height,
                 image::ExtendedColorType::Rgb8,
             )
-            .map_err(|e| OutputError::Encode {
-                path: path.to_owned(),
-                message: e.to_string(),
+            .map_err(|e| encode_error(e.to_string()))?;
+            w.flush().map_err(|e| {
+                if cancelled() {
+                    OutputError::Cancelled(path.to_owned())
+                } else {
+                    io(e)
+                }
             })?;
-            w.flush().map_err(io)?;
         }
         Format::Exr => {
             use exr::prelude::*;
             let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-                let [r, g, b] = film.pixels[y * film.width as usize + x];
+                let [r, g, b] =
+                    film.pixels[y * film.width as usize + x].map(|c| c.min(LARGEST_F32));
                 (r, g, b)
             });
-            let image = Image::from_channels((film.width as usize, film.height as usize), channels);
+            // Scan lines in increasing order, so that the file's bytes do not depend on
+            // which of the encoder's threads finished first (the default order is
+            // unspecified: the same picture gave a different file each run); ZIP over 16
+            // lines, lossless (the default RLE hardly shrinks float noise).
+            let encoding = Encoding {
+                compression: Compression::ZIP16,
+                blocks: Blocks::ScanLines,
+                line_order: LineOrder::Increasing,
+            };
+            let image = Image::from_encoded_channels(
+                (film.width as usize, film.height as usize),
+                encoding,
+                channels,
+            );
             image
                 .write()
-                .to_buffered(BufWriter::new(tmp.as_file_mut()))
-                .map_err(|e| OutputError::Encode {
-                    path: path.to_owned(),
-                    message: e.to_string(),
-                })?;
+                .to_buffered(BufWriter::new(file))
+                .map_err(|e| encode_error(e.to_string()))?;
         }
     }
     // Temporary files are private (0600); the picture gets the permissions of the file it
@@ -264,6 +333,51 @@ pub fn write_image_unless(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The encoders' writer fails from the first write after the flag is set (so a long
+    /// encode stops within a buffer), and passes everything through before it.
+    #[test]
+    fn the_cancellable_writer_stops_at_the_flag() {
+        let flag = AtomicBool::new(false);
+        let mut w = Cancellable {
+            inner: Vec::new(),
+            cancel: Some(&flag),
+        };
+        w.write_all(b"abc").unwrap();
+        flag.store(true, Ordering::SeqCst);
+        assert!(w.write_all(b"def").is_err());
+        assert_eq!(w.inner, b"abc");
+        let mut never = Cancellable {
+            inner: Vec::new(),
+            cancel: None,
+        };
+        never.write_all(b"abc").unwrap();
+        assert_eq!(never.inner, b"abc");
+    }
+
+    /// Film values beyond f32's range (exposure 10³⁰⁰) are written as the largest finite
+    /// f32, not +∞; the EXR read back by the exr crate's reader.
+    #[test]
+    fn exr_values_stay_finite() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bright.exr");
+        let film = Film {
+            width: 2,
+            height: 1,
+            pixels: vec![[f32::INFINITY, 1.0, 0.0], [0.5, f32::INFINITY, 2.0]],
+        };
+        write_image(&film, &path).unwrap();
+        let read = exr::prelude::read_first_rgba_layer_from_file(
+            &path,
+            |res, _| vec![[0f32; 3]; res.width() * res.height()],
+            |px, pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.x()] = [r, g, b],
+        )
+        .unwrap();
+        assert_eq!(
+            read.layer_data.channel_data.pixels,
+            [[f32::MAX, 1.0, 0.0], [0.5, f32::MAX, 2.0]]
+        );
+    }
 
     /// The transfer curve against the sRGB standard (IEC 61966-2-1: 12.92·L up to
     /// 0.0031308, 1.055·L^(1/2.4) − 0.055 above), evaluated at 30 digits with mpmath, not

@@ -1428,6 +1428,21 @@ fn every_integrator_refuses_what_its_method_refuses() {
     assert!(refused(march::march(&m, &ray, 10.0, 35.0, f64::NAN, 1.0)));
     assert!(refused(march::march(&m, &ray, 10.0, 35.0, 2.0, 1.0)));
     assert!(refused(march::march(&m, &ray, 10.0, -1.0, 0.001, 1.0)));
+    // Steps below the spacing of doubles where the air begins (t ≈ 2 into the shell, 4.4e−16
+    // apart) make no progress: refused, naming min_step (it answered τ = 0 as if done).
+    let shell = DensityModel::from(
+        aerial::density::ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO).unwrap(),
+    );
+    let toward = Ray::new(DVec3::new(0.0, -3.0, 1.01), DVec3::Y).unwrap();
+    for step in [1e-20, 1e-17] {
+        assert!(matches!(
+            march::march(&shell, &toward, f64::INFINITY, 35.0, step, step),
+            Err(DepthError::BadParameter {
+                field: "min_step",
+                ..
+            })
+        ));
+    }
     assert!(refused(march::fixed(&m, &ray, -1.0, 10)));
     assert!(refused(march::fixed(&m, &ray, 10.0, 0)));
     assert!(refused(bounded::optical_depth(&m, &ray, -1.0, 1e-3)));

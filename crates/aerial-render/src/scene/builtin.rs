@@ -3,7 +3,7 @@
 use super::{Scene, SceneError};
 
 /// A built-in scene.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Builtin {
     /// Its name on the command line.
     pub name: &'static str,
@@ -21,10 +21,29 @@ impl Builtin {
     pub fn scene(&self) -> Result<Scene, SceneError> {
         Scene::from_toml(self.toml, &format!("builtin:{}", self.name))
     }
+
+    /// [`Builtin::scene`] with [`Scene::load_with`]'s hook.
+    ///
+    /// # Errors
+    /// As [`Builtin::scene`].
+    pub fn scene_with(
+        &self,
+        before_building: &mut dyn FnMut(&super::ImageSettings) -> bool,
+    ) -> Result<Option<Scene>, SceneError> {
+        super::file::parse_with(
+            self.toml,
+            &format!("builtin:{}", self.name),
+            before_building,
+        )
+    }
 }
 
 /// The name of the scene rendered when none is given.
 pub const DEFAULT: &str = "landscape";
+
+/// [`DEFAULT`] as the command line names it whatever files there are:
+/// `builtin:landscape`.
+pub const DEFAULT_SOURCE: &str = "builtin:landscape";
 
 /// Every built-in scene, the default first.
 pub const SCENES: &[Builtin] = &[

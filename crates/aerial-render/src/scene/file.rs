@@ -922,6 +922,17 @@ fn read_atmosphere(
 // ---- The whole document. ----------------------------------------------------------------
 
 pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
+    Ok(parse_with(src, file, &mut |_| true)?.expect("a hook that goes on"))
+}
+
+/// [`parse`], calling `before_building` with the image settings once they are read and
+/// checked, before the objects and atmospheres are built (a terrain, a transmittance
+/// table: the slow part); `Ok(None)` if it returns `false`.
+pub(super) fn parse_with(
+    src: &str,
+    file: &str,
+    before_building: &mut dyn FnMut(&ImageSettings) -> bool,
+) -> Result<Option<Scene>, SceneError> {
     let ctx = Ctx { src, file };
     let root = DeTable::parse(src).map_err(|e| ctx.serde(e, "", None))?;
     let root_span = root.span();
@@ -983,6 +994,10 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         return Err(ctx.error(span, key, e.to_string()));
     }
 
+    if !before_building(&image) {
+        return Ok(None);
+    }
+
     let mut lights_read: Vec<DistantLight> = Vec::new();
     if let Some(value) = lights {
         for (key, v) in one_or_many(&ctx, value, "light")? {
@@ -1023,7 +1038,7 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         a.shadows = shadows.clone();
         a.light_bound = light_bound;
     }
-    Ok(Scene {
+    Ok(Some(Scene {
         name: file.to_owned(),
         image,
         view,
@@ -1032,5 +1047,5 @@ pub(super) fn parse(src: &str, file: &str) -> Result<Scene, SceneError> {
         lights: lights_read,
         objects: Aggregate::new(scene_objects),
         atmospheres: scene_atmospheres,
-    })
+    }))
 }

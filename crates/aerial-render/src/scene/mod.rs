@@ -105,6 +105,72 @@ pub enum LoadError {
     /// The scene file is wrong.
     #[error("{0}")]
     Scene(#[from] SceneError),
+    /// The scene file is larger than [`MAX_SCENE_BYTES`] (or never ends: a device).
+    #[error("scene file `{path}` is larger than {max} bytes; a scene is a short text file", max = MAX_SCENE_BYTES)]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// The largest scene file read: 64 MiB. Scenes are a few kilobytes (a radial profile of
+/// 10⁵ samples is ~2 MB); this only keeps a wrong path (`/dev/zero`, a video) from
+/// exhausting memory.
+pub const MAX_SCENE_BYTES: u64 = 64 << 20;
+
+/// Where a scene name points: a file, or a built-in scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source<'a> {
+    /// A scene file at this path.
+    File(&'a Path),
+    /// The built-in scene of this name.
+    Builtin(&'static builtin::Builtin),
+}
+
+impl<'a> Source<'a> {
+    /// What `name_or_path` names: `builtin:NAME` is always the built-in; otherwise an
+    /// existing file (not a folder) is read as a file, else a built-in's name is the
+    /// built-in.
+    ///
+    /// # Errors
+    /// [`LoadError::Io`] for an unknown `builtin:` name, or a name that is neither a file
+    /// nor a built-in (listing the built-ins).
+    pub fn of(name_or_path: &'a str) -> Result<Self, LoadError> {
+        let unknown = |path: &str, what: &str| LoadError::Io {
+            path: PathBuf::from(path),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!(
+                    "{what} (built-ins: {})",
+                    builtin::SCENES
+                        .iter()
+                        .map(|s| s.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ),
+        };
+        if let Some(name) = name_or_path.strip_prefix("builtin:") {
+            return builtin::find(name)
+                .map(Source::Builtin)
+                .ok_or_else(|| unknown(name_or_path, "not a built-in scene"));
+        }
+        let path = Path::new(name_or_path);
+        if path.is_file() {
+            return Ok(Source::File(path));
+        }
+        if let Some(b) = builtin::find(name_or_path) {
+            return Ok(Source::Builtin(b));
+        }
+        if path.exists() {
+            // A folder or a device: let reading it say why it is not a scene.
+            return Ok(Source::File(path));
+        }
+        Err(unknown(
+            name_or_path,
+            "no such file, and not a built-in scene",
+        ))
+    }
 }
 
 impl Scene {
@@ -121,40 +187,79 @@ impl Scene {
     /// # Errors
     /// [`LoadError`].
     pub fn load(path: &Path) -> Result<Self, LoadError> {
-        let source = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Ok(Self::from_toml(&source, &path.display().to_string())?)
+        Ok(Self::load_with(path, &mut |_| true)?.expect("a hook that goes on"))
     }
 
-    /// A scene named like a built-in (`landscape`) or a path to a TOML file: an argument
-    /// that names an existing file is read as one, otherwise as a built-in name.
+    /// The text of a scene file, at most [`MAX_SCENE_BYTES`].
+    fn read_source(path: &Path) -> Result<String, LoadError> {
+        use std::io::Read;
+        let io = |source| LoadError::Io {
+            path: path.to_owned(),
+            source,
+        };
+        let file = std::fs::File::open(path).map_err(io)?;
+        let mut bytes = Vec::new();
+        file.take(MAX_SCENE_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_SCENE_BYTES {
+            return Err(LoadError::TooLarge {
+                path: path.to_owned(),
+            });
+        }
+        String::from_utf8(bytes).map_err(|e| {
+            let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+            let column = valid.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
+            LoadError::Io {
+                path: path.to_owned(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("not valid UTF-8 at line {line}, byte {column} of the line"),
+                ),
+            }
+        })
+    }
+
+    /// [`Scene::load`], calling `before_building` with the file's image settings before
+    /// the slow part (terrains, transmittance tables) is built; `Ok(None)` if it returns
+    /// `false` (a caller's own check failed: the caller says why).
+    ///
+    /// # Errors
+    /// As [`Scene::load`].
+    pub fn load_with(
+        path: &Path,
+        before_building: &mut dyn FnMut(&ImageSettings) -> bool,
+    ) -> Result<Option<Self>, LoadError> {
+        let source = Self::read_source(path)?;
+        Ok(file::parse_with(
+            &source,
+            &path.display().to_string(),
+            before_building,
+        )?)
+    }
+
+    /// A scene named like a built-in (`landscape`, or `builtin:landscape` whatever files
+    /// there are) or a path to a TOML file (see [`Source::of`]).
     ///
     /// # Errors
     /// [`LoadError`]; an unknown name that is not a file either is reported as a missing
     /// file, listing the built-ins.
     pub fn open(name_or_path: &str) -> Result<Self, LoadError> {
-        let path = Path::new(name_or_path);
-        if !path.exists() {
-            if let Some(b) = builtin::find(name_or_path) {
-                return Ok(b.scene()?);
-            }
-            return Err(LoadError::Io {
-                path: path.to_owned(),
-                source: std::io::Error::new(
-                    std::io::ErrorKind::NotFound,
-                    format!(
-                        "no such file, and not a built-in scene (built-ins: {})",
-                        builtin::SCENES
-                            .iter()
-                            .map(|s| s.name)
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ),
-            });
+        Ok(Self::open_with(name_or_path, &mut |_| true)?.expect("a hook that goes on"))
+    }
+
+    /// [`Scene::open`] with [`Scene::load_with`]'s hook, for files and built-ins alike.
+    ///
+    /// # Errors
+    /// As [`Scene::open`].
+    pub fn open_with(
+        name_or_path: &str,
+        before_building: &mut dyn FnMut(&ImageSettings) -> bool,
+    ) -> Result<Option<Self>, LoadError> {
+        match Source::of(name_or_path)? {
+            Source::File(path) => Self::load_with(path, before_building),
+            Source::Builtin(b) => Ok(b.scene_with(before_building)?),
         }
-        Self::load(path)
     }
 }

@@ -133,7 +133,14 @@ pub fn march(
             .min(t_out - t);
         let t_next = if step >= t_out - t { t_out } else { t + step };
         if !(t_next > t) {
-            break;
+            // A step below the spacing of doubles at t makes no progress: stopping here
+            // would answer the τ so far (0 at the start) as if the march were done.
+            return Err(DepthError::BadParameter {
+                field: "min_step",
+                rule: "must exceed the spacing of doubles along the ray (a shorter step \
+                       does not move t)",
+                value: min_step,
+            });
         }
         let sigma_next = model.density(ray.at(t_next));
         // (Halving the sum, not the subnormal step: 0·∞ would be NaN where σ overflows.)
@@ -142,7 +149,9 @@ pub fn march(
         if evaluations > MAX_MARCH_STEPS {
             return Err(DepthError::BadParameter {
                 field: "min_step",
-                rule: "must allow the march to finish within 10⁸ steps",
+                rule: "must allow the march to finish within 10⁸ steps (the air along \
+                       this ray is too long for such steps: raise min_step, or take \
+                       `bounded`, which needs no steps)",
                 value: min_step,
             });
         }
