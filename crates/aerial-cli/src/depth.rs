@@ -151,11 +151,14 @@ fn answer(query: Query) -> Result<Answer, String> {
         Some(t) => return Err(format!("`t_end` must be ≥ 0 or null, got {t}")),
     };
     let method = query.method()?;
+    // An `epsilon` beside `closed_form` is unused, but checked as `bounded` would check it,
+    // so that a query valid for one method is valid for the other.
     if method == Method::ClosedForm
-        && let Some(eps) = query.epsilon
-        && !(eps > 0.0 && eps < 1.0)
+        && let Some(epsilon) = query.epsilon
     {
-        return Err(format!("`epsilon` must be in (0, 1), got {eps}"));
+        Method::Bounded { epsilon }
+            .validate()
+            .map_err(|e| e.to_string())?;
     }
     let Estimate { tau, evaluations } = query
         .model
@@ -189,7 +192,30 @@ fn json_error_message(e: &serde_json::Error) -> String {
         serde_json::error::Category::Syntax | serde_json::error::Category::Eof => "invalid JSON: ",
         _ => "",
     };
-    format!("{kind}{message} (column {})", e.column())
+    format!("{kind}{} (column {})", in_query_terms(message), e.column())
+}
+
+/// serde's Rust type names in a message said as a query's JSON has them.
+fn in_query_terms(message: &str) -> String {
+    let mut out = message
+        .replace("expected f64", "expected a number")
+        .replace("expected u64", "expected a whole number ≥ 0")
+        .replace("expected i64", "expected a whole number");
+    for (rust, json) in [
+        (
+            "expected internally tagged enum ",
+            "expected a JSON object with a `kind`",
+        ),
+        ("expected struct ", "expected a JSON object"),
+    ] {
+        while let Some(at) = out.find(rust) {
+            let name_end = out[at + rust.len()..]
+                .find([' ', ','])
+                .map_or(out.len(), |n| at + rust.len() + n);
+            out.replace_range(at..name_end, json);
+        }
+    }
+    out
 }
 
 /// Reads the next line into `buf` (terminator removed); returns `Ok(None)` at end of input

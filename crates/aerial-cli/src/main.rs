@@ -23,13 +23,30 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Optical depth along rays: one JSON object per input line on stdin, one JSON line
-    /// per input line on stdout.
+    /// Optical depth along rays: a JSON query per line on stdin, a JSON answer per line
     ///
-    /// Input:  {"model": MODEL, "origin": [x,y,z], "direction": [x,y,z], "t_end": number|null,
-    ///          "method": "closed_form", "epsilon": number}
-    /// Output: {"tau": number|null, "transmittance": number, "evaluations": n}
-    ///         or {"error": "line N: ..."}; exit status 1 if any line was an error.
+    /// Input, one object per line:
+    ///   {"model": MODEL, "origin": [x,y,z], "direction": [x,y,z] (any length),
+    ///    "t_end": number|null (null: unbounded), "method": METHOD, PARAMETERS...}
+    /// MODEL, an object tagged by "kind" (z up):
+    ///   {"kind": "homogeneous", "density": A}
+    ///   {"kind": "exponential_mist", "density": A, "falloff": B, "up": [0,0,1], "base": 0}
+    ///   {"kind": "gaussian_radial", "density": A, "falloff": B, "center": [0,0,0]}
+    ///   {"kind": "exponential_radial", "density": A, "falloff": B, "radius": R,
+    ///    "max_radius": R + 40/B, "center": [0,0,0]}
+    ///   {"kind": "radial_profile", "center": [..], "radii": [..], "densities": [..]}
+    ///   {"kind": "sum", "layers": [MODEL, ...]}
+    /// METHOD and its PARAMETERS, beside it in the query (defaults in brackets):
+    ///   "closed_form" (the default; homogeneous, exponential_mist, gaussian_radial, sums)
+    ///   "bounded", "epsilon" [1/512]: transmittance certified within epsilon
+    ///   "bounded_chapter", "epsilon" [1/512]: the chapter's bounded method
+    ///   "march", "k" [35], "min_step" [0.001], "max_step" [1]: the chapter's ray march
+    ///   "fixed", "steps" (required): the fixed-step trapezoid
+    ///   "reference", "rel_tol" [1e-12]: adaptive Gauss-Legendre
+    /// Output, one line per input line, in order, flushed as each is answered:
+    ///   {"tau": number|null, "transmittance": number, "evaluations": n}
+    ///   or {"error": "line N: ..."}; exit status 1 if any line was an error.
+    /// README.md ("aerial depth") has the ranges of every field and each method's promise.
     #[command(verbatim_doc_comment)]
     Depth,
     /// Render a scene (a TOML file or a built-in name) to PNG or EXR.

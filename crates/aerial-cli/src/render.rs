@@ -192,6 +192,15 @@ impl Request {
                 args.max_rays
             )));
         }
+        if let Ok(Source::File(scene)) = Source::of(&args.scene)
+            && let (Ok(a), Ok(b)) = (scene.canonicalize(), output.canonicalize())
+            && a == b
+        {
+            return Err(Failure::Input(format!(
+                "the output `{}` is the scene file itself; name another file with -o",
+                output.display()
+            )));
+        }
         check_writable(&output).map_err(output_failure)?;
         Ok(Self {
             width: w,
@@ -271,17 +280,20 @@ fn render(args: RenderArgs) -> Result<(), Failure> {
         _ => Failure::Running(e.to_string()),
     })?;
     WRITING.store(true, Ordering::SeqCst);
+    let writing = std::time::Instant::now();
     let written = write_image_unless(&film, &output, Some(&INTERRUPTED));
     WRITING.store(false, Ordering::SeqCst);
     written.map_err(output_failure)?;
     eprintln!(
-        "{}: {w}×{h}, {spp} sample{} per pixel, in {:.2} s: {} rays ({:.2} M rays/s) → {}",
+        "{}: {w}×{h}, {spp} sample{} per pixel, in {:.2} s: {} rays, camera and shadow \
+         ({:.2} M rays/s) → {} (written in {:.2} s)",
         scene.name,
         if spp == 1 { "" } else { "s" },
         stats.elapsed.as_secs_f64(),
         stats.rays(),
         stats.rays_per_second() / 1e6,
-        output.display()
+        output.display(),
+        writing.elapsed().as_secs_f64()
     );
     // Reading the scene is quick unless it builds a table; then say what that cost.
     if prepared_in.as_secs_f64() >= 0.5 {

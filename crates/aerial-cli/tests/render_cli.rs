@@ -345,3 +345,59 @@ fn huge_and_binary_scene_files_are_refused_with_a_reason() {
         stderr(&out)
     );
 }
+
+/// Small things a newcomer met: `-o .png` is a PNG (the standard library sees no
+/// extension in it), an output that is the scene file itself is refused before it is
+/// overwritten, an unwritable folder is named without the temporary file's random name,
+/// and the last line says what its ray count holds and how long writing took.
+#[test]
+fn output_names_the_newcomer_met() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = ["--width", "8", "--height", "8", "--samples", "1"];
+    let out = aerial(
+        dir.path(),
+        &[&["render", "planes", "-o", ".png"], &small[..]].concat(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(image::load_from_memory(&std::fs::read(dir.path().join(".png")).unwrap()).is_ok());
+    assert!(
+        stderr(&out).contains("rays, camera and shadow"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(stderr(&out).contains("(written in "), "{}", stderr(&out));
+    let scene = "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\n";
+    std::fs::write(dir.path().join("scene.png"), scene).unwrap();
+    let out = aerial(dir.path(), &["render", "scene.png", "-o", "scene.png"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("is the scene file itself"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("scene.png")).unwrap(),
+        scene
+    );
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let locked = dir.path().join("locked");
+        std::fs::create_dir(&locked).unwrap();
+        std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
+        // (Root may write there anyway; the message is checked only where it fails.)
+        let out = aerial(
+            dir.path(),
+            &[&["render", "planes", "-o", "locked/x.png"], &small[..]].concat(),
+        );
+        if !out.status.success() {
+            assert!(
+                stderr(&out).contains("cannot create a file in"),
+                "{}",
+                stderr(&out)
+            );
+            assert!(!stderr(&out).contains(".aerial-"), "{}", stderr(&out));
+        }
+        std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+}

@@ -58,13 +58,8 @@ impl Camera {
         if !(fov > 0.0 && fov < 180.0) {
             return Err(CameraError::BadFov(fov));
         }
-        let forward = (look_at - position)
-            .try_normalize()
-            .ok_or(CameraError::NoViewDirection)?;
-        let right = forward
-            .cross(up)
-            .try_normalize()
-            .ok_or(CameraError::BadUp)?;
+        let forward = crate::normalized(look_at - position).ok_or(CameraError::NoViewDirection)?;
+        let right = crate::normalized(forward.cross(up)).ok_or(CameraError::BadUp)?;
         let true_up = right.cross(forward);
         let half_h = (fov.to_radians() / 2.0).tan();
         let half_w = half_h * f64::from(width) / f64::from(height);
@@ -137,5 +132,28 @@ mod tests {
             Camera::new(p, DVec3::Y, DVec3::Z, 45.0, 0, 1),
             Err(CameraError::EmptyImage)
         );
+    }
+
+    /// Vectors beyond glam's `try_normalize` range (|v|² over- or underflowing) are
+    /// directions like any other: the view from 10¹⁶⁰ away, toward a point 10⁻¹⁷⁰ off the
+    /// origin, and an `up` of length 10⁻¹⁷⁰, against the same view at ordinary scales.
+    #[test]
+    fn huge_and_tiny_vectors_make_the_same_camera() {
+        let ordinary =
+            Camera::new(DVec3::new(1.0, 0.0, 0.0), DVec3::ZERO, DVec3::Z, 45.0, 8, 8).unwrap();
+        for (position, look_at, up) in [
+            (DVec3::new(1e160, 0.0, 0.0), DVec3::ZERO, DVec3::Z),
+            (DVec3::ZERO, DVec3::new(-1e-170, 0.0, 0.0), DVec3::Z),
+            (DVec3::new(1.0, 0.0, 0.0), DVec3::ZERO, DVec3::Z * 1e-170),
+        ] {
+            let cam = Camera::new(position, look_at, up, 45.0, 8, 8).unwrap();
+            for (x, y) in [(0.0, 0.0), (4.0, 4.0), (8.0, 3.0)] {
+                let (a, b) = (cam.ray(x, y).direction(), ordinary.ray(x, y).direction());
+                assert!(
+                    (a - b).length() < 1e-15,
+                    "{position} {look_at} {up}: {a} {b}"
+                );
+            }
+        }
     }
 }

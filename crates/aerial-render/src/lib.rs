@@ -33,3 +33,11 @@ pub mod shapes;
 
 /// Linear RGB colour (Rec. 709 primaries).
 pub type Rgb = aerial::scatter::Rgb;
+
+/// `v` normalised: glam's `try_normalize` (the bits every picture was made with), and for
+/// vectors beyond its range (|v| above ~10¹⁵⁴ or below ~10⁻¹⁵⁴, which it refuses as zero)
+/// [`aerial::try_normalize`]; `None` only for a zero or non-finite `v`.
+#[inline]
+pub(crate) fn normalized(v: aerial::DVec3) -> Option<aerial::DVec3> {
+    v.try_normalize().or_else(|| aerial::try_normalize(v))
+}

@@ -14,7 +14,7 @@ pub struct DistantLight {
 impl DistantLight {
     /// A light toward `direction` (normalised here; `None` when zero or not finite).
     pub fn new(direction: DVec3, color: Rgb, intensity: f64) -> Option<Self> {
-        let direction = direction.try_normalize()?;
+        let direction = crate::normalized(direction)?;
         Some(Self {
             direction,
             radiance: color * intensity,

@@ -62,8 +62,15 @@ impl Format {
     /// # Errors
     /// [`OutputError::UnknownFormat`].
     pub fn of(path: &Path) -> Result<Self, OutputError> {
-        match path
-            .extension()
+        // `.png` alone is a name with no extension to the standard library (a hidden
+        // file's); it is still a PNG file.
+        let extension = path.extension().or_else(|| {
+            path.file_name()
+                .and_then(|n| n.to_str())
+                .and_then(|n| n.strip_prefix('.'))
+                .map(std::ffi::OsStr::new)
+        });
+        match extension
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase)
             .as_deref()
@@ -206,7 +213,16 @@ fn temporary_beside(path: &Path) -> Result<tempfile::NamedTempFile, OutputError>
         .tempfile_in(dir)
         .map_err(|source| OutputError::Io {
             path: path.to_owned(),
-            source,
+            // The reason alone: tempfile's message names its own random file name, which
+            // the user never asked for.
+            source: std::io::Error::new(
+                source.kind(),
+                format!(
+                    "cannot create a file in `{}` ({})",
+                    dir.display(),
+                    source.kind()
+                ),
+            ),
         })
 }
 

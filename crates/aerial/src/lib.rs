@@ -60,7 +60,7 @@ pub mod scatter;
 pub mod special;
 
 pub use glam::DVec3;
-pub use ray::{Ray, RayError};
+pub use ray::{Ray, RayError, try_normalize};
 
 /// The README's library example, compiled and run as a doctest so that it stays true.
 #[doc = include_str!("../../../README.md")]

@@ -87,6 +87,15 @@ pub(crate) fn unit_vector(v: DVec3) -> Result<DVec3, UnitVectorError> {
     unit_vector_scaled(v)
 }
 
+/// `v / |v|` for every finite non-zero `v`, `None` for a zero or non-finite one: glam's
+/// `DVec3::try_normalize` without its range limit (its |v|² overflows above ~10¹⁵⁴ and
+/// underflows below ~10⁻¹⁵⁴, so it refuses such vectors as zero). The same bits as
+/// `v / |v|` where |v|² is in the normal range.
+#[inline]
+pub fn try_normalize(v: DVec3) -> Option<DVec3> {
+    unit_vector(v).ok()
+}
+
 /// `v` as a unit vector, kept bit for bit when it is one to rounding (|v|² within 4ε of
 /// 1, as any normalised vector is), else [`unit_vector`]: so that normalising twice (a
 /// model read back from its own serialisation, a caller's unit vector passed in) changes

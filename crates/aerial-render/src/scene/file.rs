@@ -266,6 +266,11 @@ fn in_scene_terms(message: &str) -> String {
         .replace("expected f64", "expected a number")
         .replace("expected u32", "expected a whole number in [0, 4294967295]")
         .replace("expected u64", "expected a whole number ≥ 0")
+        .replace("expected i64", "expected a whole number")
+        .replace(
+            "expected i32",
+            "expected a whole number in [−2147483648, 2147483647]",
+        )
         .replace("expected usize", "expected a whole number ≥ 0");
     for (rust, scene) in [
         (

@@ -34,7 +34,7 @@ pub struct Direction(pub DVec3);
 impl<'de> Deserialize<'de> for Direction {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let Finite3(v) = Finite3::deserialize(d)?;
-        if v.try_normalize().is_some() {
+        if crate::normalized(v).is_some() {
             Ok(Self(v))
         } else {
             Err(D::Error::custom(format!(

@@ -17,7 +17,7 @@ impl Plane {
     pub fn new(point: DVec3, normal: DVec3, albedo: Rgb) -> Option<Self> {
         Some(Self {
             point,
-            normal: normal.try_normalize()?,
+            normal: crate::normalized(normal)?,
             albedo,
         })
     }

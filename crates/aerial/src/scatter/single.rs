@@ -387,7 +387,10 @@ impl Accumulator {
         if self.evaluations > MAX_STEPS {
             return Err(DepthError::BadParameter {
                 field: "min_step",
-                rule: "must let the march finish within 10⁷ steps",
+                rule: "must let the march finish within 10⁷ samples (the adaptive \
+                       rule's `tolerance` is absolute, on the pixel's linear colour: a pixel \
+                       lit far above 1 needs more samples for it; raise tolerance or \
+                       min_step, or lower the light or the exposure)",
                 value: min_step,
             });
         }
