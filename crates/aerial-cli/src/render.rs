@@ -115,7 +115,9 @@ fn install_interrupt_handler() {
             return;
         }
         if PREPARING.load(Ordering::SeqCst) {
-            eprintln!("\naerial render: interrupted; no picture written");
+            // (A new line first where the spinner is drawn, to end its line.)
+            let newline = if std::io::stderr().is_terminal() { "\n" } else { "" };
+            eprintln!("{newline}aerial render: interrupted; no picture written");
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
         if INTERRUPTED.swap(true, Ordering::SeqCst) {
