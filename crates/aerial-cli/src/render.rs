@@ -116,7 +116,11 @@ fn install_interrupt_handler() {
         }
         if PREPARING.load(Ordering::SeqCst) {
             // (A new line first where the spinner is drawn, to end its line.)
-            let newline = if std::io::stderr().is_terminal() { "\n" } else { "" };
+            let newline = if std::io::stderr().is_terminal() {
+                "\n"
+            } else {
+                ""
+            };
             eprintln!("{newline}aerial render: interrupted; no picture written");
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }

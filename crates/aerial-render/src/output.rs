@@ -310,10 +310,11 @@ pub fn write_image_unless(
             });
             // Scan lines in increasing order, so that the file's bytes do not depend on
             // which of the encoder's threads finished first (the default order is
-            // unspecified: the same picture gave a different file each run); ZIP over 16
-            // lines, lossless (the default RLE hardly shrinks float noise).
+            // unspecified: the same picture gave a different file each run); PIZ, lossless
+            // (the default RLE hardly shrinks float noise: `planes` at 4096², 1 spp, 198 MB
+            // in 0.4–0.9 s by RLE, 89 MB in 1.2 s by PIZ, 131 MB in 2.4 s by ZIP).
             let encoding = Encoding {
-                compression: Compression::ZIP16,
+                compression: Compression::PIZ,
                 blocks: Blocks::ScanLines,
                 line_order: LineOrder::Increasing,
             };

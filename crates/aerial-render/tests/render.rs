@@ -206,12 +206,29 @@ fn png_round_trips_as_dithered_srgb() {
     assert_eq!(names, ["out.png"], "no temporary file left behind");
 }
 
+/// Written and read back by the exr crate's reader, every float exactly: a small ramp
+/// and a rendered frame (many scan-line blocks of real float noise, through the lossless
+/// PIZ compression).
 #[test]
 fn exr_round_trips_linear_floats_exactly() {
+    let rendered = small(
+        builtin::find("planes").unwrap().scene().unwrap(),
+        200,
+        120,
+        2,
+    )
+    .render(&RenderOptions::default())
+    .unwrap()
+    .0;
+    for film in [test_film(), rendered] {
+        exr_round_trip(&film);
+    }
+}
+
+fn exr_round_trip(film: &Film) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("out.exr");
-    let film = test_film();
-    write_image(&film, &path).unwrap();
+    write_image(film, &path).unwrap();
     let read = exr::prelude::read_first_rgba_layer_from_file(
         &path,
         |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
