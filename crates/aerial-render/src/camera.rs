@@ -145,6 +145,14 @@ mod tests {
             (DVec3::new(1e160, 0.0, 0.0), DVec3::ZERO, DVec3::Z),
             (DVec3::ZERO, DVec3::new(-1e-170, 0.0, 0.0), DVec3::Z),
             (DVec3::new(1.0, 0.0, 0.0), DVec3::ZERO, DVec3::Z * 1e-170),
+            // |up|² subnormal: glam's own normalisation keeps a few bits of the length.
+            (DVec3::new(1.0, 0.0, 0.0), DVec3::ZERO, DVec3::Z * 1e-161),
+            // (Its x part lies along the view, so `up` is still +z for the camera.)
+            (
+                DVec3::new(1.0, 0.0, 0.0),
+                DVec3::ZERO,
+                DVec3::new(3e-160, 0.0, 7e-160),
+            ),
         ] {
             let cam = Camera::new(position, look_at, up, 45.0, 8, 8).unwrap();
             for (x, y) in [(0.0, 0.0), (4.0, 4.0), (8.0, 3.0)] {

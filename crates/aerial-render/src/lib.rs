@@ -34,10 +34,15 @@ pub mod shapes;
 /// Linear RGB colour (Rec. 709 primaries).
 pub type Rgb = aerial::scatter::Rgb;
 
-/// `v` normalised: glam's `try_normalize` (the bits every picture was made with), and for
-/// vectors beyond its range (|v| above ~10¹⁵⁴ or below ~10⁻¹⁵⁴, which it refuses as zero)
-/// [`aerial::try_normalize`]; `None` only for a zero or non-finite `v`.
+/// `v` normalised: glam's `try_normalize` (the bits every picture was made with) where
+/// |v|² is well inside the normal range, and [`aerial::try_normalize`] beyond it (glam
+/// refuses |v| above ~10¹⁵⁴ as zero, and below ~10⁻¹⁵⁴ its |v|² is subnormal or zero:
+/// a few bits, or none, of the length); `None` only for a zero or non-finite `v`.
 #[inline]
 pub(crate) fn normalized(v: aerial::DVec3) -> Option<aerial::DVec3> {
-    v.try_normalize().or_else(|| aerial::try_normalize(v))
+    if (1e-290..=1e290).contains(&v.length_squared()) {
+        v.try_normalize()
+    } else {
+        aerial::try_normalize(v)
+    }
 }
