@@ -192,30 +192,11 @@ fn json_error_message(e: &serde_json::Error) -> String {
         serde_json::error::Category::Syntax | serde_json::error::Category::Eof => "invalid JSON: ",
         _ => "",
     };
-    format!("{kind}{} (column {})", in_query_terms(message), e.column())
-}
-
-/// serde's Rust type names in a message said as a query's JSON has them.
-fn in_query_terms(message: &str) -> String {
-    let mut out = message
-        .replace("expected f64", "expected a number")
-        .replace("expected u64", "expected a whole number ≥ 0")
-        .replace("expected i64", "expected a whole number");
-    for (rust, json) in [
-        (
-            "expected internally tagged enum ",
-            "expected a JSON object with a `kind`",
-        ),
-        ("expected struct ", "expected a JSON object"),
-    ] {
-        while let Some(at) = out.find(rust) {
-            let name_end = out[at + rust.len()..]
-                .find([' ', ','])
-                .map_or(out.len(), |n| at + rust.len() + n);
-            out.replace_range(at..name_end, json);
-        }
-    }
-    out
+    format!(
+        "{kind}{} (column {})",
+        aerial_render::scene::in_plain_terms(message, "a JSON object"),
+        e.column()
+    )
 }
 
 /// Reads the next line into `buf` (terminator removed); returns `Ok(None)` at end of input

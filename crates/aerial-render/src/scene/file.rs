@@ -262,6 +262,12 @@ mod tests {
 /// `message` with serde's Rust type names in the words of a scene file: "expected f64" →
 /// "expected a number", "expected struct CameraSpec" → "expected a table", and so on.
 fn in_scene_terms(message: &str) -> String {
+    in_plain_terms(message, "a table")
+}
+
+/// `message` with serde's Rust type names said plainly, `object` naming what a struct
+/// or a tagged enum is written as ("a table" in TOML, "a JSON object" in JSON).
+pub fn in_plain_terms(message: &str, object: &str) -> String {
     let mut out = message
         .replace("expected f64", "expected a number")
         .replace("expected u32", "expected a whole number in [0, 4294967295]")
@@ -272,19 +278,19 @@ fn in_scene_terms(message: &str) -> String {
             "expected a whole number in [−2147483648, 2147483647]",
         )
         .replace("expected usize", "expected a whole number ≥ 0");
-    for (rust, scene) in [
+    for (rust, plain) in [
         (
             "expected internally tagged enum ",
-            "expected a table with a `kind`",
+            format!("expected {object} with a `kind`"),
         ),
-        ("expected struct ", "expected a table"),
+        ("expected struct ", format!("expected {object}")),
     ] {
         while let Some(at) = out.find(rust) {
             // The type's name runs to the next space, comma or the end.
             let name_end = out[at + rust.len()..]
                 .find([' ', ','])
                 .map_or(out.len(), |n| at + rust.len() + n);
-            out.replace_range(at..name_end, scene);
+            out.replace_range(at..name_end, &plain);
         }
     }
     out

@@ -6,7 +6,7 @@ pub mod builtin;
 mod file;
 mod values;
 
-pub use file::SceneError;
+pub use file::{SceneError, in_plain_terms};
 
 use crate::Rgb;
 use crate::atmosphere::Atmosphere;
