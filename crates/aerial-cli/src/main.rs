@@ -43,7 +43,8 @@ enum Command {
     ///   "march", "k" [35], "min_step" [0.001], "max_step" [1]: the chapter's ray march
     ///   "fixed", "steps" (required): the fixed-step trapezoid
     ///   "reference", "rel_tol" [1e-12]: adaptive Gauss-Legendre
-    /// Output, one line per input line, in order, flushed as each is answered:
+    /// Output, one line per input line, in order, flushed whenever no more input is
+    /// waiting (a caller that writes one query and waits gets its answer at once):
     ///   {"tau": number|null, "transmittance": number, "evaluations": n}
     ///   or {"error": "line N: ..."}; exit status 1 if any line was an error.
     /// README.md ("aerial depth") has the ranges of every field and each method's promise.

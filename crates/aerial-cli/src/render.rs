@@ -207,7 +207,12 @@ impl Request {
                 output.display()
             )));
         }
-        check_writable(&output).map_err(output_failure)?;
+        // (The probe is a temporary file: a signal meanwhile must not end the process
+        // before it is removed.)
+        WRITING.store(true, Ordering::SeqCst);
+        let writable = check_writable(&output);
+        WRITING.store(false, Ordering::SeqCst);
+        writable.map_err(output_failure)?;
         Ok(Self {
             width: w,
             height: h,

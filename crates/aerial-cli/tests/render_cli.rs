@@ -133,8 +133,9 @@ fn render_writes_png_and_exr_and_reports_time_and_rays_per_second() {
     );
 }
 
-/// The same files byte for byte, PNG and EXR (whose blocks were written in the order the
-/// encoder's threads finished them, a different file each run).
+/// The same files byte for byte, PNG and EXR, at 1 and 2 render threads and from run to
+/// run (the EXR's blocks were written in the order the encoder's own threads finished
+/// them, which `--threads` does not set: a different file each run).
 #[test]
 fn same_picture_whatever_the_thread_count() {
     let dir = tempfile::tempdir().unwrap();
@@ -379,25 +380,18 @@ fn output_names_the_newcomer_met() {
         std::fs::read_to_string(dir.path().join("scene.png")).unwrap(),
         scene
     );
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let locked = dir.path().join("locked");
-        std::fs::create_dir(&locked).unwrap();
-        std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
-        // (Root may write there anyway; the message is checked only where it fails.)
+    // A folder no file can be created in, even by root (Linux's /sys).
+    if std::path::Path::new("/sys").is_dir() {
         let out = aerial(
             dir.path(),
-            &[&["render", "planes", "-o", "locked/x.png"], &small[..]].concat(),
+            &[&["render", "planes", "-o", "/sys/x.png"], &small[..]].concat(),
         );
-        if !out.status.success() {
-            assert!(
-                stderr(&out).contains("cannot create a file in"),
-                "{}",
-                stderr(&out)
-            );
-            assert!(!stderr(&out).contains(".aerial-"), "{}", stderr(&out));
-        }
-        std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        assert!(
+            stderr(&out).contains("cannot create a file in `/sys`: "),
+            "{}",
+            stderr(&out)
+        );
+        assert!(!stderr(&out).contains(".aerial-"), "{}", stderr(&out));
     }
 }

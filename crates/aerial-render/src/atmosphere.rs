@@ -29,12 +29,12 @@ pub enum Transmittance {
 /// One atmosphere of a scene.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Atmosphere {
-    /// Where the air is.
-    pub model: DensityModel,
+    /// Where the air is (fixed at construction: the culls and prepared paths follow it).
+    model: DensityModel,
     /// How τ is integrated.
-    pub method: Method,
-    /// What τ does to colour (when `single` is `None`).
-    pub haze: Haze,
+    method: Method,
+    /// What τ does to colour (when `single` is `None`); see [`Atmosphere::with_haze`].
+    haze: Haze,
     /// Shadowed single scattering instead of the haze: the air is lit by the scene's
     /// lights, extinguished on their way and cut off where objects shadow it.
     pub single: Option<SingleScattering>,
@@ -47,7 +47,8 @@ pub struct Atmosphere {
     /// channel within a bounded ε.
     light_path: Option<Arc<PreparedPath>>,
     /// For the haze by `bounded`: the camera ray's per-channel τ, every channel's
-    /// transmittance within ε (τ by the method alone certifies e^(−τ) only).
+    /// transmittance within max(ε, 2·(k_max/k_min)·10⁻⁹) (τ by the method alone certifies
+    /// e^(−τ) only).
     haze_path: Option<Arc<PreparedPath>>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
@@ -68,11 +69,11 @@ pub struct Atmosphere {
     pub light_bound: Rgb,
 }
 
-/// A [`LightPath`] with what it was prepared from, so that an atmosphere whose public
-/// fields changed since is not served a stale one.
+/// A [`LightPath`] through the atmosphere's model (fixed at construction) with the
+/// ratios and method it was prepared for, so that a shader set directly on the public
+/// `single` since is not served a stale one (a cheap check per camera ray).
 #[derive(Clone, Debug, PartialEq)]
 struct PreparedPath {
-    model: DensityModel,
     method: Method,
     extinction: Rgb,
     path: LightPath,
@@ -81,14 +82,13 @@ struct PreparedPath {
 impl PreparedPath {
     fn new(model: &DensityModel, method: &Method, extinction: Rgb) -> Result<Self, DepthError> {
         Ok(Self {
-            model: model.clone(),
             method: *method,
             extinction,
             path: LightPath::new(model, extinction, method)?,
         })
     }
 
-    /// The prepared path if `cache` was made from these, else one made now in `owned`.
+    /// The prepared path if `cache` was made for these, else one made now in `owned`.
     fn of<'p>(
         cache: Option<&'p Self>,
         model: &DensityModel,
@@ -97,9 +97,7 @@ impl PreparedPath {
         owned: &'p mut Option<LightPath>,
     ) -> Result<&'p LightPath, DepthError> {
         match cache {
-            Some(p) if p.extinction == extinction && p.method == *method && p.model == *model => {
-                Ok(&p.path)
-            }
+            Some(p) if p.extinction == extinction && p.method == *method => Ok(&p.path),
             _ => Ok(owned.insert(LightPath::new(model, extinction, method)?)),
         }
     }
@@ -246,7 +244,9 @@ impl Atmosphere {
     /// serve the model (or is not available yet) is reported before rendering starts.
     ///
     /// # Errors
-    /// The method's parameters are out of range, or it cannot serve this model.
+    /// The method's parameters are out of range, or it cannot serve this model; under
+    /// `bounded`, the haze's ratios too far apart to certify per channel (as
+    /// [`LightPath::new`]: `extinction`).
     pub fn new(model: DensityModel, method: Method, haze: Haze) -> Result<Self, DepthError> {
         method.validate()?;
         let probe = Ray::new(DVec3::ZERO, DVec3::new(0.0, 0.6, 0.8)).expect("unit probe");
@@ -274,6 +274,39 @@ impl Atmosphere {
             shadows: ShadowRegion::Anywhere,
             light_bound: Rgb::splat(f64::INFINITY),
         })
+    }
+
+    /// Where the air is.
+    pub fn model(&self) -> &DensityModel {
+        &self.model
+    }
+
+    /// How τ is integrated.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// What τ does to colour (when `single` is `None`).
+    pub fn haze(&self) -> Haze {
+        self.haze
+    }
+
+    /// The same atmosphere with another haze (its per-channel path prepared again).
+    ///
+    /// # Errors
+    /// As [`Atmosphere::new`] for the haze's ratios.
+    pub fn with_haze(mut self, haze: Haze) -> Result<Self, DepthError> {
+        self.haze_path = if certifies_per_channel(&self.method) {
+            Some(Arc::new(PreparedPath::new(
+                &self.model,
+                &self.method,
+                haze.extinction(),
+            )?))
+        } else {
+            None
+        };
+        self.haze = haze;
+        Ok(self)
     }
 
     /// The physical sky: its own species and integrators (`model` is its Rayleigh layer
@@ -1438,8 +1471,8 @@ mod tests {
     /// A haze integrated by `bounded` has every channel within ε of the closed form's
     /// (a radial Gaussian has both), through `Atmosphere::composite` and through a
     /// `Composition` of two such atmospheres: τ by `bounded` alone certifies e^(−τ), and
-    /// blue's e^(−60·τ) strayed up to several ε. Also after the public `haze` is changed
-    /// (the prepared path must not be stale).
+    /// blue's e^(−60·τ) strayed up to several ε. Also after `with_haze` changes the haze
+    /// (its per-channel path prepared again).
     #[test]
     fn a_bounded_haze_is_within_epsilon_in_every_channel() {
         let model: DensityModel = GaussianRadial::new(0.5, 6.0, DVec3::ZERO).unwrap().into();
@@ -1453,7 +1486,7 @@ mod tests {
                 Haze::default(),
                 Haze::new(Rgb::ONE, Rgb::new(0.5, 20.0, 2.0)).unwrap(),
             ] {
-                a.haze = haze;
+                a = a.with_haze(haze).unwrap();
                 let twice = [a.clone(), a.clone()];
                 let mut worst = 0.0f64;
                 for i in 0..400 {

@@ -218,9 +218,14 @@ fn temporary_beside(path: &Path) -> Result<tempfile::NamedTempFile, OutputError>
             source: std::io::Error::new(
                 source.kind(),
                 format!(
-                    "cannot create a file in `{}` ({})",
+                    "cannot create a file in `{}`: {}",
                     dir.display(),
-                    source.kind()
+                    // The system's own reason, without the " at path …" tempfile appends.
+                    source
+                        .to_string()
+                        .split(" at path ")
+                        .next()
+                        .unwrap_or_default()
                 ),
             ),
         })
@@ -304,8 +309,9 @@ pub fn write_image_unless(
         Format::Exr => {
             use exr::prelude::*;
             let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-                let [r, g, b] =
-                    film.pixels[y * film.width as usize + x].map(|c| c.min(LARGEST_F32));
+                // (+∞ only: a NaN stays NaN, not the brightest value.)
+                let [r, g, b] = film.pixels[y * film.width as usize + x]
+                    .map(|c| if c == f32::INFINITY { LARGEST_F32 } else { c });
                 (r, g, b)
             });
             // Scan lines in increasing order, so that the file's bytes do not depend on

@@ -735,7 +735,7 @@ mod tests {
         let mut scene = builtin::find("mandala").unwrap().scene().unwrap();
         let one = &scene.atmospheres[9];
         let by_steps = Method::Fixed { steps: 64 };
-        let by_steps = Atmosphere::new(one.model.clone(), by_steps, one.haze).unwrap();
+        let by_steps = Atmosphere::new(one.model().clone(), by_steps, one.haze()).unwrap();
         scene.atmospheres = vec![by_steps];
         (scene.image.width, scene.image.height, scene.image.samples) = (96, 54, 2);
         let camera = scene.camera();

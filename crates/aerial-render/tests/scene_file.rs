@@ -202,7 +202,7 @@ fn a_bounded_method_without_epsilon_takes_the_documented_default() {
     );
     let scene = Scene::from_toml(&src, "m.toml").unwrap();
     assert_eq!(
-        scene.atmospheres[0].method,
+        scene.atmospheres[0].method(),
         aerial::depth::Method::Bounded {
             epsilon: 1.0 / 512.0
         }
@@ -261,8 +261,8 @@ fn defaults_are_the_documented_ones() {
     assert_eq!(scene.ambient, aerial::DVec3::splat(0.05));
     let src = format!("{CAMERA}[atmosphere]\nmodel = {{ kind = \"homogeneous\", density = 1 }}\n");
     let a = &Scene::from_toml(&src, "a.toml").unwrap().atmospheres[0];
-    assert_eq!(a.method, aerial::depth::Method::ClosedForm);
-    assert_eq!(a.haze, aerial::scatter::Haze::default());
+    assert_eq!(a.method(), aerial::depth::Method::ClosedForm);
+    assert_eq!(a.haze(), aerial::scatter::Haze::default());
 }
 
 #[test]
@@ -462,4 +462,20 @@ fn extreme_values_are_written_short_in_messages() {
     // Ordinary numbers stay as they are.
     let e = error("[[object]]\nkind = \"sphere\"\nradius = -1.5\n");
     assert!(e.message.ends_with("got -1.5"), "{e}");
+}
+
+/// A `bounded` haze whose ratios are too far apart to certify per channel is refused at
+/// the haze's `extinction`, where it was written (the error named the method's key).
+#[test]
+fn a_bounded_haze_too_spread_to_certify_names_its_extinction() {
+    let src = "[camera]\nposition = [0, 0, 1]\nlook_at = [0, 1, 1]\n\n[atmosphere]\nmodel = { kind = \"homogeneous\", density = 0.1 }\nmethod = { kind = \"bounded\", epsilon = 0.002 }\nscattering = { kind = \"haze\", extinction = [1e-9, 1.0, 1.0] }\n";
+    let e = Scene::from_toml(src, "s.toml").unwrap_err();
+    assert_eq!(e.key, "atmosphere.scattering.extinction", "{e}");
+    assert_eq!((e.line, e.column), (8, 44), "{e}");
+    // By the closed form it renders as before (nothing to certify).
+    let src = src.replace(
+        "kind = \"bounded\", epsilon = 0.002",
+        "kind = \"closed_form\"",
+    );
+    assert!(Scene::from_toml(&src, "s.toml").is_ok());
 }

@@ -88,9 +88,10 @@ pub(crate) fn unit_vector(v: DVec3) -> Result<DVec3, UnitVectorError> {
 }
 
 /// `v / |v|` for every finite non-zero `v`, `None` for a zero or non-finite one: glam's
-/// `DVec3::try_normalize` without its range limit (its |v|² overflows above ~10¹⁵⁴ and
-/// underflows below ~10⁻¹⁵⁴, so it refuses such vectors as zero). The same bits as
-/// `v / |v|` where |v|² is in the normal range.
+/// `DVec3::try_normalize` without its range limits (its |v|² overflows above ~10¹⁵⁴, so
+/// it refuses such vectors; below ~10⁻¹⁵⁴ |v|² is subnormal, and its result is not of
+/// unit length, until below ~10⁻¹⁶² it is 0 and refused). The same bits as `v / |v|`
+/// where |v|² is in the normal range.
 #[inline]
 pub fn try_normalize(v: DVec3) -> Option<DVec3> {
     unit_vector(v).ok()

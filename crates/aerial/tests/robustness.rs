@@ -1429,19 +1429,27 @@ fn every_integrator_refuses_what_its_method_refuses() {
     assert!(refused(march::march(&m, &ray, 10.0, 35.0, 2.0, 1.0)));
     assert!(refused(march::march(&m, &ray, 10.0, -1.0, 0.001, 1.0)));
     // Steps below the spacing of doubles where the air begins (t ≈ 2 into the shell, 4.4e−16
-    // apart) make no progress: refused, naming min_step (it answered τ = 0 as if done).
+    // apart) make no progress: refused, naming the bound that made the step that short (it
+    // answered τ = 0 as if done).
     let shell = DensityModel::from(
         aerial::density::ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO).unwrap(),
     );
     let toward = Ray::new(DVec3::new(0.0, -3.0, 1.01), DVec3::Y).unwrap();
-    for step in [1e-20, 1e-17] {
-        assert!(matches!(
-            march::march(&shell, &toward, f64::INFINITY, 35.0, step, step),
-            Err(DepthError::BadParameter {
-                field: "min_step",
-                ..
-            })
-        ));
+    // A dense shell (σ = 4.5·10¹⁵ where the ray enters) asks for steps of 1/(35·σ) ≈ 6·10⁻¹⁸,
+    // below min_step = 10⁻¹⁷: then min_step is the step that is too short.
+    let dense = DensityModel::from(
+        aerial::density::ExponentialRadial::new(1e20, 200.0, 1.0, 1.05, DVec3::ZERO).unwrap(),
+    );
+    for (model, min_step, max_step, field) in [
+        (&shell, 1e-20, 1e-20, "max_step"),
+        (&shell, 1e-20, 1e-17, "max_step"),
+        (&dense, 1e-17, 1.0, "min_step"),
+    ] {
+        let got = march::march(model, &toward, f64::INFINITY, 35.0, min_step, max_step);
+        assert!(
+            matches!(got, Err(DepthError::BadParameter { field: f, .. }) if f == field),
+            "{min_step} {max_step}: {got:?}"
+        );
     }
     assert!(refused(march::fixed(&m, &ray, -1.0, 10)));
     assert!(refused(march::fixed(&m, &ray, 10.0, 0)));

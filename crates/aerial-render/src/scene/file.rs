@@ -775,6 +775,8 @@ fn read_atmosphere(
     let mut model: Option<(DensityModel, Range<usize>)> = None;
     let mut method: Option<(Method, Spanned<DeValue<'_>>)> = None;
     let mut haze = Haze::default();
+    // The haze's table as written, to place an error about its ratios.
+    let mut haze_value = None;
     let mut single: Option<(SingleScattering, Spanned<DeValue<'_>>)> = None;
     let mut physical: Option<(PhysicalSky, Spanned<DeValue<'_>>)> = None;
     // With its span where written: an error of the table `auto` builds is the ε's.
@@ -799,7 +801,10 @@ fn read_atmosphere(
             "scattering" => {
                 let (kind, kind_span, rest) = untag(ctx, v, &field, Some("haze"))?;
                 match kind.as_str() {
-                    "haze" => haze = ctx.read::<Haze>(rest, &field)?,
+                    "haze" => {
+                        haze_value = Some(rest.clone());
+                        haze = ctx.read::<Haze>(rest, &field)?;
+                    }
                     "single_scattering" => {
                         let copy = rest.clone();
                         single = Some((ctx.read(rest, &field)?, copy));
@@ -887,6 +892,18 @@ fn read_atmosphere(
         .map_err(|e| {
             let method_key = join(key, "method");
             match (&e, &method_value) {
+                // The haze's ratios, refused for a per-channel certificate (`bounded`).
+                (
+                    DepthError::BadParameter {
+                        field: "extinction",
+                        ..
+                    },
+                    _,
+                ) if haze_value.is_some() => {
+                    let v = haze_value.as_ref().expect("just checked");
+                    let s = find_path(v, "extinction").unwrap_or(v.span());
+                    ctx.error(s, &join(key, "scattering.extinction"), e.to_string())
+                }
                 (DepthError::BadParameter { field, .. }, Some(v)) => {
                     let s = find_path(v, field).unwrap_or(v.span());
                     ctx.error(s, &join(&method_key, field), e.to_string())

@@ -134,12 +134,18 @@ pub fn march(
         let t_next = if step >= t_out - t { t_out } else { t + step };
         if !(t_next > t) {
             // A step below the spacing of doubles at t makes no progress: stopping here
-            // would answer the τ so far (0 at the start) as if the march were done.
+            // would answer the τ so far (0 at the start) as if the march were done. The
+            // step is min_step or (clamped to it) max_step: the one that is too short.
+            let (field, value) = if step >= max_step {
+                ("max_step", max_step)
+            } else {
+                ("min_step", min_step)
+            };
             return Err(DepthError::BadParameter {
-                field: "min_step",
+                field,
                 rule: "must exceed the spacing of doubles along the ray (a shorter step \
                        does not move t)",
-                value: min_step,
+                value,
             });
         }
         let sigma_next = model.density(ray.at(t_next));

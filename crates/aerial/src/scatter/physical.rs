@@ -870,7 +870,7 @@ impl Sky {
             return Err(bad("t_end", "must be ≥ 0", t_end));
         }
         // Below the ground (beyond a hit's rounding, as the table's rule): nothing is seen.
-        if (ray.origin() - self.center).length() < self.ground * (1.0 - GROUND_TOLERANCE) {
+        if crate::ray::length(ray.origin() - self.center) < self.ground * (1.0 - GROUND_TOLERANCE) {
             return Ok(Inscatter {
                 color: Rgb::ZERO,
                 transmittance: Rgb::ZERO,
@@ -1203,6 +1203,17 @@ mod tests {
             .march(&Ray::new(on, DVec3::Z).unwrap(), f64::INFINITY, light)
             .unwrap();
         assert!(got.color.min_element() > 0.0 && got.transmittance.min_element() > 0.0);
+        // At 10⁻¹⁵⁰ m per unit the ground is 6.4·10¹⁵⁶ units out: a point 10¹⁵⁵ from the
+        // centre is below it, though |p|² overflows (the test took glam's length, ∞).
+        let tiny = PhysicalSky {
+            meters_per_unit: 1e-150,
+            ..PhysicalSky::default()
+        }
+        .build()
+        .unwrap();
+        let deep = Ray::new(DVec3::new(0.0, 0.0, 1e155), DVec3::Z).unwrap();
+        let got = tiny.march(&deep, f64::INFINITY, light).unwrap();
+        assert_eq!((got.color, got.transmittance), (Rgb::ZERO, Rgb::ZERO));
     }
 
     /// A NaN point is named as the point, not as the direction.

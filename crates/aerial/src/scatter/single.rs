@@ -814,10 +814,27 @@ impl LightPath {
                 f64::INFINITY,
                 &self.method,
                 super::LIGHT_RAY_EVALUATIONS,
-            )?
+            )
+            .map_err(|e| self.in_channel_terms(e))?
             .tau;
         // (0, not 0·∞, in a channel without extinction where τ = ∞.)
         Ok(-extinguish(self.ratios, tau))
+    }
+
+    /// An [`EpsilonNotMet`](DepthError::EpsilonNotMet) of the scaled integration (at
+    /// ε′ = ε/(2·k_max/k_min)) said in the channels' terms: the ε asked for and the
+    /// per-channel error reached, each 2·k_max/k_min times the scaled one's.
+    fn in_channel_terms(&self, e: DepthError) -> DepthError {
+        match e {
+            DepthError::EpsilonNotMet { epsilon, achieved } => {
+                let factor = 2.0 * self.ratios.max_element();
+                DepthError::EpsilonNotMet {
+                    epsilon: epsilon * factor,
+                    achieved: achieved * factor,
+                }
+            }
+            other => other,
+        }
     }
 
     /// k_c·τ per channel along `ray` over [0, `t_end`] (`f64::INFINITY`: unbounded), with
@@ -835,7 +852,11 @@ impl LightPath {
             crate::depth::method::checked(t_end, &self.method)?;
             return Ok(Rgb::ZERO);
         }
-        let tau = self.model.optical_depth(ray, t_end, &self.method)?.tau;
+        let tau = self
+            .model
+            .optical_depth(ray, t_end, &self.method)
+            .map_err(|e| self.in_channel_terms(e))?
+            .tau;
         Ok(-extinguish(self.ratios, tau))
     }
 }
@@ -1288,6 +1309,41 @@ mod tests {
             },
         ] {
             assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+
+    /// A per-channel integration that cannot meet its ε reports the ε the caller asked
+    /// for, not the scaled ε′ = ε/(2·k_max/k_min) it ran at (1/512 was reported as
+    /// 4.9·10⁻⁵ for the haze's ratios), and the error reached in the same terms.
+    #[test]
+    fn epsilon_not_met_is_said_in_the_callers_terms() {
+        let planet: DensityModel =
+            crate::density::ExponentialRadial::new(3.0, 200.0, 1.0, 1.05, DVec3::ZERO)
+                .unwrap()
+                .into();
+        let epsilon = 1.0 / 512.0;
+        let path = LightPath::new(
+            &planet,
+            Rgb::new(3.0, 7.5, 60.0),
+            &Method::BoundedChapter { epsilon },
+        )
+        .unwrap();
+        let failure = (0..2000)
+            .find_map(|i| {
+                let y = 1.0 + 0.05 * f64::from(i) / 2000.0;
+                let ray = Ray::new(DVec3::new(-2.0, y, 0.0), DVec3::X).unwrap();
+                path.optical_depth_along(&ray, f64::INFINITY).err()
+            })
+            .expect("the chapter's method fails somewhere at ε′ = ε/40");
+        match failure {
+            DepthError::EpsilonNotMet {
+                epsilon: said,
+                achieved,
+            } => {
+                assert!((said / epsilon - 1.0).abs() < 1e-12, "said ε = {said}");
+                assert!(achieved > said, "{achieved}");
+            }
+            other => panic!("{other:?}"),
         }
     }
 
