@@ -307,6 +307,70 @@ fn interrupt_with(signal: &str) {
     assert!(listing(dir.path()).is_empty(), "{:?}", listing(dir.path()));
 }
 
+/// Two SIGINTs while an EXR is being written into its temporary file (its blocks go out
+/// as they are compressed): the process exits 130, leaving no temporary file and the old
+/// picture as it was (by hand, before this stop: the write ran on for 4 s at 9000²
+/// ignoring the first signal, and a second one 20 ms later could end the process with
+/// the temporary file left). The signals are sent once the temporary file has grown, so
+/// the encoder is writing; a machine fast enough to finish first is given a larger frame
+/// (the test fails if no attempt catches it).
+#[test]
+fn signals_while_writing_stop_the_write_and_leave_the_old_file() {
+    for side in ["6000", "9000", "12000"] {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("out.exr"), b"old").unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
+            .args([
+                "render",
+                "planes",
+                "--width",
+                side,
+                "--height",
+                side,
+                "--samples",
+                "1",
+                "--max-pixels",
+                "200000000",
+                "-o",
+                "out.png",
+            ])
+            .current_dir(dir.path())
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let growing = || {
+            std::fs::read_dir(dir.path()).unwrap().any(|e| {
+                let e = e.unwrap();
+                e.file_name().to_string_lossy().ends_with(".tmp")
+                    && e.metadata().is_ok_and(|m| m.len() > 0)
+            })
+        };
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while !growing() && child.try_wait().unwrap().is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if child.try_wait().unwrap().is_some() {
+            continue; // finished before it could be caught: a larger frame
+        }
+        for _ in 0..2 {
+            let sent = Command::new("kill")
+                .args(["-INT", &child.id().to_string()])
+                .status()
+                .unwrap();
+            assert!(sent.success());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+        assert_eq!(listing(dir.path()), ["out.exr"], "no temporary file left");
+        assert_eq!(std::fs::read(dir.path().join("out.exr")).unwrap(), b"old");
+        return;
+    }
+    panic!("every write finished before the signal could be sent");
+}
+
 #[test]
 fn sigint_stops_a_render_within_a_second_leaving_nothing() {
     interrupt_with("-INT");

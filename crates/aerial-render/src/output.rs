@@ -83,8 +83,11 @@ impl Format {
 }
 
 /// The destination's temporary file as the encoders see it: every write fails once
-/// `cancel` is set, so that a long encode (a PNG of 16384 × 8192 takes ~6 s) stops within
-/// one buffer of the signal instead of running to its end.
+/// `cancel` is set, so that a long encode stops at its next write instead of running to
+/// its end. The EXR encoder writes each block as it is compressed, so it stops at once
+/// (9000², 0.07 s after the signal, where it ran on for 4 s); the PNG encoder compresses
+/// the whole image before its first write, so it stops only then (1.3 s at 9000², from
+/// 2.6 s, the sRGB conversion before it checked too).
 struct Cancellable<'a, W> {
     inner: W,
     cancel: Option<&'a AtomicBool>,
