@@ -256,13 +256,35 @@ fn unwritable_outputs_exit_1_before_rendering_and_leave_nothing() {
     assert!(listing(&dir.path().join("folder.png")).is_empty());
 }
 
+/// `aerial ARGS` started in `dir`, standard error piped (for `wait_with_output`).
+fn spawn_aerial(dir: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_aerial"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Sends `signal` (`-INT`, `-TERM`) to `child` by `kill`.
+fn send(signal: &str, child: &std::process::Child) {
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
 /// Sends `signal` to a running render, which must stop within a second, say so, exit
 /// non-zero and leave no picture and no temporary file.
 fn interrupt_with(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
-        // A scene that loads at once (no terrain to build) and renders for minutes.
-        .args([
+    // A scene that loads at once (no terrain to build) and renders for minutes.
+    let mut child = spawn_aerial(
+        dir.path(),
+        &[
             "render",
             "planes",
             "--width",
@@ -273,22 +295,13 @@ fn interrupt_with(signal: &str) {
             "1024",
             "-o",
             "out.png",
-        ])
-        .current_dir(dir.path())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+    );
     // Long enough for the render to have started (the scene loads in milliseconds).
     std::thread::sleep(Duration::from_millis(700));
     assert!(child.try_wait().unwrap().is_none(), "still rendering");
     let sent = Instant::now();
-    let status = Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    send(signal, &child);
     let out = child.wait_with_output().unwrap();
     let took = sent.elapsed();
     assert!(
@@ -309,9 +322,9 @@ fn interrupt_with(signal: &str) {
 
 /// Two SIGINTs while an EXR is being written into its temporary file (its blocks go out
 /// as they are compressed): the process exits 130, leaving no temporary file and the old
-/// picture as it was (by hand, before this stop: the write ran on for 4 s at 9000²
-/// ignoring the first signal, and a second one 20 ms later could end the process with
-/// the temporary file left). The signals are sent once the temporary file has grown, so
+/// picture as it was (before, the write ran on for 4 s at 9000² ignoring the first
+/// signal, and the second, 20 ms later, ended the process with the temporary file left:
+/// this test fails against that binary). The signals are sent once the temporary file has grown, so
 /// the encoder is writing; a machine fast enough to finish first is given a larger frame
 /// (the test fails if no attempt catches it).
 #[test]
@@ -319,8 +332,9 @@ fn signals_while_writing_stop_the_write_and_leave_the_old_file() {
     for side in ["6000", "9000", "12000"] {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("out.exr"), b"old").unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_aerial"))
-            .args([
+        let mut child = spawn_aerial(
+            dir.path(),
+            &[
                 "render",
                 "planes",
                 "--width",
@@ -332,14 +346,9 @@ fn signals_while_writing_stop_the_write_and_leave_the_old_file() {
                 "--max-pixels",
                 "200000000",
                 "-o",
-                "out.png",
-            ])
-            .current_dir(dir.path())
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+                "out.exr",
+            ],
+        );
         let growing = || {
             std::fs::read_dir(dir.path()).unwrap().any(|e| {
                 let e = e.unwrap();
@@ -355,11 +364,7 @@ fn signals_while_writing_stop_the_write_and_leave_the_old_file() {
             continue; // finished before it could be caught: a larger frame
         }
         for _ in 0..2 {
-            let sent = Command::new("kill")
-                .args(["-INT", &child.id().to_string()])
-                .status()
-                .unwrap();
-            assert!(sent.success());
+            send("-INT", &child);
             std::thread::sleep(Duration::from_millis(20));
         }
         let out = child.wait_with_output().unwrap();
