@@ -46,10 +46,10 @@ pub struct Atmosphere {
     /// For single scattering without it: the light's extinction by the method, every
     /// channel within a bounded ε.
     light_path: Option<Arc<PreparedPath>>,
-    /// For the haze by `bounded`: the camera ray's per-channel τ, every channel's
-    /// transmittance within max(ε, 2·(k_max/k_min)·10⁻⁹) (τ by the method alone certifies
-    /// e^(−τ) only).
-    haze_path: Option<Arc<PreparedPath>>,
+    /// For the haze by `bounded` (and only then): the camera ray's per-channel τ, every
+    /// channel's transmittance within max(ε, 2·(k_max/k_min)·10⁻⁹) (τ by the method alone
+    /// certifies e^(−τ) only). Set with the haze ([`Atmosphere::with_haze`]).
+    haze_path: Option<Arc<LightPath>>,
     /// For a radial Gaussian: its centre and the squared distance beyond which a ray's
     /// closest approach makes τ < [`NEGLIGIBLE_TAU`], so the ray can skip it.
     reach: Option<(DVec3, f64)>,
@@ -69,12 +69,11 @@ pub struct Atmosphere {
     pub light_bound: Rgb,
 }
 
-/// A [`LightPath`] through the atmosphere's model (fixed at construction) with the
-/// ratios and method it was prepared for, so that a shader set directly on the public
-/// `single` since is not served a stale one (a cheap check per camera ray).
+/// A [`LightPath`] through the atmosphere's model and by its method (both fixed at
+/// construction) with the ratios it was prepared for, so that a shader set directly on
+/// the public `single` since is not served a stale one (a cheap check per camera ray).
 #[derive(Clone, Debug, PartialEq)]
 struct PreparedPath {
-    method: Method,
     extinction: Rgb,
     path: LightPath,
 }
@@ -82,13 +81,13 @@ struct PreparedPath {
 impl PreparedPath {
     fn new(model: &DensityModel, method: &Method, extinction: Rgb) -> Result<Self, DepthError> {
         Ok(Self {
-            method: *method,
             extinction,
             path: LightPath::new(model, extinction, method)?,
         })
     }
 
-    /// The prepared path if `cache` was made for these, else one made now in `owned`.
+    /// The prepared path if `cache` was made for `extinction`, else one made now in
+    /// `owned`.
     fn of<'p>(
         cache: Option<&'p Self>,
         model: &DensityModel,
@@ -97,7 +96,7 @@ impl PreparedPath {
         owned: &'p mut Option<LightPath>,
     ) -> Result<&'p LightPath, DepthError> {
         match cache {
-            Some(p) if p.extinction == extinction && p.method == *method => Ok(&p.path),
+            Some(p) if p.extinction == extinction => Ok(&p.path),
             _ => Ok(owned.insert(LightPath::new(model, extinction, method)?)),
         }
     }
@@ -252,16 +251,7 @@ impl Atmosphere {
         let probe = Ray::new(DVec3::ZERO, DVec3::new(0.0, 0.6, 0.8)).expect("unit probe");
         model.optical_depth(&probe, 1.0, &method)?;
         let reach = gaussian_reach(&model);
-        let haze_path = if certifies_per_channel(&method) {
-            Some(Arc::new(PreparedPath::new(
-                &model,
-                &method,
-                haze.extinction(),
-            )?))
-        } else {
-            None
-        };
-        Ok(Self {
+        Self {
             model,
             method,
             haze,
@@ -269,11 +259,12 @@ impl Atmosphere {
             physical: None,
             light_table: None,
             light_path: None,
-            haze_path,
+            haze_path: None,
             reach,
             shadows: ShadowRegion::Anywhere,
             light_bound: Rgb::splat(f64::INFINITY),
-        })
+        }
+        .with_haze(haze)
     }
 
     /// Where the air is.
@@ -297,11 +288,8 @@ impl Atmosphere {
     /// As [`Atmosphere::new`] for the haze's ratios.
     pub fn with_haze(mut self, haze: Haze) -> Result<Self, DepthError> {
         self.haze_path = if certifies_per_channel(&self.method) {
-            Some(Arc::new(PreparedPath::new(
-                &self.model,
-                &self.method,
-                haze.extinction(),
-            )?))
+            let path = LightPath::new(&self.model, haze.extinction(), &self.method)?;
+            Some(Arc::new(path))
         } else {
             None
         };
@@ -483,7 +471,7 @@ impl Atmosphere {
     /// [`Atmosphere::composite`]'s per-channel path, ray by ray.)
     #[inline]
     pub(crate) fn is_plain_haze(&self) -> bool {
-        self.single.is_none() && self.physical.is_none() && !certifies_per_channel(&self.method)
+        self.single.is_none() && self.physical.is_none() && self.haze_path.is_none()
     }
 
     /// `color` seen through this atmosphere from the ray's origin to `t_end`. `lights`
@@ -516,19 +504,12 @@ impl Atmosphere {
             return Ok(inscatter.composite(surface));
         }
         let Some(shader) = &self.single else {
-            if !certifies_per_channel(&self.method) {
-                return Ok(self.haze.composite(color, self.optical_depth(ray, t_end)?));
-            }
-            let mut owned = None;
-            let path = PreparedPath::of(
-                self.haze_path.as_deref(),
-                &self.model,
-                &self.method,
-                self.haze.extinction(),
-                &mut owned,
-            )?;
-            let tau = path.optical_depth_along(ray, t_end)?;
-            return Ok(self.haze.blend((-tau).exp(), color));
+            return Ok(match &self.haze_path {
+                Some(path) => self
+                    .haze
+                    .blend((-path.optical_depth_along(ray, t_end)?).exp(), color),
+                None => self.haze.composite(color, self.optical_depth(ray, t_end)?),
+            });
         };
         let t_end = self.march_end(ray, t_end, shader, color);
         if t_end == 0.0 {
@@ -553,8 +534,7 @@ impl Atmosphere {
                 })?;
             return Ok(inscatter.composite(color));
         }
-        // Prepared by `with_single_scattering`; made here if `single` (or what the path
-        // depends on) was set directly.
+        // Prepared by `with_single_scattering`; made here if `single` was set directly.
         let mut owned = None;
         let path = PreparedPath::of(
             self.light_path.as_deref(),
