@@ -30,7 +30,7 @@
 //! **Units.** Physical fields are in metres, m⁻¹, radians and W·m⁻²·nm⁻¹; positions
 //! (`center`, rays) are in scene units, `meters_per_unit` metres each.
 
-use super::table::GROUND_TOLERANCE;
+use super::table::below_ground;
 use super::{Inscatter, Rgb, TransmittanceTable, extinguish};
 use crate::Ray;
 use crate::density::{Density, DensityModel, ExponentialRadial};
@@ -870,7 +870,7 @@ impl Sky {
             return Err(bad("t_end", "must be ≥ 0", t_end));
         }
         // Below the ground (beyond a hit's rounding, as the table's rule): nothing is seen.
-        if crate::ray::length(ray.origin() - self.center) < self.ground * (1.0 - GROUND_TOLERANCE) {
+        if below_ground(crate::ray::length(ray.origin() - self.center), self.ground) {
             return Ok(Inscatter {
                 color: Rgb::ZERO,
                 transmittance: Rgb::ZERO,

@@ -51,6 +51,14 @@ pub const MAX_NODES: usize = 1 << 20;
 /// ray's hit on a sphere of the ground radius rounds to either side).
 pub const GROUND_TOLERANCE: f64 = 1e-9;
 
+/// Whether a point at radius `r` from the centre is below a ground sphere of radius
+/// `ground`, beyond the rounding of a hit on it ([`GROUND_TOLERANCE`]): the rule the table
+/// and [`Sky::march`](super::Sky::march) share.
+#[inline]
+pub(crate) fn below_ground(r: f64, ground: f64) -> bool {
+    r < ground * (1.0 - GROUND_TOLERANCE)
+}
+
 /// The first grid: 9 × 33 nodes (8 × 32 cells).
 const START: (usize, usize) = (9, 33);
 
@@ -458,7 +466,7 @@ impl TransmittanceTable {
         let (g, top) = (self.ground, self.top);
         if r < g {
             // A point on the ground rounded to just below it (a ray's hit) stands on it.
-            if r < g * (1.0 - GROUND_TOLERANCE) {
+            if below_ground(r, g) {
                 return None;
             }
             r = g;
