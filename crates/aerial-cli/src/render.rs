@@ -5,7 +5,7 @@ use aerial_render::render::{RenderError, RenderOptions};
 use aerial_render::scene::{ImageSettings, Scene, Source, builtin};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -135,6 +135,7 @@ fn install_interrupt_handler() {
 /// `before_building` stopped it (see [`Scene::open_with`]).
 fn open_scene(
     name: &str,
+    source: Source<'_>,
     before_building: &mut (dyn FnMut(&ImageSettings) -> bool + Send),
 ) -> Result<(Option<Scene>, std::time::Duration), Failure> {
     let start = std::time::Instant::now();
@@ -146,7 +147,7 @@ fn open_scene(
     } else {
         ProgressBar::hidden()
     };
-    let scene = Scene::open_with(name, before_building);
+    let scene = source.open_with(before_building);
     spinner.finish_and_clear();
     PREPARING.store(false, Ordering::SeqCst);
     let scene = scene.map_err(|e| Failure::Input(e.to_string()))?;
@@ -174,7 +175,12 @@ impl Request {
     /// # Errors
     /// A size over `--max-pixels` or `--max-rays` (input), an output name of no known
     /// format (input) or an unwritable destination (running).
-    fn of(args: &RenderArgs, image: &ImageSettings) -> Result<Self, Failure> {
+    /// `scene_file` is the scene's own file, if it is one (the output may not be it).
+    fn of(
+        args: &RenderArgs,
+        scene_file: Option<&Path>,
+        image: &ImageSettings,
+    ) -> Result<Self, Failure> {
         let w = args.width.unwrap_or(image.width);
         let h = args.height.unwrap_or(image.height);
         let spp = args.samples.unwrap_or(image.samples);
@@ -198,7 +204,7 @@ impl Request {
                 args.max_rays
             )));
         }
-        if let Ok(Source::File(scene)) = Source::of(&args.scene)
+        if let Some(scene) = scene_file
             && let (Ok(a), Ok(b)) = (scene.canonicalize(), output.canonicalize())
             && a == b
         {
@@ -224,7 +230,12 @@ impl Request {
 
 fn render(args: RenderArgs) -> Result<(), Failure> {
     install_interrupt_handler();
-    if let Ok(Source::File(path)) = Source::of(&args.scene)
+    let source = Source::of(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
+    let scene_file = match source {
+        Source::File(path) => Some(path),
+        Source::Builtin(_) => None,
+    };
+    if let Some(path) = scene_file
         && builtin::find(&args.scene).is_some()
     {
         eprintln!(
@@ -238,7 +249,7 @@ fn render(args: RenderArgs) -> Result<(), Failure> {
     // are read, before the slow part of preparing it (a terrain, a transmittance table).
     let mut request = None;
     let mut before_building = |image: &ImageSettings| {
-        let checked = Request::of(&args, image);
+        let checked = Request::of(&args, scene_file, image);
         let go_on = checked.is_ok();
         request = Some(checked);
         go_on
@@ -247,8 +258,8 @@ fn render(args: RenderArgs) -> Result<(), Failure> {
     let (scene, prepared_in) = match args.threads {
         Some(threads) => aerial_render::render::thread_pool(threads as usize)
             .map_err(|e| Failure::Running(e.to_string()))?
-            .install(|| open_scene(&args.scene, &mut before_building))?,
-        None => open_scene(&args.scene, &mut before_building)?,
+            .install(|| open_scene(&args.scene, source, &mut before_building))?,
+        None => open_scene(&args.scene, source, &mut before_building)?,
     };
     let request = request.expect("the scene's image settings were read")?;
     let mut scene = scene.expect("built once the request was checked");

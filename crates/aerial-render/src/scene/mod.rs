@@ -257,8 +257,22 @@ impl Scene {
         name_or_path: &str,
         before_building: &mut dyn FnMut(&ImageSettings) -> bool,
     ) -> Result<Option<Self>, LoadError> {
-        match Source::of(name_or_path)? {
-            Source::File(path) => Self::load_with(path, before_building),
+        Source::of(name_or_path)?.open_with(before_building)
+    }
+}
+
+impl Source<'_> {
+    /// The scene this names, with [`Scene::load_with`]'s hook (for a caller that resolved
+    /// the name once, to say which it took).
+    ///
+    /// # Errors
+    /// As [`Scene::load`] or [`Builtin::scene`](builtin::Builtin::scene).
+    pub fn open_with(
+        self,
+        before_building: &mut dyn FnMut(&ImageSettings) -> bool,
+    ) -> Result<Option<Scene>, LoadError> {
+        match self {
+            Source::File(path) => Scene::load_with(path, before_building),
             Source::Builtin(b) => Ok(b.scene_with(before_building)?),
         }
     }
