@@ -93,15 +93,14 @@ struct Cancellable<'a, W> {
     cancel: Option<&'a AtomicBool>,
 }
 
-impl<W> Cancellable<'_, W> {
-    fn cancelled(&self) -> bool {
-        self.cancel.is_some_and(|c| c.load(Ordering::SeqCst))
-    }
+/// Whether `cancel` is given and set.
+fn is_set(cancel: Option<&AtomicBool>) -> bool {
+    cancel.is_some_and(|c| c.load(Ordering::SeqCst))
 }
 
 impl<W: Write> Write for Cancellable<'_, W> {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        if self.cancelled() {
+        if is_set(self.cancel) {
             return Err(std::io::Error::other("cancelled"));
         }
         self.inner.write(buf)
@@ -270,20 +269,24 @@ pub fn write_image_unless(
         source,
     };
     let mut tmp = temporary_beside(path)?;
-    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::SeqCst));
-    let encode_error = |message: String| {
-        if cancelled() {
-            OutputError::Cancelled(path.to_owned())
-        } else {
-            OutputError::Encode {
-                path: path.to_owned(),
-                message,
-            }
-        }
-    };
     let file = Cancellable {
         inner: tmp.as_file_mut(),
         cancel,
+    };
+    let cancelled = || is_set(cancel);
+    // A failure while cancelled is the cancellation (the writer's refusal made it).
+    let unless_cancelled = |e: OutputError| {
+        if cancelled() {
+            OutputError::Cancelled(path.to_owned())
+        } else {
+            e
+        }
+    };
+    let encode_error = |e: &dyn std::fmt::Display| {
+        unless_cancelled(OutputError::Encode {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })
     };
     match format {
         Format::Png => {
@@ -300,14 +303,8 @@ pub fn write_image_unless(
                 film.height,
                 image::ExtendedColorType::Rgb8,
             )
-            .map_err(|e| encode_error(e.to_string()))?;
-            w.flush().map_err(|e| {
-                if cancelled() {
-                    OutputError::Cancelled(path.to_owned())
-                } else {
-                    io(e)
-                }
-            })?;
+            .map_err(|e| encode_error(&e))?;
+            w.flush().map_err(|e| unless_cancelled(io(e)))?;
         }
         Format::Exr => {
             use exr::prelude::*;
@@ -335,7 +332,7 @@ pub fn write_image_unless(
             image
                 .write()
                 .to_buffered(BufWriter::new(file))
-                .map_err(|e| encode_error(e.to_string()))?;
+                .map_err(|e| encode_error(&e))?;
         }
     }
     // Temporary files are private (0600); the picture gets the permissions of the file it
@@ -349,7 +346,7 @@ pub fn write_image_unless(
             .map_err(io)?;
     }
     tmp.as_file().sync_all().map_err(io)?;
-    if cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
+    if cancelled() {
         return Err(OutputError::Cancelled(path.to_owned()));
     }
     tmp.persist(path).map_err(|e| io(e.error))?;
