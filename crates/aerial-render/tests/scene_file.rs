@@ -479,3 +479,144 @@ fn a_bounded_haze_too_spread_to_certify_names_its_extinction() {
     );
     assert!(Scene::from_toml(&src, "s.toml").is_ok());
 }
+
+/// Every fixed-length array of a scene refuses extra elements, as it refuses missing ones
+/// (toml leaves the elements past the third unread, and serde's own arrays and glam's
+/// vectors do not look: `[1, 1, 1, "x"]` used to read as `[1, 1, 1]`). Each case writes
+/// one array with a fourth (fifth for `extent`) element, marked by the value 9.5 found
+/// nowhere else, and the error must point at that array with its key. Checked against
+/// the source text itself: the line and column are those of the array's `[`.
+#[test]
+fn arrays_with_extra_elements_are_errors_at_the_array() {
+    let camera_with = |field: &str, v: &str| {
+        let mut c = String::from("[camera]\n");
+        for (k, d) in [
+            ("position", "[0, 0, 1]"),
+            ("look_at", "[0, 1, 1]"),
+            ("up", "[0, 0, 1]"),
+        ] {
+            c += &format!("{k} = {}\n", if k == field { v } else { d });
+        }
+        c
+    };
+    let cases: Vec<(String, &str)> = vec![
+        (camera_with("position", "[0, 0, 1, 9.5]"), "camera.position"),
+        (camera_with("look_at", "[0, 1, 1, 9.5]"), "camera.look_at"),
+        (camera_with("up", "[0, 0, 1, 9.5]"), "camera.up"),
+        ("[background]\ncolor = [0, 0, 0, 9.5]\n".into(), "background.color"),
+        ("[ambient]\ncolor = [0, 0, 0, \"9.5\"]\n".into(), "ambient.color"),
+        (
+            "[[light]]\nkind = \"distant\"\ndirection = [0, 0, 1, 9.5]\n".into(),
+            "light[0].direction",
+        ),
+        (
+            "[[light]]\nkind = \"distant\"\ndirection = [0, 0, 1]\ncolor = [1, 1, 1, 9.5]\n".into(),
+            "light[0].color",
+        ),
+        (
+            "[[object]]\nkind = \"plane\"\ncolor = [0.1, 0.2, 0.3, 9.5]\n".into(),
+            "object[0].color",
+        ),
+        (
+            "[[object]]\nkind = \"plane\"\nnormal = [0, 0, 1, 9.5]\n".into(),
+            "object[0].normal",
+        ),
+        (
+            "[[object]]\nkind = \"wall\"\ncorner = [0, 0, 0, 9.5]\nedge_u = [1, 0, 0]\nedge_v = [0, 0, 1]\n"
+                .into(),
+            "object[0].corner",
+        ),
+        (
+            "[[object]]\nkind = \"sphere\"\nradius = 1\ncenter = [0, 0, 0, 9.5]\n".into(),
+            "object[0].center",
+        ),
+        (
+            "[[object]]\nkind = \"terrain\"\nresolution = 4\nextent = [0, 0, 1, 1, 9.5]\n".into(),
+            "object[0].extent",
+        ),
+        (
+            "[[object]]\nkind = \"terrain\"\nresolution = 4\nsnow = [1, 1, 1, 9.5]\n".into(),
+            "object[0].snow",
+        ),
+        (
+            "[[object]]\nkind = \"planet\"\nresolution = 1\nocean = [0, 0, 0.1, 9.5]\n".into(),
+            "object[0].ocean",
+        ),
+        (
+            "[[object]]\nkind = \"planet\"\nresolution = 1\ncenter = [0, 0, 0, 9.5]\n".into(),
+            "object[0].center",
+        ),
+        (
+            "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 1 }\nscattering = { kind = \"haze\", extinction = [1, 2, 3, 9.5] }\n"
+                .into(),
+            "atmosphere.scattering.extinction",
+        ),
+        (
+            "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 1 }\nscattering = { kind = \"haze\", color = [1, 1, 1, 9.5] }\n"
+                .into(),
+            "atmosphere.scattering.color",
+        ),
+        (
+            "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 1 }\nscattering = { kind = \"single_scattering\", extinction = [1, 2, 3, 9.5] }\n"
+                .into(),
+            "atmosphere.scattering.extinction",
+        ),
+        (
+            "[atmosphere]\nscattering = { kind = \"physical\", sun_irradiance = [1, 1, 1, 9.5] }\n".into(),
+            "atmosphere.scattering.sun_irradiance",
+        ),
+        (
+            "[atmosphere]\nscattering = { kind = \"physical\", center = [0, 0, 0, 9.5] }\n".into(),
+            "atmosphere.scattering.center",
+        ),
+        (
+            "[atmosphere]\nscattering = { kind = \"physical\", rayleigh = { scattering = [1e-6, 1e-6, 1e-6, 9.5] } }\n"
+                .into(),
+            "atmosphere.scattering.rayleigh.scattering",
+        ),
+        (
+            "[atmosphere]\nscattering = { kind = \"physical\", ozone = { absorption = [0, 0, 0, 9.5] } }\n".into(),
+            "atmosphere.scattering.ozone.absorption",
+        ),
+    ];
+    for (body, key) in cases {
+        let src = if body.starts_with("[camera]") {
+            body.clone()
+        } else {
+            format!("{CAMERA}{body}")
+        };
+        let e = Scene::from_toml(&src, "bad.toml").expect_err(&src);
+        let shown = e.to_string();
+        let at = src.find("9.5").unwrap();
+        let open = src[..at].rfind('[').unwrap();
+        let line = src[..open].matches('\n').count() + 1;
+        let column = open - src[..open].rfind('\n').map_or(0, |n| n + 1) + 1;
+        assert!(
+            shown.starts_with(&format!("bad.toml:{line}:{column}: ")),
+            "{key}: {shown}"
+        );
+        assert_eq!(e.key, key, "{shown}");
+        assert!(e.message.contains("invalid length"), "{shown}");
+    }
+}
+
+/// `{ kind = "closed_form" }` takes no other key, as every other method refuses the keys
+/// it does not take (it used to read `epsilon = 0.9, banana = [1]` without a word).
+#[test]
+fn the_closed_form_method_refuses_any_other_key() {
+    let model = "model = { kind = \"homogeneous\", density = 1 }";
+    check(
+        &format!("[atmosphere]\n{model}\nmethod = {{ kind = \"closed_form\", epsilon = 0.9 }}\n"),
+        6,
+        44,
+        "atmosphere.method.epsilon",
+        "unknown field `epsilon`, there are no fields",
+    );
+    check(
+        &format!("[atmosphere]\n{model}\nmethod = {{ kind = \"bounded\", steps = 4 }}\n"),
+        6,
+        38,
+        "atmosphere.method.steps",
+        "unknown field `steps`, expected `epsilon`",
+    );
+}

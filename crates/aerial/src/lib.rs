@@ -57,6 +57,8 @@ pub mod lanes;
 mod number;
 mod ray;
 pub mod scatter;
+#[cfg(feature = "serde")]
+pub mod serde_exact;
 pub mod special;
 
 pub use glam::DVec3;

@@ -15,7 +15,7 @@ pub struct Finite3(pub DVec3);
 
 impl<'de> Deserialize<'de> for Finite3 {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[f64; 3]>::deserialize(d)?;
+        let v: [f64; 3] = aerial::serde_exact::array(d)?;
         if v.iter().all(|c| c.is_finite()) {
             Ok(Self(DVec3::from(v)))
         } else {
@@ -51,7 +51,7 @@ pub struct Color(pub DVec3);
 
 impl<'de> Deserialize<'de> for Color {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[f64; 3]>::deserialize(d)?;
+        let v: [f64; 3] = aerial::serde_exact::array(d)?;
         if v.iter().all(|c| c.is_finite() && *c >= 0.0) {
             Ok(Self(DVec3::from(v)))
         } else {
@@ -69,7 +69,7 @@ pub struct Albedo(pub DVec3);
 
 impl<'de> Deserialize<'de> for Albedo {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[f64; 3]>::deserialize(d)?;
+        let v: [f64; 3] = aerial::serde_exact::array(d)?;
         if v.iter().all(|c| (0.0..=1.0).contains(c)) {
             Ok(Self(DVec3::from(v)))
         } else {

@@ -84,6 +84,7 @@ const NOISE_OFFSET: DVec3 = DVec3::new(0.3127, 0.5791, 0.1931);
 #[serde(deny_unknown_fields, default)]
 pub struct PlanetSpec {
     /// Centre (scene units); default `[0, 0, 0]`.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub center: [f64; 3],
     /// Radius R of height 0 (scene units), > 0; default 1.
     pub radius: f64,
@@ -102,10 +103,13 @@ pub struct PlanetSpec {
     /// painted `ocean`. Default: no sea.
     pub sea_level: Option<f64>,
     /// Albedo below the snow line, linear RGB in [0, 1]; default `[0.22, 0.2, 0.18]`.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub rock: [f64; 3],
     /// Albedo above the snow line, linear RGB in [0, 1]; default `[0.9, 0.9, 0.92]`.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub snow: [f64; 3],
     /// Albedo of the sea, linear RGB in [0, 1]; default `[0.02, 0.05, 0.12]`.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub ocean: [f64; 3],
     /// Height above R where snow begins (scene units); default 0.03.
     pub snow_line: f64,

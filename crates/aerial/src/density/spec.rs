@@ -31,7 +31,7 @@ pub struct HomogeneousSpec {
 pub struct ExponentialMistSpec {
     density: f64,
     falloff: f64,
-    #[serde(default = "z_up")]
+    #[serde(default = "z_up", deserialize_with = "crate::serde_exact::array")]
     up: [f64; 3],
     #[serde(default)]
     base: f64,
@@ -46,7 +46,7 @@ fn z_up() -> [f64; 3] {
 pub struct GaussianRadialSpec {
     density: f64,
     falloff: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::serde_exact::array")]
     center: [f64; 3],
 }
 
@@ -58,14 +58,14 @@ pub struct ExponentialRadialSpec {
     radius: f64,
     #[serde(default)]
     max_radius: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::serde_exact::array")]
     center: [f64; 3],
 }
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RadialProfileSpec {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::serde_exact::array")]
     center: [f64; 3],
     radii: Vec<f64>,
     densities: Vec<f64>,

@@ -14,6 +14,7 @@ use crate::density::DensityModel;
 pub enum Method {
     /// Exact closed form (homogeneous, exponential mist, radial Gaussian and their sums).
     #[default]
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "no_parameters"))]
     ClosedForm,
     /// Certified second-order bracket ([`bounded`](super::bounded)): the returned
     /// transmittance is within `epsilon` of the true one.
@@ -52,6 +53,17 @@ pub enum Method {
         #[cfg_attr(feature = "serde", serde(default = "default_rel_tol"))]
         rel_tol: f64,
     },
+}
+
+/// The closed form's table holds `kind` alone. (serde reads a unit variant of an
+/// internally tagged enum as "anything": `deny_unknown_fields` does not reach it, and
+/// `{ kind = "closed_form", epsilon = 0.9 }` was read without a word.)
+#[cfg(feature = "serde")]
+fn no_parameters<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct NoParameters {}
+    <NoParameters as serde::Deserialize>::deserialize(d).map(|NoParameters {}| ())
 }
 
 #[cfg(feature = "serde")]
@@ -253,4 +265,33 @@ pub(crate) fn checked(t_end: f64, method: &Method) -> Result<(), DepthError> {
         });
     }
     Ok(())
+}
+
+#[cfg(all(test, feature = "serde"))]
+mod serde_tests {
+    use super::Method;
+
+    fn read(json: &str) -> Result<Method, String> {
+        serde_json::from_str(json).map_err(|e| e.to_string())
+    }
+
+    /// Every method's table refuses a key it does not take; `closed_form`, a unit
+    /// variant, used to take any (serde does not apply `deny_unknown_fields` to it).
+    /// Checked against the struct variants' own refusals, which serde's derive makes.
+    #[test]
+    fn every_method_refuses_keys_it_does_not_take_closed_form_included() {
+        assert_eq!(read(r#"{"kind":"closed_form"}"#), Ok(Method::ClosedForm));
+        for json in [
+            r#"{"kind":"closed_form","epsilon":0.01}"#,
+            r#"{"kind":"closed_form","banana":[1,"x"]}"#,
+            r#"{"kind":"bounded","k":35}"#,
+            r#"{"kind":"fixed","steps":4,"epsilon":0.01}"#,
+        ] {
+            let e = read(json).unwrap_err();
+            assert!(e.contains("unknown field"), "{json}: {e}");
+        }
+        // And the round trip of the unit variant holds.
+        let written = serde_json::to_string(&Method::ClosedForm).unwrap();
+        assert_eq!(read(&written), Ok(Method::ClosedForm));
+    }
 }

@@ -293,9 +293,15 @@ impl CommonBase {
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct HazeSpec {
-    #[serde(default = "default_color")]
+    #[serde(
+        default = "default_color",
+        deserialize_with = "crate::serde_exact::array"
+    )]
     color: [f64; 3],
-    #[serde(default = "default_extinction")]
+    #[serde(
+        default = "default_extinction",
+        deserialize_with = "crate::serde_exact::array"
+    )]
     extinction: [f64; 3],
 }
 

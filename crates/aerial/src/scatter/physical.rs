@@ -85,8 +85,16 @@ pub enum Preset {
 )]
 pub struct Rayleigh {
     /// Scattering coefficient β per channel at the ground (density 1), m⁻¹.
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub scattering: Rgb,
     /// Absorption coefficient per channel at the ground, m⁻¹.
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub absorption: Rgb,
     /// Scale height H of the default exponential layer e^(−altitude/H), m.
     pub scale_height: f64,
@@ -115,8 +123,16 @@ impl Default for Rayleigh {
 )]
 pub struct Mie {
     /// Scattering coefficient per channel at the ground (density 1), m⁻¹.
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub scattering: Rgb,
     /// Absorption coefficient per channel at the ground, m⁻¹ (extinction − scattering).
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub absorption: Rgb,
     /// Scale height H of the default exponential layer, m.
     pub scale_height: f64,
@@ -149,6 +165,10 @@ impl Default for Mie {
 )]
 pub struct Ozone {
     /// Absorption coefficient per channel at the peak (density 1), m⁻¹.
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub absorption: Rgb,
     /// Altitude where the tent starts, m.
     pub bottom: f64,
@@ -188,6 +208,10 @@ pub struct PhysicalSky {
     /// Centre of the planet, scene units. A ray starting below the ground sphere sees
     /// nothing (colour 0, transmittance 0): for a scene in metres with the ground at z = 0,
     /// put the centre at [0, 0, −6 360 000].
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub center: DVec3,
     /// Ground radius, m (6 360 km).
     pub ground_radius: f64,
@@ -203,6 +227,10 @@ pub struct PhysicalSky {
     pub sun_angular_radius: f64,
     /// Solar irradiance per channel at the top of the atmosphere, W·m⁻²·nm⁻¹
     /// (Bruneton's (1.474, 1.8504, 1.91198)); each light's colour·intensity scales it.
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::serde_exact::vec3")
+    )]
     pub sun_irradiance: Rgb,
     /// Factor on the sun disc's radiance, dimensionless (1: physical). The physical disc
     /// is ~10⁴ times brighter than the sky and clips to white in 8-bit output; a small

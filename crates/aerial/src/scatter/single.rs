@@ -242,6 +242,7 @@ impl Default for SingleScattering {
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSingleScattering {
+    #[serde(default, deserialize_with = "crate::serde_exact::option_vec3")]
     extinction: Option<Rgb>,
     exposure: Option<f64>,
     step: Option<StepRule>,

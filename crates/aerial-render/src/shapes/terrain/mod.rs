@@ -57,6 +57,7 @@ const NOISE_SLICE: f64 = std::f64::consts::FRAC_1_PI;
 pub struct TerrainSpec {
     /// The rectangle covered, `[x_min, y_min, x_max, y_max]` (scene units);
     /// default `[-50, -50, 50, 50]`. Must have positive, finite width and depth.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub extent: [f64; 4],
     /// z of height 0 (scene units); default 0.
     pub base: f64,
@@ -73,8 +74,10 @@ pub struct TerrainSpec {
     /// evaluated at (x, y)/`feature_size`; default 40. Must be finite and > 0.
     pub feature_size: f64,
     /// Albedo below the snow line, linear RGB in [0, 1]; default `[0.22, 0.2, 0.18]`.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub rock: [f64; 3],
     /// Albedo above the snow line, linear RGB in [0, 1]; default `[0.9, 0.9, 0.92]`.
+    #[serde(deserialize_with = "aerial::serde_exact::array")]
     pub snow: [f64; 3],
     /// Height above `base` where snow begins (scene units), the middle of the blend;
     /// default 15 (about the 80th percentile of the default terrain's heights).
