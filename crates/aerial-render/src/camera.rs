@@ -58,7 +58,14 @@ impl Camera {
         if !(fov > 0.0 && fov < 180.0) {
             return Err(CameraError::BadFov(fov));
         }
-        let forward = crate::normalized(look_at - position).ok_or(CameraError::NoViewDirection)?;
+        // Points more than f64::MAX apart in some coordinate (1e308 and −1e308) look along
+        // their halves' difference: the same direction, and where the whole difference is
+        // finite it is not used, so those cameras keep their bits.
+        let mut view = look_at - position;
+        if !view.is_finite() {
+            view = look_at * 0.5 - position * 0.5;
+        }
+        let forward = crate::normalized(view).ok_or(CameraError::NoViewDirection)?;
         let right = crate::normalized(forward.cross(up)).ok_or(CameraError::BadUp)?;
         let true_up = right.cross(forward);
         let half_h = (fov.to_radians() / 2.0).tan();
@@ -99,6 +106,27 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `position` and `look_at` at ±1e308 (their difference overflows) still make a
+    /// camera, looking as one at ±1 does; it used to be refused as "must differ".
+    #[test]
+    fn points_whose_difference_overflows_still_give_the_view_direction() {
+        let far = Camera::new(
+            DVec3::new(1e308, 0.0, 0.0),
+            DVec3::new(-1e308, 0.0, 0.0),
+            DVec3::Z,
+            45.0,
+            4,
+            4,
+        )
+        .unwrap();
+        let near = Camera::new(DVec3::X, -DVec3::X, DVec3::Z, 45.0, 4, 4).unwrap();
+        assert_eq!(far.forward(), near.forward());
+        assert_eq!(
+            far.ray(1.5, 2.5).direction(),
+            near.ray(1.5, 2.5).direction()
+        );
+    }
 
     #[test]
     fn centre_ray_looks_at_the_target_and_corners_span_the_fov() {

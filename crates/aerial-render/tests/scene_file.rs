@@ -394,15 +394,27 @@ fn a_duplicate_key_or_table_is_named() {
         "[image]\nwidth = 4\nwidth = 5\n",
         6,
         1,
-        "",
+        "image.width",
         "duplicate key `width`",
+    );
+    check(
+        "[[light]]\nkind = \"distant\"\n[[light]]\nkind = \"distant\"\nkind = \"distant\"\n",
+        8,
+        1,
+        "light[1].kind",
+        "duplicate key `kind`",
+    );
+    let twice = error("[image]\nwidth = 3\n[image]\nheight = 4\n").to_string();
+    assert!(
+        twice.ends_with("duplicate table `image`: a table is written once"),
+        "{twice}"
     );
     check(
         "[atmosphere]\nmodel = { kind = \"homogeneous\", density = 0.1 }\n[[atmosphere]]\nmodel = { kind = \"homogeneous\", density = 0.1 }\n",
         6,
         3,
         "",
-        "duplicate table `atmosphere`",
+        "duplicate table `atmosphere`: `[atmosphere]` and `[[atmosphere]]` do not mix",
     );
     check(
         "[atmosphere]\n[atmosphere.model]\nkind = \"homogeneous\"\ndensity = 0.1\n[atmosphere.model]\nkind = \"homogeneous\"\n",
@@ -618,5 +630,33 @@ fn the_closed_form_method_refuses_any_other_key() {
         38,
         "atmosphere.method.steps",
         "unknown field `steps`, expected `epsilon`",
+    );
+}
+
+/// Inside a tagged table (a fractal, a model) serde's errors come after buffering, with
+/// the whole table's span: an out-of-range value and a wrong-length array are found by
+/// their value or length and named exactly (they named the table), as wrong types were.
+#[test]
+fn an_out_of_range_value_or_wrong_length_inside_a_tagged_table_is_named() {
+    check(
+        "[[object]]\nkind = \"terrain\"\nresolution = 4\nfractal = { kind = \"fbm\", seed = 4294967296 }\n",
+        7,
+        34,
+        "object[0].fractal.seed",
+        "expected a whole number in [0, 4294967295]",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"gaussian_radial\", density = 1, falloff = 1, center = [0, 0] }\n",
+        5,
+        72,
+        "atmosphere.model.center",
+        "invalid length 2, expected an array of length 3",
+    );
+    check(
+        "[atmosphere]\nmodel = { kind = \"sum\", layers = [{ kind = \"exponential_mist\", density = 1, falloff = 1, up = [0, 0, 1, 0] }] }\n",
+        5,
+        95,
+        "atmosphere.model.layers[0].up",
+        "invalid length 4",
     );
 }

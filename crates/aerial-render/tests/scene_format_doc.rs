@@ -568,11 +568,6 @@ const SAMPLES: &[(&str, &str)] = &[
     ("image.output", "\"out.png\""),
     ("object(sphere).continents", "{}"),
     ("atmosphere.method(bounded_chapter).epsilon", "0.01"),
-    (
-        "atmosphere.model(exponential_radial).center",
-        "[0.0, 0.0, 0.0]",
-    ),
-    ("atmosphere.model(radial_profile).center", "[0.0, 0.0, 0.0]"),
     ("atmosphere.scattering(single_scattering).k", "35.0"),
     ("atmosphere.scattering(single_scattering).min_step", "0.001"),
     ("atmosphere.scattering(single_scattering).max_step", "1.0"),

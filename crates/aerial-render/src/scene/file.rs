@@ -95,6 +95,8 @@ impl Ctx<'_> {
         value: Option<&Spanned<DeValue<'_>>>,
     ) -> SceneError {
         let mut message = e.message().to_owned();
+        // A duplicate key's whole path, where the parser gives none.
+        let mut duplicate_key = None;
         if message == "duplicate key"
             && let Some(span) = e.span()
             && let Some(text) = self.src.get(span.clone())
@@ -112,10 +114,23 @@ impl Ctx<'_> {
                     .trim_start()
                     .trim_start_matches('[');
                 let path = path.trim().trim_matches(['"', '\'']);
-                format!(
-                    "duplicate table `{path}`: a table is written once, and `[{path}]` and `[[{path}]]` do not mix"
-                )
+                // An array of tables only if one is written so (`[[path]]` somewhere).
+                let array_too = self.src.lines().any(|line| {
+                    line.trim_start()
+                        .strip_prefix("[[")
+                        .and_then(|rest| rest.split("]]").next())
+                        .is_some_and(|name| name.trim().trim_matches(['"', '\'']) == path)
+                });
+                if array_too {
+                    format!("duplicate table `{path}`: `[{path}]` and `[[{path}]]` do not mix")
+                } else {
+                    format!("duplicate table `{path}`: a table is written once")
+                }
             } else {
+                // A key at the start of its line belongs to the table of the header above.
+                if self.src[line_start..span.start].trim().is_empty() {
+                    duplicate_key = Some(join(&self.table_above(line_start), name));
+                }
                 format!("duplicate key `{name}`: a key is written once in its table")
             };
         }
@@ -125,7 +140,7 @@ impl Ctx<'_> {
             .and_then(|rest| rest.trim().strip_prefix("in `"))
             .and_then(|rest| rest.strip_suffix('`'))
             .unwrap_or("");
-        let mut key = join(prefix, keys);
+        let mut key = duplicate_key.unwrap_or_else(|| join(prefix, keys));
         let mut span = e
             .span()
             .or_else(|| value.map(Spanned::span))
@@ -143,23 +158,81 @@ impl Ctx<'_> {
         } else if let Some(v) = whole
             && let Some((path, inner)) = self.the_unexpected_value(v, &message)
         {
-            // A wrong type inside a tagged table names no key: find the value it names.
+            // A wrong type, value or length inside a tagged table names no key: find the
+            // value it names.
             key = join(&key, &path);
             span = inner;
         }
         self.error(span, &key, in_scene_terms(&message))
     }
 
-    /// For an "invalid type: string \"thick\", expected f64" message about `root`, the path
-    /// and span of the one leaf inside `root` written as that value (`None` if none or
-    /// several are).
+    /// The key path of the table whose header is the last one before byte `offset`, as
+    /// errors name it (`image`, `light[1]`, `atmosphere[0].model`; empty above every
+    /// header). Reads the headers' text only: for the parser's own errors, which come
+    /// before any value exists.
+    fn table_above(&self, offset: usize) -> String {
+        let header = |line: &str| -> Option<(bool, String)> {
+            let line = line.trim();
+            let (array, inner) = match line.strip_prefix("[[") {
+                Some(rest) => (true, rest.split("]]").next()?),
+                None => (false, line.strip_prefix('[')?.split(']').next()?),
+            };
+            let path: Vec<&str> = inner
+                .split('.')
+                .map(|part| part.trim().trim_matches(['"', '\'']))
+                .collect();
+            Some((array, path.join(".")))
+        };
+        let headers: Vec<(bool, String)> = self.src[..offset].lines().filter_map(header).collect();
+        let Some((array, path)) = headers.last() else {
+            return String::new();
+        };
+        // Each written path's count of `[[…]]` headers so far gives its index.
+        let index = |p: &str| {
+            headers
+                .iter()
+                .filter(|(array, q)| *array && q == p)
+                .count()
+                .checked_sub(1)
+        };
+        let mut key = String::new();
+        let parts: Vec<&str> = path.split('.').collect();
+        for (i, part) in parts.iter().enumerate() {
+            let so_far = parts[..=i].join(".");
+            key = join(&key, part);
+            let is_array =
+                (i + 1 == parts.len() && *array) || headers.iter().any(|(a, q)| *a && *q == so_far);
+            if is_array && let Some(n) = index(&so_far) {
+                key = format!("{key}[{n}]");
+            }
+        }
+        key
+    }
+
+    /// For an "invalid type: string \"thick\", expected f64" (or "invalid value: ...")
+    /// message about `root`, the path and span of the one leaf inside `root` written as
+    /// that value; for an "invalid length 2, ..." message, of the one array inside `root`
+    /// with 2 elements (`None` if none or several are).
     fn the_unexpected_value(
         &self,
         root: &Spanned<DeValue<'_>>,
         message: &str,
     ) -> Option<(String, Range<usize>)> {
+        // serde's `invalid_type` and `invalid_value` ("integer `4294967296`, expected a
+        // whole number in ...": a seed out of range) name the value alike; an
+        // `invalid_length` names the array's length instead.
+        if let Some(length) = message
+            .strip_prefix("invalid length ")
+            .and_then(|rest| rest.split(',').next())
+            .and_then(|n| n.parse::<usize>().ok())
+        {
+            let mut found = Vec::new();
+            arrays_of_length(root, "", length, &mut found);
+            return (found.len() == 1).then(|| found.remove(0));
+        }
         let unexpected = message
-            .strip_prefix("invalid type: ")?
+            .strip_prefix("invalid type: ")
+            .or_else(|| message.strip_prefix("invalid value: "))?
             .split(", expected")
             .next()?;
         // serde writes the value as `string "…"` (Debug), `integer `5``,
@@ -340,6 +413,32 @@ fn leaves_equal_to(
     };
     if equal {
         found.push((path.to_owned(), node.span()));
+    }
+}
+
+/// Every array under `node` (itself included) with `length` elements, with its path
+/// below `path`.
+fn arrays_of_length(
+    node: &Spanned<DeValue<'_>>,
+    path: &str,
+    length: usize,
+    found: &mut Vec<(String, Range<usize>)>,
+) {
+    match node.get_ref() {
+        DeValue::Table(table) => {
+            for (k, v) in table {
+                arrays_of_length(v, &join(path, k.get_ref()), length, found);
+            }
+        }
+        DeValue::Array(items) => {
+            if items.len() == length {
+                found.push((path.to_owned(), node.span()));
+            }
+            for (i, v) in items.iter().enumerate() {
+                arrays_of_length(v, &format!("{path}[{i}]"), length, found);
+            }
+        }
+        _ => {}
     }
 }
 
