@@ -4,7 +4,7 @@
 //! bounded by the longest accepted line ([`MAX_LINE_BYTES`]), not by the stream's length.
 
 use aerial::density::DensityModel;
-use aerial::depth::{Estimate, Method};
+use aerial::depth::{DepthError, Estimate, Method};
 use aerial::scatter::transmittance;
 use aerial::{DVec3, Ray};
 use serde::{Deserialize, Serialize};
@@ -148,7 +148,16 @@ fn answer(query: Query) -> Result<Answer, String> {
     let t_end = match query.t_end {
         None => f64::INFINITY,
         Some(t) if t >= 0.0 => t,
-        Some(t) => return Err(format!("`t_end` must be ≥ 0 or null, got {t}")),
+        // The library's error, which writes the value short (−1e−300 in 6 characters, not
+        // 303).
+        Some(t) => {
+            return Err(DepthError::BadParameter {
+                field: "t_end",
+                rule: "must be ≥ 0 or null",
+                value: t,
+            }
+            .to_string());
+        }
     };
     let method = query.method()?;
     // An `epsilon` beside `closed_form` is unused, but checked as `bounded` would check it,

@@ -78,7 +78,12 @@ fn bad_lines_get_an_error_naming_the_line_and_the_stream_goes_on() {
         ),
         (
             r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"t_end":-1}"#,
-            "`t_end` must be ≥ 0",
+            "`t_end` must be ≥ 0 or null, got -1",
+        ),
+        (
+            // Written short, as the library writes numbers (it was 303 characters).
+            r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"t_end":-1e-300}"#,
+            "`t_end` must be ≥ 0 or null, got -1e-300",
         ),
         (
             r#"{"model":{"kind":"homogeneous","density":1},"origin":[0,0,0],"direction":[1,0,0],"method":"magic"}"#,
