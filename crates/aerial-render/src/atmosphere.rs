@@ -496,9 +496,15 @@ impl Atmosphere {
         if let Some(sky) = &self.physical {
             let mut surface = color;
             if t_end == f64::INFINITY {
-                lights(ray.origin(), &mut |toward, radiance| {
-                    surface += sky.sun_disc(ray.direction(), toward, radiance);
-                });
+                if sky.ground_hit(ray).is_some() {
+                    // A ray that meets no object but the sky's own ground: the ground is
+                    // opaque, so neither the background nor the sun shows through it.
+                    surface = Rgb::ZERO;
+                } else {
+                    lights(ray.origin(), &mut |toward, radiance| {
+                        surface += sky.sun_disc(ray.direction(), toward, radiance);
+                    });
+                }
             }
             let inscatter = sky.march(ray, t_end, |p, visit| lights(p, visit))?;
             return Ok(inscatter.composite(surface));

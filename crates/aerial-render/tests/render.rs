@@ -515,3 +515,53 @@ fn a_small_sphere_seen_from_far_away_does_not_shadow_itself() {
         );
     }
 }
+
+/// The physical sky's ground sphere is opaque: a ray that meets no object but that
+/// ground sees only the air in front of it, neither the background nor the sun's disc
+/// (they were composited through the short path of air and showed through the ground,
+/// the disc's lower half brighter than its upper). Checked against the library's sky
+/// marched along the same ray over an opaque black ground (T·0 + in-scatter), and
+/// against a ray through the upper half of the same disc, which keeps it.
+#[test]
+fn the_physical_skys_ground_hides_the_background_and_the_sun() {
+    use aerial::scatter::PhysicalSky;
+    // Kilometres; the eye 2 m up, the sun's centre on the horizon (half its disc below).
+    let sun = DVec3::new(0.0, 1.0, 0.0);
+    let src = "[image]\nwidth = 4\nheight = 4\n\
+        [camera]\nposition = [0, 0, 0.002]\nlook_at = [0, 1, 0.002]\n\
+        [background]\ncolor = [0.0, 0.3, 0.0]\n\
+        [[light]]\nkind = \"distant\"\ndirection = [0, 1, 0]\n\
+        [[atmosphere]]\ntransmittance = \"exact\"\n\
+        scattering = { kind = \"physical\", meters_per_unit = 1000.0, \
+        center = [0.0, 0.0, -6360.0], sun_disc_scale = 1e-4 }\n";
+    let scene = Scene::from_toml(src, "sky.toml").unwrap();
+    let sky = PhysicalSky {
+        meters_per_unit: 1000.0,
+        center: DVec3::new(0.0, 0.0, -6360.0),
+        sun_disc_scale: 1e-4,
+        ..PhysicalSky::default()
+    }
+    .build()
+    .unwrap();
+    let eye = DVec3::new(0.0, 0.0, 0.002);
+    // 0.2 mrad below and above the sun's centre: inside its disc (radius 4.675 mrad).
+    let below = Ray::new(eye, sun + DVec3::new(0.0, 0.0, -0.002)).unwrap();
+    let above = Ray::new(eye, sun + DVec3::new(0.0, 0.0, 0.002)).unwrap();
+    assert!(sky.ground_hit(&below).is_some() && sky.ground_hit(&above).is_none());
+    let march = |ray: &Ray| {
+        sky.march(ray, f64::INFINITY, |_, visit| visit(sun, DVec3::ONE))
+            .unwrap()
+    };
+    let ground = march(&below);
+    assert_eq!(
+        scene.radiance(&below).unwrap(),
+        ground.composite(DVec3::ZERO)
+    );
+    let disc = sky.sun_disc(above.direction(), sun, DVec3::ONE);
+    let background = DVec3::new(0.0, 0.3, 0.0);
+    assert!(disc.min_element() > 0.0);
+    assert_eq!(
+        scene.radiance(&above).unwrap(),
+        march(&above).composite(background + disc)
+    );
+}

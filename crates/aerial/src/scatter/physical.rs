@@ -864,6 +864,16 @@ impl Sky {
         })
     }
 
+    /// Where `ray` meets the ground sphere ahead of its origin (t > 0, scene units), if it
+    /// does: where [`Sky::march`] ends a view ray. The ground is opaque and has no colour
+    /// of its own here; a renderer that draws no object there should show nothing behind
+    /// it (neither its background nor the sun's disc).
+    pub fn ground_hit(&self, ray: &Ray) -> Option<f64> {
+        sphere_hits(ray, self.center, self.ground)
+            .map(|(hit, _)| hit)
+            .filter(|&hit| hit > 0.0)
+    }
+
     /// The sun's disc seen along the `view` direction for a light toward `to_light` with
     /// colour·intensity `radiance` (both directions of any length: normalised here, as
     /// [`Sky::march`]'s are): exposure·sun_disc_scale·E/Ω inside the disc (Ω = 2π(1 − cos α)
@@ -914,9 +924,7 @@ impl Sky {
             return Ok(result);
         };
         let mut end = exit.min(t_end);
-        if let Some((hit, _)) = sphere_hits(ray, self.center, self.ground)
-            && hit > 0.0
-        {
+        if let Some(hit) = self.ground_hit(ray) {
             end = end.min(hit);
         }
         let start = enter.max(0.0);
