@@ -87,6 +87,15 @@ pub enum Rule {
         /// The list whose length sets it.
         other: &'static str,
     },
+    /// A radius must be 0 or at least `min` = 2⁻⁵¹¹ ≈ 1.49·10⁻¹⁵⁴, so that its square is
+    /// a normal number (the integrators find where a ray crosses a sphere from squared
+    /// radii; a square that underflows made a profile's support vanish).
+    SquareUnderflows {
+        /// The value given.
+        value: f64,
+        /// The smallest positive radius accepted.
+        min: f64,
+    },
     /// A list needs at least this many elements.
     TooFew {
         /// The length given.
@@ -134,6 +143,13 @@ impl fmt::Display for Rule {
             } => write!(
                 f,
                 "must have as many elements as `{other}` ({expected}), got {len}"
+            ),
+            Rule::SquareUnderflows { value, min } => write!(
+                f,
+                "must be 0 or ≥ {} (its square would underflow; measure lengths in a larger \
+                 unit), got {}",
+                Short(*min),
+                Short(*value)
             ),
             Rule::TooFew { len, min } => {
                 write!(f, "must have at least {min} element(s), got {len}")

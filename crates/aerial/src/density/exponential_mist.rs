@@ -1,5 +1,6 @@
 use super::{Density, ModelError, Rule, check};
 use crate::ray::{UnitVectorError, as_unit};
+use crate::special::mul_exp;
 use glam::DVec3;
 
 /// Exponential mist over a plane: σ = A·e^(−B·h), h = up·x − base the altitude above the
@@ -80,9 +81,13 @@ impl Density for ExponentialMist {
     #[inline]
     fn density(&self, point: DVec3) -> f64 {
         if self.density == 0.0 {
-            // Not 0·∞ = NaN where the exponential overflows far below the base.
+            // 0 even for a NaN point, as before `mul_exp` (which gives 0 for a = 0 and a
+            // finite exponent, and NaN for a NaN one).
             return 0.0;
         }
-        self.density * (-self.falloff * self.altitude(point)).exp()
+        // A·e^(−B·h) by `mul_exp`: not ∞ for a tiny A far below the base (A = 10⁻³¹⁰,
+        // h = −714: σ ≈ 1.2), nor 0 for a huge A far above it; `A * exp` to the bit
+        // wherever e^(−B·h) is a normal number.
+        mul_exp(self.density, -self.falloff * self.altitude(point))
     }
 }

@@ -1,4 +1,5 @@
 use super::{Density, ModelError, Rule, check};
+use crate::special::mul_exp;
 use glam::DVec3;
 
 /// Radial exponential atmosphere: σ = A·e^(−B·(r − R)) for r = |x − c| ≤ `max_radius`,
@@ -84,8 +85,11 @@ impl ExponentialRadial {
     #[inline]
     pub fn density_at_radius(&self, r: f64) -> f64 {
         // (An empty layer is 0 even where e^(B·R) overflows toward the centre: not 0·∞.)
+        // A·e^(−B·(r − R)) by `mul_exp`: finite where the product is (a tiny A deep below
+        // sea level, a huge A far above it), `A * exp` to the bit wherever the exponential
+        // is a normal number.
         if r <= self.max_radius && self.density > 0.0 {
-            self.density * (-self.falloff * (r - self.radius)).exp()
+            mul_exp(self.density, -self.falloff * (r - self.radius))
         } else {
             0.0
         }

@@ -1,4 +1,5 @@
 use super::{Density, ModelError, check};
+use crate::special::mul_exp;
 use glam::DVec3;
 
 /// Radial Gaussian atmosphere: σ = A·e^(−B·r²), r = |x − c|.
@@ -61,13 +62,18 @@ impl GaussianRadial {
     /// σ as a function of the distance `r` from the centre.
     #[inline]
     pub fn density_at_radius(&self, r: f64) -> f64 {
-        self.density * (-self.falloff * r * r).exp()
+        mul_exp(self.density, -self.falloff * r * r)
     }
 }
 
 impl Density for GaussianRadial {
     #[inline]
     fn density(&self, point: DVec3) -> f64 {
-        self.density * (-self.falloff * (point - self.center).length_squared()).exp()
+        // A·e^(−B·r²) by `mul_exp`: not 0 for a huge A where e^(−B·r²) alone underflows;
+        // `A * exp` to the bit wherever the exponential is a normal number.
+        mul_exp(
+            self.density,
+            -self.falloff * (point - self.center).length_squared(),
+        )
     }
 }

@@ -31,9 +31,11 @@ use glam::DVec3;
 
 /// A density field σ(x) ≥ 0: extinction per unit length at a point.
 pub trait Density {
-    /// σ at `point`: ≥ 0 for every finite point, and +∞ where the model's exponent
-    /// overflows (a mist far below its base, a radial exponential near its centre); NaN or
-    /// 0 for a NaN point, never a panic.
+    /// σ at `point`: ≥ 0 for every finite point, and +∞ only where σ itself is beyond
+    /// f64::MAX (a mist far below its base, a radial exponential near its centre), 0 only
+    /// where it underflows: A·e^(−X) is taken by [`mul_exp`](crate::special::mul_exp), so
+    /// an e^(−X) out of range with the product in it (a tiny A far below the base) gives
+    /// the product. NaN or 0 for a NaN point, never a panic.
     fn density(&self, point: DVec3) -> f64;
 }
 
@@ -177,6 +179,25 @@ pub(crate) mod check {
             Ok(value)
         } else {
             Err(ModelError::new(model, field, Rule::NotPositive { value }))
+        }
+    }
+
+    /// The smallest positive radius whose square is a normal number: 2⁻⁵¹¹.
+    pub const MIN_RADIUS: f64 = 1.491_668_146_240_041_3e-154;
+
+    /// `value` (already ≥ 0) is 0 or has a normal square (≥ [`MIN_RADIUS`]).
+    pub fn square_normal(model: &'static str, field: &str, value: f64) -> Result<f64, ModelError> {
+        if value == 0.0 || value >= MIN_RADIUS {
+            Ok(value)
+        } else {
+            Err(ModelError::new(
+                model,
+                field,
+                Rule::SquareUnderflows {
+                    value,
+                    min: MIN_RADIUS,
+                },
+            ))
         }
     }
 

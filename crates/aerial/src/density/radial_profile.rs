@@ -19,7 +19,15 @@ impl RadialProfile {
     ///
     /// # Errors
     /// Fewer than one sample; lengths differ; a value not finite; a radius < 0 or not
-    /// greater than the one before; a density < 0 or greater than the one before.
+    /// greater than the one before; a density < 0 or greater than the one before; a
+    /// radius in (0, 2⁻⁵¹¹ ≈ 1.49·10⁻¹⁵⁴), whose square underflows
+    /// ([`Rule::SquareUnderflows`]).
+    ///
+    /// (Refused rather than computed in a coordinate scaled by the profile's size: every
+    /// integrator — the bounded ones, the reference, the march — finds a ray's crossings
+    /// of the sample spheres from squared radii, so a scaled coordinate would have to be
+    /// carried through all of them and cost the common case; a profile 10⁻¹⁵⁴ across is a
+    /// choice of unit, which the caller can change.)
     pub fn new(center: DVec3, radii: Vec<f64>, densities: Vec<f64>) -> Result<Self, ModelError> {
         let center = check::finite_point(NAME, "center", center)?;
         if radii.is_empty() {
@@ -43,6 +51,7 @@ impl RadialProfile {
         for (i, pair) in radii.iter().zip(&densities).enumerate() {
             let (r, s) = (*pair.0, *pair.1);
             check::non_negative(NAME, &format!("radii[{i}]"), r)?;
+            check::square_normal(NAME, &format!("radii[{i}]"), r)?;
             check::non_negative(NAME, &format!("densities[{i}]"), s)?;
             if i > 0 {
                 let (r_prev, s_prev) = (radii[i - 1], densities[i - 1]);
@@ -143,6 +152,25 @@ mod tests {
         assert!(p.density_at_radius(f64::NAN).is_nan());
         assert!(p.density(DVec3::NAN).is_nan());
         assert_eq!(p.density_at_radius(f64::INFINITY), 0.0);
+    }
+
+    /// A radius whose square underflows is refused (its support was seen as empty: a
+    /// profile of radii [0, 1e−300] had τ = 0 where it is 0.5); 0 and 2⁻⁵¹¹ are accepted.
+    #[test]
+    fn refuses_radii_whose_squares_underflow() {
+        let e = RadialProfile::new(DVec3::ZERO, vec![0.0, 1e-300], vec![1e300, 0.0]).unwrap_err();
+        assert_eq!(e.field, "radii[1]");
+        assert!(matches!(e.rule, Rule::SquareUnderflows { value, .. } if value == 1e-300));
+        assert!(e.to_string().contains("its square would underflow"), "{e}");
+        let e = RadialProfile::new(DVec3::ZERO, vec![1e-160, 1.0], vec![1.0, 0.0]).unwrap_err();
+        assert_eq!(e.field, "radii[0]");
+        let min = 2f64.powi(-511);
+        assert_eq!(min, check::MIN_RADIUS);
+        assert!(min * min >= f64::MIN_POSITIVE);
+        let below = f64::from_bits(min.to_bits() - 1);
+        assert!(below * below < f64::MIN_POSITIVE);
+        assert!(RadialProfile::new(DVec3::ZERO, vec![0.0, min], vec![1.0, 0.0]).is_ok());
+        assert!(RadialProfile::new(DVec3::ZERO, vec![0.0, below], vec![1.0, 0.0]).is_err());
     }
 
     #[test]

@@ -14,6 +14,7 @@ use crate::Ray;
 use crate::density::{
     Density, DensityModel, ExponentialMist, ExponentialRadial, GaussianRadial, RadialProfile,
 };
+use crate::special::mul_exp;
 use arrayvec::ArrayVec;
 
 /// Most leaf layers an integrator flattens out of nested sums.
@@ -232,7 +233,7 @@ impl Leaf<'_> {
     #[inline]
     fn radial(&self, x: f64, c: &Approach) -> f64 {
         match *self {
-            Leaf::Gaussian(g) => g.density_value() * (-c.gaussian_exponent(g.falloff(), x)).exp(),
+            Leaf::Gaussian(g) => mul_exp(g.density_value(), -c.gaussian_exponent(g.falloff(), x)),
             Leaf::Exponential(e) => e.density_at_radius(onto_support(c.radius(x), e.max_radius())),
             Leaf::Profile(p) => p.density_at_radius(onto_support(c.radius(x), p.max_radius())),
             Leaf::Homogeneous(_) | Leaf::Mist(_) => unreachable!("planar leaf"),

@@ -15,7 +15,7 @@
 use super::gauss_legendre;
 use crate::density::{ExponentialMist, GaussianRadial, Homogeneous};
 use crate::lanes::LANES;
-use crate::special::{erf, erfcx};
+use crate::special::{erf, erfcx, is_positive_normal, mul_exp, scaled_exp, underflows_surely};
 use crate::{DVec3, Ray};
 
 /// Models whose optical depth has a closed form.
@@ -49,9 +49,15 @@ impl ClosedForm for ExponentialMist {
     ///
     /// τ = A·e^(−B·min(h_s, h_e))·L·φ(u),  φ(u) = (1 − e^(−u))/u = −expm1(−u)/u, φ(0) = 1.
     ///
-    /// Taking the exponential at the denser end keeps both factors in range (φ ≤ 1), makes
-    /// the formula symmetric under reversal, exact for level rays and continuous through
-    /// them (no threshold on z_d). Unbounded: A·e^(−B·h_s)/(B·z_d) upward, +∞ otherwise.
+    /// Taking the exponential at the denser end keeps L·φ(u) ≤ L (φ ≤ 1), makes the formula
+    /// symmetric under reversal, exact for level rays and continuous through them (no
+    /// threshold on z_d). Unbounded: A·e^(−B·h_s)/(B·z_d) upward, +∞ otherwise.
+    ///
+    /// The product is taken as written wherever e^(−B·h) and τ are normal numbers; where
+    /// either is not (e^(−B·h) overflowed for a tiny A far below the base, or underflowed
+    /// for a huge A far above it, or an intermediate product left the range while τ need
+    /// not: a short ray, a nearly level one), by [`scaled_exp`] with every factor kept
+    /// apart, so that τ is +∞ or 0 only where it is beyond the range.
     fn optical_depth_between(&self, ray: &Ray, t_start: f64, t_end: f64) -> f64 {
         let a = self.density_value();
         if !(t_end > t_start) || a == 0.0 {
@@ -70,9 +76,7 @@ impl ClosedForm for ExponentialMist {
         let h_start = altitude_at(t_start);
         if t_end == f64::INFINITY {
             return if z_d > 0.0 {
-                let near = a * (-b * h_start).exp();
-                // Not 0/0 = NaN when σ underflowed and so did B·z_d.
-                if near == 0.0 { 0.0 } else { near / (b * z_d) }
+                unbounded_mist(a, b, z_d, -b * h_start)
             } else {
                 f64::INFINITY
             };
@@ -81,7 +85,19 @@ impl ClosedForm for ExponentialMist {
         let length = t_end - t_start;
         let slope = b * z_d.abs();
         let u = slope * length;
-        a * (-b * h_low).exp() * length_phi(length, slope, u)
+        let exponent = -b * h_low;
+        let e = exponent.exp();
+        let length_factor = length_phi(length, slope, u);
+        let tau = a * e * length_factor;
+        // (`&`: one branch, taken in range.)
+        if is_positive_normal(e) & is_positive_normal(tau) {
+            tau
+        } else if underflows_surely(a * length_factor, exponent) {
+            0.0
+        } else {
+            let (numerator, denominator) = length_phi_parts(length, slope, u);
+            scaled_exp(&[a, numerator], &[denominator], exponent)
+        }
     }
 }
 
@@ -95,6 +111,11 @@ impl ClosedForm for ExponentialMist {
 /// - downward: e^(−B·h_end) = σ_o·e^u/A, so τ = σ_o·L·ψ(u) with ψ(u) = expm1(u)/u, within
 ///   ~u ulp of the closed form, the conditioning both share (u ≤ 700, σ_o normal and the
 ///   result finite; else, or from another origin, the closed form itself).
+///
+/// σ_o is A·e^(−B·h_o) by [`mul_exp`](crate::special::mul_exp): the product as written
+/// (so "to the bit" above) wherever e^(−B·h_o) is a normal number, and within ~2 ulp of
+/// it where that factor alone over- or underflows; where σ_o itself is not a normal
+/// number, every ray goes to the closed form.
 ///
 /// Both forms have the closed form's condition number (~u, from the rounding of u) and
 /// its contract: relative error ≤ 1e−12 for finite rays (tested against the same mpmath
@@ -139,7 +160,12 @@ impl ExponentialMist {
         MistFromOrigin {
             mist: *self,
             origin,
-            sigma_origin: self.density_value() * (-self.falloff() * self.altitude(origin)).exp(),
+            // By `mul_exp`: the normal number σ_o is where e^(−B·h_o) alone is not (a
+            // tiny A far below the base, a huge one far above it).
+            sigma_origin: mul_exp(
+                self.density_value(),
+                -self.falloff() * self.altitude(origin),
+            ),
         }
     }
 }
@@ -156,7 +182,9 @@ impl MistFromOrigin {
     #[inline]
     pub fn optical_depth(&self, ray: &Ray, t_end: f64) -> f64 {
         let sigma_o = self.sigma_origin;
-        if ray.origin() != self.origin || !(t_end > 0.0) || sigma_o == 0.0 {
+        // σ_o 0, subnormal or +∞ (it underflowed or overflowed itself, while τ need not):
+        // the closed form, which keeps the factors apart there.
+        if ray.origin() != self.origin || !(t_end > 0.0) || !is_positive_normal(sigma_o) {
             return self.mist.optical_depth(ray, t_end);
         }
         let b = self.mist.falloff();
@@ -267,11 +295,19 @@ impl MistFromOrigin {
     }
 
     /// τ to infinity from the origin along a direction with up·d = `z_d`: σ_o/(B·z_d)
-    /// upward, +∞ otherwise (the scalar form's and the lanes' one expression).
+    /// upward, +∞ otherwise (the scalar form's and the lanes' one expression). Where the
+    /// quotient is not a normal number (B·z_d underflowed, or the quotient left the
+    /// range), by [`scaled_exp`] with B and z_d apart.
     #[inline(always)]
     fn unbounded_depth(&self, z_d: f64) -> f64 {
         if z_d > 0.0 {
-            self.sigma_origin / (self.mist.falloff() * z_d)
+            let b = self.mist.falloff();
+            let tau = self.sigma_origin / (b * z_d);
+            if is_positive_normal(tau) {
+                tau
+            } else {
+                scaled_exp(&[self.sigma_origin], &[b, z_d], 0.0)
+            }
         } else {
             f64::INFINITY
         }
@@ -295,8 +331,9 @@ impl GaussianRadial {
     /// By [`lanes::exp`](crate::lanes::exp) (within 2 ulp of libm's) and `lanes::erfcx`
     /// (within 3 ulp of `puruspe`'s): within 4 ulp of the scalar form for the first and 8
     /// for the second (tested). Returns those depths, and the active lanes it leaves to
-    /// the scalar form (the others, or where the result is not a number), which hold 0 as
-    /// the inactive ones do. A lane's result does not depend on the other lanes.
+    /// the scalar form (the others, or where e^x or the product is not a normal number
+    /// and τ does not surely underflow), which hold 0 as the inactive ones do. A lane's
+    /// result does not depend on the other lanes.
     #[inline(always)]
     pub fn optical_depth_lanes(
         &self,
@@ -390,18 +427,17 @@ impl GaussianRadial {
         let scale = self.scale();
         let mut tau = [0.0; LANES];
         for lane in 0..LANES {
-            // As the scalar form: 0 where the Gaussian underflows (not ∞·0); the one-side
-            // bracket less its dropped far term, 0.
+            // As the scalar form: the product where e^x and τ are normal numbers; 0 where
+            // the Gaussian surely underflows (not ∞·0); the scalar form where the product
+            // left the range while τ may not have. The one-side bracket less its dropped
+            // far term, 0.
             let factor = if whole[lane] { 2.0 } else { bracket[lane] };
             let taken = whole[lane] | one_side[lane];
-            let t = if !taken || lead[lane] == 0.0 {
-                0.0
-            } else {
-                scale * lead[lane] * factor
-            };
-            let number = !t.is_nan();
-            tau[lane] = if number { t } else { 0.0 };
-            left[lane] |= !number;
+            let t = scale * lead[lane] * factor;
+            let in_range = is_positive_normal(lead[lane]) & is_positive_normal(t);
+            let zero = gaussian_underflows(2.0 * scale, exponent[lane]);
+            tau[lane] = if taken & in_range { t } else { 0.0 };
+            left[lane] |= taken & !in_range & !zero;
         }
         (tau, left)
     }
@@ -467,6 +503,34 @@ fn length_phi(length: f64, slope: f64, u: f64) -> f64 {
         length * (-(-u).exp_m1() / u)
     } else {
         -(-u).exp_m1() / slope
+    }
+}
+
+/// L·φ(u) as a numerator over a denominator, each finite where L·φ(u) is: (L·φ(u), 1)
+/// for u ≤ 1, (−expm1(−u), B·|z_d|) beyond (where the quotient may overflow while τ
+/// need not): for [`scaled_exp`], off the hot path.
+fn length_phi_parts(length: f64, slope: f64, u: f64) -> (f64, f64) {
+    if u > 1.0 {
+        (-(-u).exp_m1(), slope)
+    } else {
+        (length_phi(length, slope, u), 1.0)
+    }
+}
+
+/// The mist's τ to infinity upward (z_d > 0) from a point where its exponent is
+/// `exponent` = −B·h: A·e^(−B·h)/(B·z_d), as the product is written where e^(−B·h) and
+/// τ are normal numbers, else by [`scaled_exp`] (so not 0 where σ underflowed but B·z_d
+/// is small, nor ∞ where B·z_d underflowed).
+#[inline]
+fn unbounded_mist(a: f64, b: f64, z_d: f64, exponent: f64) -> f64 {
+    let e = exponent.exp();
+    let tau = a * e / (b * z_d);
+    if is_positive_normal(e) & is_positive_normal(tau) {
+        tau
+    } else if e == 0.0 && underflows_surely(a / (b * z_d), exponent) {
+        0.0
+    } else {
+        scaled_exp(&[a], &[b, z_d], exponent)
     }
 }
 
@@ -553,22 +617,24 @@ impl ClosedForm for GaussianRadial {
         let scale = self.scale();
 
         if closest_approach_inside(p_start, p_end) {
-            let lead = (-b * rc2).exp();
-            // As below: not ∞·0 = NaN when A/√B overflows and the Gaussian underflows.
-            if lead == 0.0 {
+            let exponent = -b * rc2;
+            let lead = exponent.exp();
+            // 0 where the Gaussian truly underflows (and not ∞·0 = NaN when A/√B
+            // overflowed): the bracket is ≤ 2.
+            if !is_positive_normal(lead) && gaussian_underflows(2.0 * scale, exponent) {
                 return 0.0;
             }
-            let tau = scale * lead * (erf_saturated(k * p_end) + erf_saturated(-k * p_start));
-            if tau.is_nan() {
-                // ∞·0: A/√B overflowed while √B·L underflowed, so the integrand is
-                // constant over the segment and the 4-point rule is exact.
-                return a * gauss_legendre::integrate4(
-                    0.5 * p_start + 0.5 * p_end,
-                    0.5 * length,
-                    |p| (-b * p.mul_add(p, rc2)).exp(),
-                );
+            let bracket = erf_saturated(k * p_end) + erf_saturated(-k * p_start);
+            let tau = scale * lead * bracket;
+            if is_positive_normal(lead) & is_positive_normal(tau) {
+                return tau;
             }
-            return tau;
+            if bracket >= f64::MIN_POSITIVE {
+                return self.out_of_range(exponent, bracket, 0.0, v - beta * d);
+            }
+            // √B·L underflowed (with A/√B overflowing, ∞·0): the integrand is constant
+            // over the segment and the 4-point rule is exact.
+            return gaussian_gl4(a, b, rc2, 0.5 * p_start + 0.5 * p_end, 0.5 * length);
         }
         // Same side: q_near ≤ q_far are the distances from the closest approach.
         let (q_near, q_far) = one_side_ends(p_start, p_end);
@@ -576,14 +642,14 @@ impl ClosedForm for GaussianRadial {
         let k_len = k * length;
         if one_side_is_short(k_len, x_near) {
             let mid = 0.5 * (q_near + q_far);
-            return a * gauss_legendre::integrate4(mid, 0.5 * length, |q| {
-                (-b * q.mul_add(q, rc2)).exp()
-            });
+            return gaussian_gl4(a, b, rc2, mid, 0.5 * length);
         }
         // x_f² − x_n² = B·L·(q_n + q_f) without cancellation.
         let exponent_gap = k_len * (x_near + x_far);
-        let lead = (-b * q_near.mul_add(q_near, rc2)).exp();
-        if lead == 0.0 {
+        let exponent = -b * q_near.mul_add(q_near, rc2);
+        let lead = exponent.exp();
+        // (The bracket is ≤ 1.)
+        if !is_positive_normal(lead) && gaussian_underflows(scale, exponent) {
             return 0.0;
         }
         let far = if far_term_kept(exponent_gap) {
@@ -591,8 +657,73 @@ impl ClosedForm for GaussianRadial {
         } else {
             0.0
         };
-        scale * lead * (erfcx(x_near) - far)
+        let bracket = erfcx(x_near) - far;
+        let tau = scale * lead * bracket;
+        if is_positive_normal(lead) & is_positive_normal(tau) {
+            tau
+        } else {
+            self.out_of_range(exponent, bracket, q_near, v - beta * d)
+        }
     }
+}
+
+/// Whether the radial Gaussian's τ ≤ `bound`·e^x (x = −B·r², r² finite) surely
+/// underflows to 0; not where r² overflowed (x = −∞ though B·r² may be moderate).
+#[inline(always)]
+fn gaussian_underflows(bound: f64, exponent: f64) -> bool {
+    (exponent > f64::NEG_INFINITY) & underflows_surely(bound, exponent)
+}
+
+impl GaussianRadial {
+    /// τ = A·√π/(2√B)·e^x·`bracket`, x = −B·(q² + r_c²), q = `q` and r_c = |`offset`|,
+    /// where the product as written left the range (e^x or A·√π/(2√B) overflowed or
+    /// underflowed, or the product did while τ need not): by [`scaled_exp`], with x
+    /// from (√B·√(q² + r_c²))² where q² + r_c² overflowed.
+    #[cold]
+    #[inline(never)]
+    fn out_of_range(&self, exponent: f64, bracket: f64, q: f64, offset: DVec3) -> f64 {
+        let exponent = if exponent > f64::NEG_INFINITY {
+            exponent
+        } else {
+            let x = self.sqrt_falloff() * q.hypot(crate::ray::length(offset));
+            -(x * x)
+        };
+        // √π/2 as `GaussianRadial::new` forms it.
+        let half_sqrt_pi = 0.5 * core::f64::consts::PI.sqrt();
+        scaled_exp(
+            &[self.density_value(), half_sqrt_pi, bracket],
+            &[self.sqrt_falloff()],
+            exponent,
+        )
+    }
+}
+
+/// The radial Gaussian's τ over a short segment [`mid` − `half`, `mid` + `half`] of the
+/// coordinate q along the ray from its closest approach (r² = q² + `rc2`) by the 4-point
+/// rule, A·∫e^(−B·r²): as written (the bits of `A * integrate4`) where the rule's sum
+/// and τ are normal numbers, else with the exponent at `mid` taken out and put back by
+/// [`scaled_exp`] (the integrand varies by < 5 % over the segment, so what is left is
+/// near 1).
+#[inline]
+fn gaussian_gl4(a: f64, b: f64, rc2: f64, mid: f64, half: f64) -> f64 {
+    let sum = gauss_legendre::sum4(mid, half, |q| (-b * q.mul_add(q, rc2)).exp());
+    let tau = a * (half * sum);
+    if is_positive_normal(sum) & is_positive_normal(tau) {
+        tau
+    } else {
+        gaussian_gl4_scaled(a, b, rc2, mid, half)
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn gaussian_gl4_scaled(a: f64, b: f64, rc2: f64, mid: f64, half: f64) -> f64 {
+    let at_mid = -b * mid.mul_add(mid, rc2);
+    if !at_mid.is_finite() {
+        return 0.0;
+    }
+    let sum = gauss_legendre::sum4(mid, half, |q| (-b * q.mul_add(q, rc2) - at_mid).exp());
+    scaled_exp(&[a, half, sum], &[], at_mid)
 }
 
 #[cfg(test)]
@@ -867,6 +998,80 @@ mod tests {
             leaving > 10_000 && far_out > 100 && whole_lanes > 100,
             "{leaving} leaving, {far_out} with x_n > 7, {whole_lanes} whole"
         );
+    }
+
+    /// The radial Gaussian's form as it was before `scaled_exp` (products as written, 0
+    /// where e^(−B·r²) underflowed): the form now is the same to the bit wherever that
+    /// exponential and τ are normal numbers, on rays in every direction, crossing,
+    /// ending before and short, from inside and outside.
+    fn old_gaussian(g: &GaussianRadial, ray: &Ray, t_end: f64) -> f64 {
+        let (a, b, k, scale) = (g.density_value(), g.falloff(), g.sqrt_falloff(), g.scale());
+        let v = ray.origin() - g.center();
+        let d = ray.direction();
+        let beta = d.dot(v);
+        let rc2 = (v - beta * d).length_squared();
+        let (p_start, p_end) = (beta, beta + t_end);
+        if closest_approach_inside(p_start, p_end) {
+            let lead = (-b * rc2).exp();
+            if lead == 0.0 {
+                return 0.0;
+            }
+            return scale * lead * (erf_saturated(k * p_end) + erf_saturated(-k * p_start));
+        }
+        let (q_near, q_far) = one_side_ends(p_start, p_end);
+        let (x_near, x_far) = (k * q_near, k * q_far);
+        let k_len = k * t_end;
+        if one_side_is_short(k_len, x_near) {
+            let mid = 0.5 * (q_near + q_far);
+            // (`a * integrate4(..)`, where `integrate4` is `half * sum4(..)`.)
+            let half = 0.5 * t_end;
+            return a
+                * (half * gauss_legendre::sum4(mid, half, |q| (-b * q.mul_add(q, rc2)).exp()));
+        }
+        let exponent_gap = k_len * (x_near + x_far);
+        let lead = (-b * q_near.mul_add(q_near, rc2)).exp();
+        if lead == 0.0 {
+            return 0.0;
+        }
+        let far = if far_term_kept(exponent_gap) {
+            (-exponent_gap).exp() * erfcx(x_far)
+        } else {
+            0.0
+        };
+        scale * lead * (erfcx(x_near) - far)
+    }
+
+    #[test]
+    fn in_range_the_gaussian_is_its_old_form_to_the_bit() {
+        let mut state = 41;
+        let mut compared = 0;
+        for (a, b) in [(0.5, 6.0), (3.0, 2.0), (1e-3, 1e-3), (40.0, 1e4)] {
+            let g = GaussianRadial::new(a, b, DVec3::new(1.0, -2.0, 0.5)).unwrap();
+            let width = 1.0 / g.sqrt_falloff();
+            for _ in 0..20_000 {
+                let mut offset = || {
+                    DVec3::new(
+                        uniform(&mut state),
+                        uniform(&mut state),
+                        uniform(&mut state),
+                    )
+                };
+                let origin = g.center() + 12.0 * width * offset();
+                let ray = Ray::new(origin, offset()).unwrap();
+                let t_end = match state % 4 {
+                    0 => f64::INFINITY,
+                    1 => 1e-4 * width * (uniform(&mut state) + 1.0),
+                    _ => 20.0 * width * (uniform(&mut state) + 1.0),
+                };
+                let old = old_gaussian(&g, &ray, t_end);
+                if old >= f64::MIN_POSITIVE {
+                    let new = g.optical_depth(&ray, t_end);
+                    assert_eq!(new.to_bits(), old.to_bits(), "{g:?}: {ray:?} to {t_end}");
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 50_000, "{compared}");
     }
 
     /// The shortcut against the call it skips: `libm::erf` is exactly 1.0 from 6 on (a

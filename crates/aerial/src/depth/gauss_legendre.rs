@@ -11,15 +11,23 @@ pub const GL4: [(f64, f64); 2] = [
     (0.339_981_043_584_856_264_8, 0.652_145_154_862_546_142_63),
 ];
 
-/// ∫ f over [mid − half, mid + half] by the 4-point rule.
-#[inline]
+/// ∫ f over [mid − half, mid + half] by the 4-point rule (the closed forms take
+/// [`sum4`], to look at the sum before the factor `half`).
+#[cfg(test)]
 pub fn integrate4(mid: f64, half: f64, f: impl Fn(f64) -> f64) -> f64 {
+    half * sum4(mid, half, f)
+}
+
+/// The 4-point rule's weighted sum Σ wᵢ·f(mid ± half·zᵢ), [`integrate4`] without its
+/// factor `half` (so that `half * sum4(..)` is `integrate4`'s bits).
+#[inline]
+pub fn sum4(mid: f64, half: f64, f: impl Fn(f64) -> f64) -> f64 {
     let mut sum = 0.0;
     for (node, weight) in GL4 {
         let dx = half * node;
         sum += weight * (f(mid - dx) + f(mid + dx));
     }
-    half * sum
+    sum
 }
 
 #[cfg(test)]
