@@ -55,7 +55,7 @@ pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N]
 /// Exactly three numbers, as a vector (a point, a direction or an RGB colour).
 ///
 /// # Errors
-/// As [`array`].
+/// As [`array()`].
 pub fn vec3<'de, D: Deserializer<'de>>(d: D) -> Result<DVec3, D::Error> {
     array::<D, 3>(d).map(DVec3::from)
 }
@@ -64,7 +64,7 @@ pub fn vec3<'de, D: Deserializer<'de>>(d: D) -> Result<DVec3, D::Error> {
 /// written is read as [`vec3`] reads it.
 ///
 /// # Errors
-/// As [`array`].
+/// As [`array()`].
 pub fn option_vec3<'de, D: Deserializer<'de>>(d: D) -> Result<Option<DVec3>, D::Error> {
     vec3(d).map(Some)
 }
