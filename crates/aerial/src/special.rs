@@ -40,7 +40,7 @@ pub fn erfcx(x: f64) -> f64 {
 /// - Where e^x is a normal finite number: `a * x.exp()`, to the bit (the cost of the
 ///   fix there is one well-predicted comparison).
 /// - Elsewhere (e^x overflowed, or underflowed to 0 or to a subnormal, or x is NaN):
-///   [`scaled_exp`]`(&[a], &[], x)`, which forms the product without leaving the range:
+///   `scaled_exp(&[a], &[], x)`, which forms the product without leaving the range:
 ///   within ~2 ulp of a·e^x for the given doubles a and x, +∞ only where a·e^x exceeds
 ///   `f64::MAX`, 0 only where it underflows. Its relative error is far below the
 ///   |x|·u ≥ 708·u (u = 2⁻⁵³) that the rounding of x alone carries wherever this path is

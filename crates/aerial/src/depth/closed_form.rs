@@ -56,7 +56,7 @@ impl ClosedForm for ExponentialMist {
     /// The product is taken as written wherever e^(−B·h) and τ are normal numbers; where
     /// either is not (e^(−B·h) overflowed for a tiny A far below the base, or underflowed
     /// for a huge A far above it, or an intermediate product left the range while τ need
-    /// not: a short ray, a nearly level one), by [`scaled_exp`] with every factor kept
+    /// not: a short ray, a nearly level one), by `special::scaled_exp` with every factor kept
     /// apart, so that τ is +∞ or 0 only where it is beyond the range.
     fn optical_depth_between(&self, ray: &Ray, t_start: f64, t_end: f64) -> f64 {
         let a = self.density_value();
