@@ -626,9 +626,9 @@ fn bounded_methods_sum_their_totals_afresh_after_huge_regions() {
 /// `bounded` on a ray whose 99 profile pieces overflow its stack, beside a narrow Gaussian
 /// (several streaming passes at ε = 1e−9): with the full budget within ε of `reference`,
 /// itself within 1e−7 of a 10⁶-step trapezoid; with half the evaluations that took, it
-/// says ε was not met. `reference` on one Gaussian piece at 1e−15: with the full budget
-/// the closed form to 1e−12; with half, it stops within the budget plus the interval at
-/// hand (20) and is still within 1e−6.
+/// says ε was not met. `reference` at 1e−15 on a profile passed 10⁻³ from its centre:
+/// with the full budget mpmath's value to 1e−14; with half, it stops within the budget
+/// (no bisection starts that would pass it) and is still within 1e−6.
 #[test]
 fn budgeted_bounded_and_reference_stop_at_their_budget() {
     use aerial::depth::{bounded, reference};
@@ -658,6 +658,8 @@ fn budgeted_bounded_and_reference_stop_at_their_budget() {
         bounded::optical_depth_within(&m, &ray, f64::INFINITY, epsilon, budget),
         Err(aerial::depth::DepthError::EpsilonNotMet { .. })
     ));
+    // The Gaussian is exact on its first pieces now (one scale each): its full run is
+    // the closed form's to 1e−12 and spends nothing on bisection.
     let g = DensityModel::from(GaussianRadial::new(1.0, 1e-12, DVec3::new(0.0, 1e6, 0.0)).unwrap());
     let ray = Ray::new(DVec3::new(-3e6, 0.0, 0.0), DVec3::X).unwrap();
     let precise = reference::optical_depth(&g, &ray, f64::INFINITY, 1e-15).unwrap();
@@ -670,13 +672,24 @@ fn budgeted_bounded_and_reference_stop_at_their_budget() {
         "{} {exact}",
         precise.tau
     );
-    let budget = precise.evaluations / 2;
-    let cut = reference::optical_depth_within(&g, &ray, f64::INFINITY, 1e-15, budget).unwrap();
-    assert!(
-        cut.evaluations <= budget + 20,
-        "{} > {budget}",
-        cut.evaluations
+    // A profile passed 10⁻³ from its centre has a kink of scale r_c in ρ = √(s² + r_c²),
+    // which only bisection toward the closest approach resolves.
+    let p = DensityModel::from(
+        RadialProfile::new(DVec3::ZERO, vec![0.0, 100.0], vec![1.0, 0.0]).unwrap(),
     );
+    let ray = Ray::new(DVec3::new(-200.0, 1e-3, 0.0), DVec3::X).unwrap();
+    let precise = reference::optical_depth(&p, &ray, f64::INFINITY, 1e-15).unwrap();
+    // mpmath: 2·∫₀^√(10⁴ − r_c²) (1 − √(s² + r_c²)/100) ds.
+    let exact = 99.999_999_872_939_27;
+    assert!(
+        (precise.tau / exact - 1.0).abs() < 1e-14,
+        "{} {exact}",
+        precise.tau
+    );
+    let budget = precise.evaluations / 2;
+    assert!(budget > 200, "{}", precise.evaluations);
+    let cut = reference::optical_depth_within(&p, &ray, f64::INFINITY, 1e-15, budget).unwrap();
+    assert!(cut.evaluations <= budget, "{} > {budget}", cut.evaluations);
     assert!(
         (cut.tau / precise.tau - 1.0).abs() < 1e-6,
         "{} {}",

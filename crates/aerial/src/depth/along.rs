@@ -614,3 +614,309 @@ impl Group<'_> {
         }
     }
 }
+
+/// One layer of a group on one piece, evaluated from a reference point of the piece
+/// rather than from the ray's origin (see [`Anchored`]).
+#[derive(Clone, Copy, Debug)]
+enum Local {
+    /// σ = `value` on the whole piece (a homogeneous layer, a constant or absent one).
+    Constant(f64),
+    /// Mist: σ = σ_r·e^(−k·(w − w_r)), k = B·z_d, w_r the piece's denser end.
+    Planar { sigma_r: f64, k: f64, w_r: f64 },
+    /// Gaussian: σ = σ_a·e^(−B·q), q = s² − a² = v·(2a + v).
+    Gaussian { sigma_a: f64, falloff: f64 },
+    /// Radial exponential: σ = σ_a·e^(−B·(ρ − ρ_a)), ρ − ρ_a = q/(ρ + ρ_a).
+    Exponential { sigma_a: f64, falloff: f64 },
+    /// Profile between two samples: σ = σ_a + m·(ρ − ρ_a), kept within [`lo`, `hi`].
+    Linear {
+        sigma_a: f64,
+        slope: f64,
+        lo: f64,
+        hi: f64,
+    },
+}
+
+/// A group on one piece, evaluated at offsets w ∈ [0, `len`] from the piece's start x₀
+/// (in the group's coordinate: t for the planar group, |s| for a radial one) with each
+/// layer's value taken once at a reference point of the piece and the rest from the
+/// difference of its exponent (or of ρ) to there, in closed form:
+///
+/// - mist: ln σ is linear in t, so σ(w) = σ_r·e^(−B·z_d·(w − w_r)), σ_r at the piece's
+///   denser end (from the origin's altitude and z_d·t, as the closed form);
+/// - radial layers, with a = x₀ and s = a + v (v = w plus the start's residual, below):
+///   s² − a² = v·(2a + v) =: q, ρ² = ρ_a² + q, ρ − ρ_a = q/(ρ + ρ_a); so the Gaussian is
+///   σ_a·e^(−B·q), the exponential σ_a·e^(−B·(ρ − ρ_a)), a profile between samples
+///   σ_a + m·(ρ − ρ_a).
+///
+/// Why: evaluated from the ray's origin, each node's σ carries its own rounding of the
+/// exponent, up to S·u relative (S = B·|x| for a mist at a point x, B·ρ for a radial
+/// layer, u = 2⁻⁵³), independently from node to node: noise no tolerance below S·u can
+/// see through (at S = 10⁷ that is 10⁻⁹). Here the nodes of a piece share σ_r's rounding
+/// (a common factor, which moves τ by S·u as the inputs' own rounding does) and differ
+/// among themselves only by the rounding of the small differences, ~u relative. And a
+/// radial piece's coordinate |s| = |t + β| is a double that rounds the segment away when
+/// |β| ≫ t_end (a segment of 10⁻⁸ at |β| = 700 spans only ~10⁵ doubles): the offsets w
+/// keep it, and the residual `e₀` (x₀'s true value is x₀ + e₀; see
+/// [`Group::boundary_residual`]) puts the end back that the sum β + t_end rounded.
+#[derive(Clone, Debug)]
+pub struct Anchored {
+    layers: ArrayVec<Local, MAX_GROUP>,
+    /// x₀ and its residual (radial pieces; 0 for planar ones).
+    a: f64,
+    e: f64,
+    /// ρ_a² = a² + r_c² (∞ where it overflowed) and ρ_a; r_c.
+    rho_a2: f64,
+    rho_a: f64,
+    rc: f64,
+}
+
+impl Anchored {
+    /// The group's total σ at offset `w` from the piece's start.
+    #[inline]
+    pub fn eval_sum(&self, w: f64) -> f64 {
+        let v = w + self.e;
+        // q = s² − a², in factors where the product overflows (only beyond ~10¹⁵⁴).
+        let radial = self
+            .layers
+            .iter()
+            .any(|l| !matches!(l, Local::Constant(_) | Local::Planar { .. }));
+        let (q, drho) = if radial {
+            let q = v * (2.0 * self.a + v);
+            let r2 = self.rho_a2 + q;
+            let rho = if r2.is_finite() {
+                r2.sqrt()
+            } else {
+                (self.a + v).hypot(self.rc)
+            };
+            let sum = rho + self.rho_a;
+            let drho = if q.is_finite() {
+                if sum > 0.0 { q / sum } else { 0.0 }
+            } else {
+                v * ((2.0 * self.a + v) / sum)
+            };
+            (q, drho)
+        } else {
+            (0.0, 0.0)
+        };
+        let mut total = 0.0;
+        for layer in &self.layers {
+            total += match *layer {
+                Local::Constant(value) => value,
+                Local::Planar { sigma_r, k, w_r } => scaled(sigma_r, -k * (w - w_r)),
+                Local::Gaussian { sigma_a, falloff } if q.is_finite() => {
+                    scaled(sigma_a, -falloff * q)
+                }
+                Local::Gaussian { sigma_a, falloff } => {
+                    let root = falloff.sqrt();
+                    scaled(sigma_a, -(root * v) * (root * (2.0 * self.a + v)))
+                }
+                Local::Exponential { sigma_a, falloff } => scaled(sigma_a, -falloff * drho),
+                Local::Linear {
+                    sigma_a,
+                    slope,
+                    lo,
+                    hi,
+                } => slope.mul_add(drho, sigma_a).clamp(lo, hi),
+            };
+        }
+        total
+    }
+}
+
+/// σ_ref·e^x: 0 where σ_ref is, ∞ where it overflowed (σ beyond `f64::MAX` at the piece's
+/// densest point, whose first sub-piece is at least one scale or one ulp long: τ is ∞,
+/// not 0·∞ = NaN, nor 0 where the exponential underflowed at every node).
+#[inline]
+fn scaled(sigma_ref: f64, x: f64) -> f64 {
+    if sigma_ref == 0.0 || sigma_ref == f64::INFINITY {
+        sigma_ref
+    } else {
+        sigma_ref * x.exp()
+    }
+}
+
+/// A·e^(−X) for A ≥ 0 as one number: where e^(−X) alone overflows or leaves the normal
+/// range while the product need not (A tiny far below a mist's base, A huge far above
+/// it), as e^(ln A − X), which errs by |ln A − X|·u relative, ≤ ~1500·u.
+#[inline]
+fn a_exp(a: f64, x: f64) -> f64 {
+    if a == 0.0 {
+        return 0.0;
+    }
+    let factor = (-x).exp();
+    if factor.is_normal() && factor.is_finite() {
+        a * factor
+    } else {
+        (a.ln() - x).exp()
+    }
+}
+
+impl Group<'_> {
+    /// The residual of a piece boundary `x` (in the group's coordinate) that stands for
+    /// the segment's end: a radial group's pieces end at |s| = |β + t_end| rounded to a
+    /// double b, whose exact value is b + e (e by Knuth's two-sum, exact); every other
+    /// boundary (0, β itself, the closest approach, sample and support radii, cuts) is the
+    /// double it is. 0 for the planar group, whose coordinate t is the ray's own.
+    pub fn boundary_residual(&self, x: f64, t_end: f64) -> f64 {
+        let Coord::Radial { beta, .. } = self.coord else {
+            return 0.0;
+        };
+        if !t_end.is_finite() {
+            return 0.0;
+        }
+        let b = beta + t_end;
+        let bb = b - beta;
+        let e = (beta - (b - bb)) + (t_end - bb);
+        if b == 0.0 || e == 0.0 {
+            0.0
+        } else if x == b {
+            e
+        } else if x == -b {
+            -e
+        } else {
+            0.0
+        }
+    }
+
+    /// Layer `i`'s length scale on the piece [`lo`, `hi`] of shape `shape`, measured from
+    /// the end where it is densest, and whether that end is `hi`: the distance over which
+    /// ln σ changes by 1 from there (none where σ is constant, absent, or only a profile's
+    /// samples and the closest approach, which are piece ends already, shape it).
+    ///
+    /// - mist: 1/(B·|z_d|), from the lower end;
+    /// - Gaussian, from s = lo: B·((lo + δ)² − lo²) = 1, δ = c/(lo + √(lo² + c)), c = 1/B
+    ///   (1/√B at the closest approach, ~1/(2B·lo) far from it);
+    /// - radial exponential, from s = lo: B·(ρ(lo + δ) − ρ_lo) = 1,
+    ///   δ = m/(lo + √(lo² + m)), m = c·(2ρ_lo + c) (~√(2ρ/B) at the closest approach
+    ///   when B·r_c ≫ 1, ~1/B when the ray passes near the centre, ~ρ/(B·lo) further on).
+    pub fn feature_scale(&self, i: usize, lo: f64, shape: Shape) -> Option<(f64, bool)> {
+        if matches!(shape, Shape::Absent | Shape::Constant) {
+            return None;
+        }
+        let scale = match (self.coord, self.leaves[i]) {
+            (Coord::Planar, Leaf::Mist(m)) => {
+                let k = m.falloff() * m.up().dot(self.ray.direction());
+                return (k != 0.0)
+                    .then(|| (1.0 / k.abs(), k < 0.0))
+                    .filter(|(l, _)| l.is_finite() && *l > 0.0);
+            }
+            (Coord::Radial { .. }, Leaf::Gaussian(g)) => {
+                let c = 1.0 / g.falloff();
+                c / (lo + lo.hypot(c.sqrt()))
+            }
+            (Coord::Radial { approach, .. }, Leaf::Exponential(e)) => {
+                let c = 1.0 / e.falloff();
+                let m = c * (2.0 * approach.radius(lo) + c);
+                m / (lo + lo.hypot(m.sqrt()))
+            }
+            _ => return None,
+        };
+        (scale.is_finite() && scale > 0.0).then_some((scale, false))
+    }
+
+    /// The group on offsets [`w0`, `w1`] from the anchor x_a = `x` (true value `x + e`),
+    /// an end of a piece whose layers have shapes `shapes`, for evaluation at offsets from
+    /// x_a (see [`Anchored`]): the anchor is the piece's start or, for the part of a planar
+    /// piece nearer its end where a mist is densest there, its end (offsets ≤ 0), so that
+    /// points within a scale of either end are resolved however long the piece.
+    pub fn anchored(
+        &self,
+        (x, e): (f64, f64),
+        (w0, w1): (f64, f64),
+        shapes: &[Shape; MAX_GROUP],
+    ) -> Anchored {
+        let (lo, e_lo) = (x, e);
+        let mut layers = ArrayVec::new();
+        match self.coord {
+            Coord::Planar => {
+                let origin = self.ray.origin();
+                for (leaf, shape) in self.leaves.iter().zip(shapes) {
+                    layers.push(match (*leaf, shape) {
+                        (_, Shape::Absent) => Local::Constant(0.0),
+                        (Leaf::Homogeneous(a), _) => Local::Constant(a),
+                        (Leaf::Mist(m), _) => {
+                            let z_d = m.up().dot(self.ray.direction());
+                            let k = m.falloff() * z_d;
+                            // The denser end: where the exponent is smallest. Its altitude
+                            // is the anchor's (one rounding) plus the offset's climb, so
+                            // that an offset below the anchor's ulp still counts.
+                            let w_r = if k < 0.0 { w1 } else { w0 };
+                            let h = if z_d == 0.0 {
+                                m.altitude(origin)
+                            } else {
+                                z_d.mul_add(w_r, z_d.mul_add(lo, m.altitude(origin)))
+                            };
+                            let sigma_r = a_exp(m.density_value(), m.falloff() * h);
+                            Local::Planar { sigma_r, k, w_r }
+                        }
+                        _ => unreachable!("radial leaf in the planar group"),
+                    });
+                }
+                Anchored {
+                    layers,
+                    a: lo,
+                    e: 0.0,
+                    rho_a2: 0.0,
+                    rho_a: 0.0,
+                    rc: 0.0,
+                }
+            }
+            Coord::Radial { approach, .. } => {
+                let (a, e) = (lo, e_lo);
+                let rho_a2 = a.mul_add(a, approach.rc2);
+                let rho_a = approach.radius(a);
+                // The piece's interior, for the profile's sample interval.
+                let inside = approach.radius(a + (0.5 * w0 + 0.5 * w1));
+                for (leaf, shape) in self.leaves.iter().zip(shapes) {
+                    layers.push(match (*leaf, shape) {
+                        (_, Shape::Absent) => Local::Constant(0.0),
+                        (Leaf::Gaussian(g), _) => Local::Gaussian {
+                            sigma_a: a_exp(
+                                g.density_value(),
+                                approach.gaussian_exponent(g.falloff(), a),
+                            ),
+                            falloff: g.falloff(),
+                        },
+                        (Leaf::Exponential(x), _) => Local::Exponential {
+                            sigma_a: if onto_support(rho_a, x.max_radius()) <= x.max_radius() {
+                                a_exp(x.density_value(), x.falloff() * (rho_a - x.radius()))
+                            } else {
+                                0.0
+                            },
+                            falloff: x.falloff(),
+                        },
+                        (Leaf::Profile(p), _) => {
+                            let (radii, densities) = (p.radii(), p.densities());
+                            if inside <= radii[0] {
+                                Local::Constant(densities[0])
+                            } else {
+                                let j = radii.partition_point(|&r| r < inside).min(radii.len() - 1);
+                                let slope =
+                                    (densities[j] - densities[j - 1]) / (radii[j] - radii[j - 1]);
+                                // σ at ρ_a on the line through the interval's samples.
+                                let f = (rho_a - radii[j - 1]) / (radii[j] - radii[j - 1]);
+                                let sigma_a =
+                                    f.mul_add(densities[j] - densities[j - 1], densities[j - 1]);
+                                Local::Linear {
+                                    sigma_a,
+                                    slope,
+                                    lo: densities[j],
+                                    hi: densities[j - 1],
+                                }
+                            }
+                        }
+                        _ => unreachable!("planar leaf in a radial group"),
+                    });
+                }
+                Anchored {
+                    layers,
+                    a,
+                    e,
+                    rho_a2,
+                    rho_a,
+                    rc: approach.rc,
+                }
+            }
+        }
+    }
+}
