@@ -229,6 +229,8 @@ fn the_certified_bracket_contains_the_closed_form_transmittance() {
                 let b = certified_bracket(model, &ray, t_end, epsilon).unwrap();
                 let (t_lo, t_hi) = b.transmittance();
                 assert_eq!((t_lo, t_hi), ((-(b.lo + b.width)).exp(), (-b.lo).exp()));
+                // At these scales the allowance is the fixed one.
+                assert_eq!(b.rounding, ROUNDING);
                 assert!(
                     t_lo - slack <= truth && truth <= t_hi + slack,
                     "ε = {epsilon:e}: T = {truth} outside [{t_lo}, {t_hi}] for {ray:?} to {t_end}"
@@ -308,4 +310,89 @@ fn haze_channels_along_a_ray_are_certified_per_channel_against_the_reference() {
     let ray = Ray::new(DVec3::new(-2.0, 1.0, 0.0), DVec3::X).unwrap();
     assert!(path.optical_depth_along(&ray, -1.0).is_err());
     assert!(path.optical_depth_along(&ray, f64::NAN).is_err());
+}
+
+/// The hard cases of the independent check (`/work/reports/numcheck.md`, findings 3 and 4)
+/// against mpmath (`tools/reference/bounded_reference.py`, committed output in
+/// `tests/data/bounded_reference.jsonl`), the truth taken for the ray as the library
+/// receives it (the normalised doubles, asserted here to be kept as written):
+///
+/// - long finite upward mist rays (t_end 1e60..1e300, σ underflowing to 0 at the far end)
+///   must be answered at every ε, within ε, in a handful of evaluations (before the fix
+///   every ε failed with "best certified error 0.5" beyond t_end ≈ 1e60);
+/// - at large exponent scales (S ≈ 10⁹: a mist 9·10³ units out with B = 6.4·10⁴, radial
+///   exponentials with R/H = 10⁸) and on rays 10⁻⁸ and 10⁻¹² from level under a tilted
+///   `up`, `bounded` either certifies (the truth inside its bracket widened by its
+///   `rounding`, the midpoint within ε) or refuses with `EpsilonNotMet` naming more than ε,
+///   and answers at ε = 1/512 (before the fix it answered at 10⁻⁹ on the mist and on two of
+///   the radial rays with errors of 1.1·10⁻⁹ to 3.4·10⁻⁹).
+///
+/// Run against the code before the fix (with [`ROUNDING`] in place of `rounding`), this
+/// test failed on the first long mist ray and on the mist at large S.
+///
+/// [`ROUNDING`]: aerial::depth::bounded::ROUNDING
+#[test]
+fn bounded_certifies_or_refuses_on_long_rays_and_large_scales_against_mpmath() {
+    use aerial::DVec3;
+    use aerial::density::DensityModel;
+    use aerial::depth::DepthError;
+    use aerial::depth::bounded::certified_bracket;
+    use common::reference_data;
+    const DATA: &str = include_str!("data/bounded_reference.jsonl");
+    let (mut answered, mut refused) = (0, 0);
+    for case in reference_data::cases(DATA) {
+        let (ray, t_end) = case.ray();
+        assert_eq!(
+            ray.direction(),
+            DVec3::from(case.direction),
+            "{}",
+            case.name
+        );
+        if let DensityModel::ExponentialMist(m) = &case.model
+            && case.name.starts_with("tilted/")
+        {
+            assert_eq!(m.up(), DVec3::new(0.0, 0.6, 0.8));
+        }
+        let tau: f64 = case.tau.parse().unwrap();
+        let truth = (-tau).exp();
+        for epsilon in [1.0 / 512.0, 1e-4, 1e-6, 1e-9] {
+            match certified_bracket(&case.model, &ray, t_end, epsilon) {
+                Ok(b) => {
+                    let (t_lo, t_hi) = b.transmittance();
+                    assert!(
+                        t_lo - b.rounding <= truth && truth <= t_hi + b.rounding,
+                        "{} ε = {epsilon:e}: T = {truth} outside [{t_lo}, {t_hi}] ± {}",
+                        case.name,
+                        b.rounding
+                    );
+                    let t = (-b.estimate().tau).exp();
+                    assert!(
+                        (t - truth).abs() <= epsilon,
+                        "{} ε = {epsilon:e}: |{t} − {truth}|",
+                        case.name
+                    );
+                    if case.name.starts_with("long_mist") {
+                        assert!(b.evaluations <= 8, "{}: {}", case.name, b.evaluations);
+                    }
+                    answered += 1;
+                }
+                Err(DepthError::EpsilonNotMet { achieved, .. }) => {
+                    assert!(
+                        !case.name.starts_with("long_mist") && epsilon < 1.0 / 512.0,
+                        "{} refused at ε = {epsilon:e}",
+                        case.name
+                    );
+                    assert!(achieved > epsilon, "{}: {achieved}", case.name);
+                    eprintln!("{} ε = {epsilon:e}: refused, {achieved:.2e}", case.name);
+                    refused += 1;
+                }
+                Err(e) => panic!("{}: {e}", case.name),
+            }
+        }
+    }
+    eprintln!("{answered} answered, {refused} refused");
+    assert!(
+        answered >= 40 && refused >= 4,
+        "{answered} answered, {refused} refused"
+    );
 }

@@ -611,6 +611,16 @@ fn bounded_methods_sum_their_totals_afresh_after_huge_regions() {
                 {
                     continue;
                 }
+                // `bounded` refuses what its rounding allowance cannot certify: the centre
+                // lies 1.6·10⁵² from the origin, so the fold's r_c may carry an error of
+                // ~u·|o − c| ≈ 10³⁶, far beyond the Gaussian's width (its answer is right
+                // here only because the ray and the centre lie on axes).
+                Err(aerial::depth::DepthError::EpsilonNotMet { achieved, .. })
+                    if matches!(method, Method::Bounded { .. }) =>
+                {
+                    assert!(achieved > epsilon, "{achieved}");
+                    continue;
+                }
                 Err(e) => panic!("{method:?}: {e}"),
             };
             assert!(tau >= 0.0, "{method:?}: τ = {tau}");
@@ -1268,8 +1278,12 @@ fn sky_depths_are_the_same_in_metres_and_in_extreme_scene_units() {
             .optical_depth_to_space(p / mpu, toward)
             .unwrap()
             .unwrap();
+        // At 10⁻³⁰⁰ m per unit the upper air's σ is subnormal (down to ~10⁻³²¹, a few
+        // bits), which the certificate's rounding allowance counts: `bounded` refines
+        // further there and answers within its ε, not to 10⁻¹² of the metres' answer.
+        let tolerance = if mpu < 1e-250 { 1e-6 } else { 1e-12 };
         assert!(
-            (got / tau - DVec3::ONE).abs().max_element() < 1e-12,
+            (got / tau - DVec3::ONE).abs().max_element() < tolerance,
             "{mpu:e}: {got} {tau}"
         );
     }
@@ -1285,9 +1299,9 @@ fn sky_depths_are_the_same_in_metres_and_in_extreme_scene_units() {
 /// Once a light ray fails, the physical sky's march fails at once instead of asking for
 /// the rest of its light rays (each may spend `LIGHT_RAY_EVALUATIONS`: the `scattering`
 /// fuzz target found a camera ray taking 7.8 s so). The Rayleigh layer is the paired
-/// spikes above, whose light rays along the axis `bounded` cannot certify within the
-/// budget once two of them lie ahead: the lights are asked for up to that step, the
-/// fifth of 64 (before: at every step).
+/// spikes above, whose light rays along the axis `bounded` cannot certify (their rounding
+/// allowance): the lights are asked for up to the first step that fails, the first of 64
+/// (before: at every step).
 #[test]
 fn a_failed_light_ray_ends_the_physical_march() {
     use aerial::scatter::{PhysicalSky, Rayleigh};
@@ -1314,8 +1328,11 @@ fn a_failed_light_ray_ends_the_physical_march() {
         matches!(result, Err(DepthError::EpsilonNotMet { .. })),
         "{result:?}"
     );
-    // Steps 1–4 see one spike ahead, which the stack of regions resolves; step 5 two.
-    assert_eq!(asked, 5);
+    // The first light ray already fails: a spike 10⁻⁴⁰ wide seen from ~10 units, where
+    // the fold's radius carries an error of ~u·|o − c| ≈ 10⁻¹⁵, is beyond what `bounded`
+    // certifies (its rounding allowance; before it was, steps 1–4 resolved one spike ahead
+    // each and step 5 failed on two).
+    assert_eq!(asked, 1);
 }
 
 /// A step whose midpoint rounds onto one of its ends is taken as it is — and the march

@@ -79,6 +79,9 @@ enum Coord {
         beta: f64,
         /// The distance of closest approach.
         approach: Approach,
+        /// |o − c|, the origin's distance from the centre (what the rounding of β and
+        /// r_c scales with).
+        offset: f64,
     },
 }
 
@@ -210,6 +213,7 @@ fn radial_coord(ray: &Ray, center: crate::DVec3) -> Coord {
         center,
         beta,
         approach: Approach { rc2, rc },
+        offset: crate::ray::length(v),
     }
 }
 
@@ -409,6 +413,175 @@ impl Group<'_> {
             }
             _ => 0.0,
         }
+    }
+
+    /// Layer `i`'s rounding scale S at coordinate `x` (the bounded module's "Rounding"):
+    /// σ computed there is within e^((S + 3)·u) − 1 relative of σ at the exact point of the
+    /// ray it describes. 0 for layers with no exponent (homogeneous; a profile's rounding is
+    /// absolute, see [`Group::profile_radial_slope`]).
+    #[inline]
+    pub fn rounding_scale(&self, i: usize, x: f64) -> f64 {
+        match (self.coord, self.leaves[i]) {
+            (Coord::Planar, Leaf::Mist(m)) => {
+                // x̂ = o + t·d to u·(|t| + |x|) per unit direction, the altitude's dot and
+                // subtraction add 4u·|x| + u·(|x| + |base|), X = B·h its own u·X.
+                // (B first throughout: the scale is invariant under a change of unit, its
+                // factors are not.)
+                let (b, p) = (m.falloff(), crate::ray::length(self.ray.at(x)));
+                b * x.abs() + 7.0 * (b * p) + 2.0 * (b * m.base().abs())
+            }
+            (
+                Coord::Radial {
+                    approach, offset, ..
+                },
+                Leaf::Gaussian(g),
+            ) => {
+                // Δρ ≤ u·(7.1·|v| + 3ρ) (β, w = v − β·d and r_c² round with |v|), so
+                // Δ(B·ρ²) ≤ u·B·ρ·(14.2·|v| + 5ρ).
+                let b_rho = g.falloff() * approach.radius(x);
+                15.0 * (b_rho * offset) + 5.0 * (b_rho * approach.radius(x))
+            }
+            (
+                Coord::Radial {
+                    approach, offset, ..
+                },
+                Leaf::Exponential(e),
+            ) => {
+                // Δ(B·(ρ − R)) ≤ u·B·(7.1·|v| + 3ρ + 2·(ρ + R)).
+                let b = e.falloff();
+                8.0 * (b * offset) + 5.0 * (b * approach.radius(x)) + 2.0 * (b * e.radius())
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// The value below which layer `i`'s σ = A·e^(−X) may come from a subnormal e^(−X) or
+    /// be subnormal itself (max(A, 1)·2⁻¹⁰²²), so that only its absolute error, at most
+    /// that level times 2⁻⁵², is known; 2⁻¹⁰²² for a profile, 0 for a homogeneous layer.
+    #[inline]
+    pub fn underflow_level(&self, i: usize) -> f64 {
+        f64::MIN_POSITIVE
+            * match self.leaves[i] {
+                Leaf::Homogeneous(_) => 0.0,
+                Leaf::Mist(m) => m.density_value().max(1.0),
+                Leaf::Gaussian(g) => g.density_value().max(1.0),
+                Leaf::Exponential(e) => e.density_value().max(1.0),
+                Leaf::Profile(_) => 1.0,
+            }
+    }
+
+    /// Layer `i`'s rounding scale for a tail bound taken at `x` (an unbounded ray's end):
+    /// σ(x)'s own, plus 3/|up·d| for a mist, whose tail σ(x)/(B·up·d) divides by the
+    /// rounded up·d (within 3u of the exact dot of unit vectors).
+    #[inline]
+    pub fn tail_scale(&self, i: usize, x: f64) -> f64 {
+        let own = self.rounding_scale(i, x);
+        match (self.coord, self.leaves[i]) {
+            (Coord::Planar, Leaf::Mist(m)) => own + 3.0 / m.up().dot(self.ray.direction()).abs(),
+            _ => own,
+        }
+    }
+
+    /// Layer `i`'s rounding scale of its closed-form log-ratio δ over [`x_l`, `x_r`]
+    /// beyond its own 4u relative, times the sensitivity min(1, 1/|δ|) of
+    /// E(δ) = expm1(δ)/δ to it: 3·B·h for a mist (the rounded up·d), the ends' ρ for a
+    /// radial exponential, 0 for a Gaussian (δ from the coordinates themselves).
+    #[inline]
+    pub fn ratio_scale(&self, i: usize, x_l: f64, x_r: f64, delta: f64) -> f64 {
+        let g = if delta == 0.0 {
+            1.0
+        } else {
+            (1.0 / delta.abs()).min(1.0)
+        };
+        match (self.coord, self.leaves[i]) {
+            // 3·B·h·min(1, 1/|δ|), h/|δ| first (B·h may overflow where 3/|up·d| does not).
+            (Coord::Planar, Leaf::Mist(m)) => {
+                3.0 * m.falloff() * ((x_r - x_l) / delta.abs().max(1.0))
+            }
+            (Coord::Radial { .. }, Leaf::Exponential(_)) => {
+                (self.rounding_scale(i, x_l) + self.rounding_scale(i, x_r)) * g
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// For a profile layer `i`: the absolute rounding of its σ at |s| = `x` per unit u
+    /// from that of ρ there, |dσ/dr|·(8·|v| + 5ρ) (ρ as in [`Group::rounding_scale`], and
+    /// the interpolation's r − r₀), with dσ/dr the slope of the sample interval that holds
+    /// ρ(`inside`); `None` for the other layers.
+    #[inline]
+    pub fn profile_rounding(&self, i: usize, x: f64, inside: f64) -> Option<f64> {
+        let (
+            Coord::Radial {
+                approach, offset, ..
+            },
+            Leaf::Profile(p),
+        ) = (self.coord, self.leaves[i])
+        else {
+            return None;
+        };
+        let r = approach.radius(inside);
+        let (radii, densities) = (p.radii(), p.densities());
+        if r <= radii[0] {
+            return Some(0.0);
+        }
+        let j = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+        let slope = (densities[j - 1] - densities[j]) / (radii[j] - radii[j - 1]);
+        Some(8.0 * (slope * offset) + 5.0 * (slope * approach.radius(x)))
+    }
+
+    /// The absolute slack, in τ, of how far rounding can move the ends of the ray's
+    /// segment and the layers' support edges in the group's coordinate, where σ is at most
+    /// `peak` (the bounded module's "Rounding"): the fold's β = d·(o − c) is within
+    /// 4.02u·|o − c| of its exact value and β + t_end rounds by u·|β + t_end|; a support
+    /// edge s_e = √(r_max² − r_c²) moves by min(D/(2·s_e), √D) for
+    /// D = Δ(r_c²) + Δ(r_max²) ≤ u·(15·|v|·r_c + 3r_c² + 3r_max²); each moved end counts
+    /// 4u·`peak` per unit length (both sides of the fold, weight 2), an edge its layer's σ
+    /// there (at most `peak`). 0 for the planar group, whose t is exact.
+    pub fn segment_rounding(&self, t_end: f64, peak: f64) -> f64 {
+        let Coord::Radial {
+            beta,
+            approach,
+            offset,
+            ..
+        } = self.coord
+        else {
+            return 0.0;
+        };
+        if peak == 0.0 {
+            return 0.0;
+        }
+        const U: f64 = f64::EPSILON / 2.0;
+        // Each product with `peak` first: the slack is invariant under a change of unit.
+        let mut ends = 4.1 * (peak * offset) + peak * beta.abs();
+        if t_end.is_finite() {
+            ends += peak * t_end;
+        }
+        let mut edges = 0.0;
+        for leaf in &self.leaves {
+            // σ at the edge (where it jumps to 0), not the peak: an edge far beyond the air
+            // moves nothing.
+            let (r_max, edge) = match *leaf {
+                Leaf::Exponential(e) => (e.max_radius(), e.density_at_radius(e.max_radius())),
+                Leaf::Profile(p) => (p.max_radius(), p.density_at_radius(p.max_radius())),
+                _ => continue,
+            };
+            if !r_max.is_finite() || edge == 0.0 {
+                continue;
+            }
+            let peak = edge.min(peak);
+            let rc = approach.rc;
+            let s_e = approach.s_at(r_max);
+            // peak·D/(2·s_e) and peak·√D per u, in factors that do not overflow
+            // (√(a + b + c) ≤ √a + √b + √c).
+            let linear = 7.5 * (peak * offset) * (rc / s_e)
+                + 1.5 * (peak * rc) * (rc / s_e)
+                + 1.5 * (peak * r_max) * (r_max / s_e);
+            let root =
+                peak * ((15.0 * offset).sqrt() * rc.sqrt() + 1.8 * rc + 1.8 * r_max) / U.sqrt();
+            edges += linear.min(root);
+        }
+        4.0 * U * (ends + edges)
     }
 
     /// The group's total σ at coordinate `x`.

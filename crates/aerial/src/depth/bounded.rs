@@ -34,23 +34,64 @@
 //! [`DepthError::EpsilonNotMet`] past [`MAX_EVALUATIONS`] or as soon as a finer pass does
 //! not narrow the bracket (the rest is in the tails, or σ is beyond what f64 resolves).
 //!
-//! **Rounding** is bounded and included, for the models of any real scene (the condition
-//! below). Each term (a layer's σ, its bracket formula) is within (S + ~760)·u relative of
-//! its exact value (u = 2⁻⁵³): σ = A·e^(−X) carries X·u from the rounding of the `exp`'s
-//! argument (X ≤ 745 where σ is a normal number; smaller σ are below 10⁻³⁰⁸ and count
-//! nothing), and X itself the rounding of the coordinate it is B times: S = B·ρ for a
-//! radial layer at radius ρ (ρ = √(s² + r_c²) to a few u), S = B·|x| for a mist at a point
-//! x. The bracket formulas add a few u. The totals are sums of positive terms: over at most
-//! [`REGIONS`] + 64 terms in the bisection stage, ≤ 320u relative; in the streaming pass,
-//! up to [`MAX_EVALUATIONS`] terms, compensated (Neumaier), ≤ 2u plus a second-order
-//! N·u² < 10⁻²³. So the computed bracket is within (S + 1100)·u·τ_hi of the exact one, and
-//! the transmittance within (S + 1100)·u·τ·e^(−τ) ≤ (S + 1100)·u/e of it, which is below
-//! [`ROUNDING`] for S ≤ 2·10⁵: the stop test asks for ε − [`ROUNDING`] (ε ≥ 10⁻⁹, so that
-//! is never void). S is R/H for a planet's air near its ground (~800 for Earth's Rayleigh
-//! layer, ~5300 for its Mie layer, in any unit), and for a mist the distance from the
-//! origin in falloff lengths where the air still counts; beyond S = 2·10⁵ the bound grows
-//! as S·u/e. (Plainly summed, 10⁸ streaming terms erred by 2.3·10⁻⁹ relative, beyond the
-//! smallest ε.)
+//! A log-concave layer whose smaller end underflowed (a piece far longer than the layer's
+//! scale: an upward mist ray to t_end = 10¹⁰⁰) is bracketed from its larger end alone:
+//! the chord of the exact δ below, that end's tangent above (ln f is concave on the whole
+//! piece), so big·h·E(δ) ≤ ∫ f ≤ big·h·E(a·h). For the mist the two coincide, so such a
+//! piece is exact in its two evaluations; before, it fell back to [0, h·σ₀], which 256
+//! bisections could not narrow. (Every log-concave bracket is taken from its larger end,
+//! mirroring an increasing layer, so that no E(z) multiplies a small end's error by e^|δ|.)
+//!
+//! **Rounding** is bounded and included, at every scale, for the ray and model as the
+//! library holds them: the normalised doubles of `direction` and of a mist's `up` (the
+//! exact real direction the caller meant can differ by u, and a problem ill-conditioned in
+//! it, a ray nearly level under a tilted `up`, differs by its own κ·u; that is the input's
+//! rounding, not the method's, and is not covered). The bound (u = 2⁻⁵³, first order made
+//! rigorous by taking e^((S + K)·u) − 1 for (S + K)·u):
+//!
+//! - Each σ = A·e^(−X) computed at a point is within e^((S_x + 3)·u) − 1 relative of σ at
+//!   the exact point, where S_x (`along::Group::rounding_scale`) bounds the rounding of X per
+//!   u: B·(|t| + 7|x| + 2|base|) for a mist at x = o + t·d (x̂ to u·(|t| + |x|), the dot and
+//!   the subtraction 5u·|x| + u·|base|, the product u·X ≤ u·B·(|x| + |base|)); for a radial
+//!   layer ρ is within u·(7.1·|v| + 3ρ) of √(s² + r_c²), v = o − c (β = d·v, w = v − β·d
+//!   and r_c² all round with |v|), so S_x = B·(8|v| + 5ρ + 2R) for a radial exponential
+//!   and B·ρ·(15|v| + 5ρ) for a Gaussian. A profile's σ(ρ) is linear, so its error is
+//!   absolute: h·u·(|σ'|·(8|v| + 5ρ) + 8σ) per region. A value below L = max(A, 1)·2⁻¹⁰²²
+//!   (e^(−X) or σ subnormal) is known only to within L·2⁻⁵² absolutely: a bracket adds that
+//!   times the value's coefficient in its formula (h, or the right tangent's v·E(−a·v)),
+//!   and h·L·2⁻⁵² where both ends are 0 (`along::Group::underflow_level`).
+//! - The bracket formulas add their own scale: E(z) = expm1(z)/z moves by at most
+//!   |Δz|·min(1, 1/|z|) relative for z ≤ 0 and |Δz| for z ≥ 0, so the chord's E(δ) adds
+//!   4|δ|·min(1, 1/|δ|) (δ to 4u relative) plus δ's own rounding (`along::Group::ratio_scale`:
+//!   3·B·h·min(1, 1/|δ|) for a mist, whose δ = −B·(up·d)·h carries up·d's 3u; the ends'
+//!   S_x for a radial exponential); the right tangent's E(−a·v) adds 6|a·h|; an unbounded
+//!   mist's tail σ/(B·up·d) adds 3/|up·d| (`along::Group::tail_scale`). Any crossing point of
+//!   the tangents bounds from above, so its rounding is harmless.
+//! - A radial group's fold moves the segment's ends by u·(4.1|v| + |β| + t_end) and a
+//!   support edge s_e = √(r_max² − r_c²) by min(D/(2s_e), √D), D ≤ u·(15|v|·r_c + 3r_c² +
+//!   3r_max²) (`along::Group::segment_rounding`); σ there is at most the group's largest end
+//!   value, so 4u·σ_max·(that) is added absolutely. The planar group's t is exact.
+//! - K = `FIXED` = 1100 covers the rest: exp and expm1 (≤ 1 ulp), the formulas' few
+//!   products, and the totals, sums of positive terms: over at most [`REGIONS`] + 64 terms
+//!   in the bisection stage, ≤ 320u relative; in the streaming pass compensated
+//!   (Neumaier), ≤ 2u plus N·u² < 10⁻²³. (Plainly summed, 10⁸ streaming terms erred by
+//!   2.3·10⁻⁹ relative, beyond the smallest ε.)
+//!
+//! With S the largest scale of any region's terms (a running maximum: a sub-region's
+//! scales are at most its parent's, |x| and ρ being convex along the ray) and `abs` the
+//! absolute parts, both ends of the computed τ bracket are within
+//! Δτ = (e^((S + K)·u) − 1)·τ_hi + abs of the exact ones, so the transmittance interval's
+//! ends are within Δτ·e^(−(τ_lo − Δτ)) (|e^(−x) − e^(−y)| ≤ e^(−min(x, y))·|x − y|). The
+//! stop test asks for a half-width ≤ ε minus that allowance, taken at least [`ROUNDING`]
+//! (10⁻¹¹, 1 % of the smallest ε), which it is for the models of any real scene: S ≈ 10⁴
+//! for Earth's Rayleigh layer seen from 2·10⁴ km, ~2·10⁵ for its Mie layer, so their
+//! evaluation counts are those of a fixed allowance. Beyond, the allowance grows as
+//! S·u·τ·e^(−τ) (a mist 9·10³ falloff lengths from the origin with B = 6.4·10⁴: S ≈ 4·10⁹,
+//! allowance 2.7·10⁻⁷; R/H = 10⁸: ~10⁻⁷), and where it alone cannot be brought below ε
+//! (the relative part at the better end of the bracket already ≥ ε; S only grows) the
+//! method refuses at once with [`DepthError::EpsilonNotMet`] rather than return a
+//! certificate it cannot back. The bound is a worst case: at those scales the errors seen
+//! against mpmath were 10 to 100 times below it.
 
 use super::along::{
     self, Coverage, GAUSSIAN_TAIL_EXPONENT, Group, Grouping, MAX_LAYERS, Piece, Shape, Values,
@@ -64,9 +105,9 @@ use arrayvec::ArrayVec;
 pub const REGIONS: usize = 256;
 /// Evaluation budget after which [`DepthError::EpsilonNotMet`] is returned.
 pub const MAX_EVALUATIONS: u64 = 200_000_000;
-/// What rounding can move the transmittance by, at most, for exponents' scales S ≤ 2·10⁵
-/// (the module's "Rounding"): the bracket's half-width must be within ε less this, 1 % of
-/// the smallest ε.
+/// The least rounding allowance (the module's "Rounding"): what rounding can move the
+/// transmittance by, at most, for exponents' scales S up to ~2·10⁵, 1 % of the smallest ε.
+/// The allowance is larger at larger S ([`Bracket::rounding`]).
 pub const ROUNDING: f64 = 1e-11;
 
 /// A sum of `f64`s with Neumaier's compensation: within 2u of the exact sum plus
@@ -103,10 +144,28 @@ impl CompensatedSum {
 }
 const PIECES: usize = 64;
 
-/// The certified bracket (lower bound, width) of ∫ f over a region of width `h` for one
-/// layer of the given shape, from its end values and slopes:
+/// One layer's certified bracket on a region, with what bounds its rounding.
+#[derive(Clone, Copy, Debug)]
+struct LayerBracket {
+    /// Lower bound of ∫ f over the region.
+    lo: f64,
+    width: f64,
+    /// The formula's rounding scale (per u, relative; the module's "Rounding").
+    scale: f64,
+    /// Which end values (left, right) the bracket used: their point scales count.
+    uses: (bool, bool),
+    /// An absolute bound on the error of the integral from values below the underflow
+    /// level, each within level·u of its exact value.
+    abs: f64,
+}
+
+/// The certified bracket of ∫ f over a region of width `h` for one layer of the given
+/// shape, from its end values and slopes:
 /// `g_l`, `g_r` are the end slopes of a concave layer and the end log-slopes of a
-/// log-concave one, whose log-ratio ln(f_r/f_l) is `delta`.
+/// log-concave one, whose log-ratio ln(f_r/f_l) is `delta`; `level` is the layer's
+/// underflow level ([`Group::underflow_level`]).
+///
+/// [`Group::underflow_level`]: super::along::Group::underflow_level
 #[inline]
 fn layer_bracket(
     shape: Shape,
@@ -114,31 +173,88 @@ fn layer_bracket(
     (f_l, f_r): (f64, f64),
     (g_l, g_r): (f64, f64),
     delta: f64,
-) -> (f64, f64) {
+    level: f64,
+) -> LayerBracket {
     let (low, high) = (f_l.min(f_r), f_l.max(f_r));
+    let mut out = LayerBracket {
+        lo: 0.0,
+        width: 0.0,
+        scale: 0.0,
+        uses: (true, true),
+        abs: 0.0,
+    };
     if high == f64::INFINITY && shape != Shape::Absent {
         // σ overflowed: τ is beyond f64 and the transmittance is 0 to within any ε.
-        return (f64::INFINITY, 0.0);
+        out.lo = f64::INFINITY;
+        return out;
     }
     let (a, b) = match shape {
-        Shape::Absent => return (0.0, 0.0),
+        Shape::Absent => {
+            out.uses = (false, false);
+            return out;
+        }
         Shape::Constant => (f_l, f_l),
         Shape::Monotone => (low, high),
-        Shape::LogConcave if low > 0.0 => {
-            let (a_l, a_r) = (g_l, g_r);
-            let below = f_l * e_ratio(delta);
-            let da = a_l - a_r;
-            let above = if da > 0.0 {
-                let u = ((delta - a_r * h) / da).clamp(0.0, h);
-                let v = h - u;
-                (f_l * u * e_ratio(a_l * u) + f_r * v * e_ratio(-a_r * v)) / h
+        Shape::LogConcave => {
+            // Anchored at the larger end: an increasing layer is mirrored (x → l + r − x),
+            // which swaps and negates the end log-slopes and negates δ, so that every E(z)
+            // below has z ≤ 0 but the right tangent's, and a small end's relative error
+            // is never multiplied by e^|δ|.
+            let (big, small, a_big, a_small, d) = if f_l >= f_r {
+                (f_l, f_r, g_l, g_r, delta)
             } else {
-                below
+                (f_r, f_l, -g_r, -g_l, -delta)
             };
-            (below.clamp(low, high), above.clamp(low, high))
+            let g = if d == 0.0 {
+                1.0
+            } else {
+                (1.0 / d.abs()).min(1.0)
+            };
+            // A value below the level is within `err` of its exact value (absolutely):
+            // counted through its coefficient in the formula (at most h, but for the right
+            // tangent's v·E(−a·v)).
+            // (2⁻⁵²: level·u is not representable for level = 2⁻¹⁰²².)
+            let err = level * f64::EPSILON;
+            if big == 0.0 {
+                // Both ends underflowed: the truth is within [0, h·err].
+                out.abs = h * err;
+                out.uses = (false, false);
+                (0.0, 0.0)
+            } else if small == 0.0 {
+                // The small end underflowed (a piece far longer than the layer's scale):
+                // ln f lies above the chord of the exact δ and below the big end's
+                // tangent on the whole piece, so big·E(δ) ≤ mean ≤ big·E(a_big·h): the
+                // small end's value is not needed. For an exponential (the mist) the two
+                // coincide, however long the piece.
+                out.uses = (f_l >= f_r, f_l < f_r);
+                out.scale = 4.0 * d.abs() * g + 3.0;
+                out.abs = if big < level { h * err } else { 0.0 };
+                let below = big * e_ratio(d);
+                let above = big * e_ratio(a_big * h);
+                (below.clamp(low, high), above.clamp(low, high))
+            } else {
+                let below = big * e_ratio(d);
+                let da = a_big - a_small;
+                out.scale = 4.0 * d.abs() * g;
+                out.abs = if big < level { h * err } else { 0.0 };
+                let above = if da > 0.0 {
+                    // Any crossing point gives an upper bound; its rounding is harmless.
+                    let u = ((d - a_small * h) / da).clamp(0.0, h);
+                    let v = h - u;
+                    out.scale += 6.0 * (a_small * h).abs();
+                    let right = v * e_ratio(-a_small * v);
+                    let above = (big * u * e_ratio(a_big * u) + small * right) / h;
+                    // (Where the bound is clamped to the big end, the small one is unused.)
+                    if small < level && above < high {
+                        out.abs += right * err;
+                    }
+                    above
+                } else {
+                    below
+                };
+                (below.clamp(low, high), above.clamp(low, high))
+            }
         }
-        // A log-concave layer that underflowed to 0 at an end: monotonicity only.
-        Shape::LogConcave => (low, high),
         Shape::Concave => {
             let chord = 0.5 * (f_l + f_r);
             let dg = g_l - g_r;
@@ -154,11 +270,12 @@ fn layer_bracket(
         }
     };
     // Ordering the pair also absorbs rounding where f is almost linear.
-    if a <= b {
+    (out.lo, out.width) = if a <= b {
         (h * a, h * (b - a))
     } else {
         (h * b, h * (a - b))
-    }
+    };
+    out
 }
 
 /// E(z) = (e^z − 1)/z, E(0) = 1: ∫₀ˣ e^(a·u) du = x·E(a·x).
@@ -167,12 +284,24 @@ fn e_ratio(z: f64) -> f64 {
     if z == 0.0 { 1.0 } else { z.exp_m1() / z }
 }
 
-/// The region's bracket: the sum over the group's layers, times the fold weight.
+/// What bounds a bracket's rounding (the module's "Rounding").
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Slack {
+    /// The largest rounding scale S of the terms: each is within e^((S + [`FIXED`])·u) − 1
+    /// relative of its exact value.
+    scale: f64,
+    /// An absolute bound on τ's error beyond that (underflowed values, profiles' ρ).
+    abs: f64,
+}
+
+/// The region's bracket: the sum over the group's layers, times the fold weight, with its
+/// rounding slack.
 #[inline]
-fn bracket(group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) -> (f64, f64) {
+fn bracket(group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) -> (f64, f64, Slack) {
     let (l, r) = (p.lo, p.hi);
     let (h, inside) = (r - l, 0.5 * l + 0.5 * r);
     let (mut lo, mut width) = (0.0, 0.0);
+    let mut slack = Slack::default();
     for i in 0..group.len() {
         let shape = p.shapes[i];
         let (slopes, delta) = match shape {
@@ -189,11 +318,35 @@ fn bracket(group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) -> (f64, f6
             ),
             _ => ((0.0, 0.0), 0.0),
         };
-        let (a, w) = layer_bracket(shape, h, (f_l[i], f_r[i]), slopes, delta);
-        lo += a;
-        width += w;
+        let level = group.underflow_level(i);
+        let b = layer_bracket(shape, h, (f_l[i], f_r[i]), slopes, delta, level);
+        lo += b.lo;
+        width += b.width;
+        if shape == Shape::Absent {
+            continue;
+        }
+        let mut scale = b.scale;
+        if b.uses.0 {
+            scale += group.rounding_scale(i, l);
+        }
+        if b.uses.1 {
+            scale += group.rounding_scale(i, r);
+        }
+        if shape == Shape::LogConcave {
+            scale += group.ratio_scale(i, l, r, delta);
+        }
+        slack.scale = slack.scale.max(scale);
+        slack.abs += b.abs;
+
+        if let Some(rho_rounding) = group.profile_rounding(i, r, inside) {
+            // σ(ρ) moves by |σ'|·Δρ, the interpolation by a few u of its values, and a
+            // subnormal one by 2⁻¹⁰⁷⁴.
+            slack.abs +=
+                h * (U * (rho_rounding + 8.0 * f_l[i].max(f_r[i]))) + h * 4.0 * f64::from_bits(1);
+        }
     }
-    (p.weight * lo, p.weight * width)
+    slack.abs *= p.weight;
+    (p.weight * lo, p.weight * width, slack)
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -204,19 +357,55 @@ struct Region {
     /// Certified lower bound of the region's integral and the bracket's width.
     lo: f64,
     width: f64,
+    slack: Slack,
 }
 
 impl Region {
     fn new(group: &Group<'_>, piece: Piece, f_l: Values, f_r: Values) -> Self {
-        let (lo, width) = bracket(group, &piece, &f_l, &f_r);
+        let (lo, width, slack) = bracket(group, &piece, &f_l, &f_r);
         Self {
             piece,
             f_l,
             f_r,
             lo,
             width,
+            slack,
         }
     }
+}
+
+/// u = 2⁻⁵³.
+const U: f64 = f64::EPSILON / 2.0;
+/// The constant part of every term's relative rounding, per u (the module's "Rounding").
+const FIXED: f64 = 1100.0;
+
+/// What rounding can move the transmittance by, at most, for τ's computed bracket
+/// [`lo`, `lo` + `width`] whose terms have the largest scale `scale` and the absolute
+/// slack `abs` (the module's "Rounding"); at least [`ROUNDING`].
+fn allowance(lo: f64, width: f64, scale: f64, abs: f64) -> f64 {
+    let eta = ((scale + FIXED) * U).exp_m1() * 1.01;
+    let hi = lo + width;
+    let dtau = if hi > 0.0 { eta * hi } else { 0.0 } + 1.01 * abs;
+    if dtau.is_nan() {
+        return f64::INFINITY;
+    }
+    // |e^(−x) − e^(−y)| ≤ e^(−min(x, y))·|x − y|, both ends within dtau of the exact ones.
+    let bound = dtau * (-(lo - dtau)).exp() * 1.01;
+    if bound.is_nan() {
+        f64::INFINITY
+    } else {
+        bound.max(ROUNDING)
+    }
+}
+
+/// Whether no narrowing of τ's bracket [`lo`, `lo` + `width`] can bring the relative part
+/// of the allowance below `epsilon` (the scale only grows, and τ e^(−τ) is unimodal, so its
+/// least on the bracket is at an end).
+fn never_certifiable(lo: f64, width: f64, scale: f64, epsilon: f64) -> bool {
+    let eta = ((scale + FIXED) * U).exp_m1();
+    let hi = lo + width;
+    let least = (lo * (-lo).exp()).min(hi * (-hi).exp());
+    eta * least >= epsilon
 }
 
 /// The transmittance interval's half-width for τ ∈ [lo, lo + width].
@@ -309,9 +498,11 @@ pub fn optical_depth_within(
 
 /// The certified bracket behind [`optical_depth`]: the true τ lies in [`lo`, `lo` +
 /// `width`] (exact sum), up to the module's rounding bound, so the true transmittance
-/// lies in [e^(−(lo + width)), e^(−lo)] to within [`ROUNDING`] (for the exponents' scales
-/// of the module's rounding note), and that interval's
-/// half-width is ≤ ε − [`ROUNDING`] (or τ is infinite: `lo` = +∞).
+/// lies in [e^(−(lo + width)), e^(−lo)] to within [`rounding`] (≥ [`ROUNDING`], larger at
+/// large exponent scales: the module's "Rounding"), and that interval's half-width is
+/// ≤ ε − [`rounding`] (or τ is infinite: `lo` = +∞).
+///
+/// [`rounding`]: Bracket::rounding
 ///
 /// [`lo`]: Bracket::lo
 /// [`width`]: Bracket::width
@@ -321,6 +512,9 @@ pub struct Bracket {
     pub lo: f64,
     /// The bracket's width, ≥ 0.
     pub width: f64,
+    /// What rounding can move the transmittance interval's ends by, at most (the module's
+    /// "Rounding"): ≥ [`ROUNDING`], and the half-width is ≤ ε − this.
+    pub rounding: f64,
     /// Density evaluations spent, as [`Estimate::evaluations`].
     pub evaluations: u64,
 }
@@ -330,11 +524,12 @@ impl Bracket {
     const INFINITE: Self = Self {
         lo: f64::INFINITY,
         width: 0.0,
+        rounding: ROUNDING,
         evaluations: 0,
     };
 
     /// The certified transmittance interval [e^(−(lo + width)), e^(−lo)] (to within
-    /// [`ROUNDING`]), low end first; (0, 0) where τ is infinite.
+    /// [`rounding`](Self::rounding)), low end first; (0, 0) where τ is infinite.
     pub fn transmittance(&self) -> (f64, f64) {
         if self.lo == f64::INFINITY {
             (0.0, 0.0)
@@ -394,6 +589,7 @@ fn bracket_within(
             evaluations += 1;
             groups[group].eval(x)
         };
+        let mut ends = EndSlack::new(&groups, t_end);
         let mut last: Option<(usize, f64, Values)> = None;
         for p in &pieces {
             // Adjacent pieces of one group share an end point.
@@ -403,10 +599,22 @@ fn bracket_within(
             };
             let f_r = eval(p.group, p.hi);
             last = Some((p.group, p.hi, f_r));
+            ends.piece(&groups[p.group], p, &f_l, &f_r);
             regions.push(Region::new(&groups[p.group], *p, f_l, f_r));
         }
-        let mut lo = tails.lo + regions.iter().map(|r| r.lo).sum::<f64>();
-        let mut width = tails.width + regions.iter().map(|r| r.width).sum::<f64>();
+        let fixed = ends.slack();
+        let mut scale = regions
+            .iter()
+            .map(|r| r.slack.scale)
+            .fold(fixed.scale, f64::max);
+        let total = |regions: &ArrayVec<Region, REGIONS>| {
+            (
+                tails.lo + regions.iter().map(|r| r.lo).sum::<f64>(),
+                tails.width + regions.iter().map(|r| r.width).sum::<f64>(),
+                fixed.abs + regions.iter().map(|r| r.slack.abs).sum::<f64>(),
+            )
+        };
+        let (mut lo, mut width, mut abs) = total(&regions);
         if lo == f64::INFINITY {
             // σ overflowed: the lower bound is already infinite (no bisection can help).
             return Ok(Bracket {
@@ -415,22 +623,28 @@ fn bracket_within(
             });
         }
         loop {
-            if half_width(lo, width) <= epsilon - ROUNDING {
+            let rounding = allowance(lo, width, scale, abs);
+            if half_width(lo, width) <= epsilon - rounding {
                 // Kept up to date by differences, the totals lose what is small beside a
                 // region that was once huge: certify on the sums taken afresh.
-                let fresh = (
-                    tails.lo + regions.iter().map(|r| r.lo).sum::<f64>(),
-                    tails.width + regions.iter().map(|r| r.width).sum::<f64>(),
-                );
-                if fresh == (lo, width) {
+                let fresh = total(&regions);
+                if fresh == (lo, width, abs) {
                     return Ok(Bracket {
                         lo,
                         width,
+                        rounding,
                         evaluations,
                     });
                 }
-                (lo, width) = fresh;
+                (lo, width, abs) = fresh;
                 continue;
+            }
+            if never_certifiable(lo, width, scale, epsilon) {
+                // The exponents' scale puts rounding beyond ε whatever the bracket.
+                return Err(DepthError::EpsilonNotMet {
+                    epsilon,
+                    achieved: half_width(lo, width) + rounding,
+                });
             }
             if regions.is_full() {
                 break;
@@ -454,11 +668,64 @@ fn bracket_within(
             let right = Region::new(group, Piece { lo: m, ..r.piece }, f_m, r.f_r);
             lo += left.lo + right.lo - r.lo;
             width += left.width + right.width - r.width;
+            abs += left.slack.abs + right.slack.abs - r.slack.abs;
+            scale = scale.max(left.slack.scale).max(right.slack.scale);
             regions[widest] = left;
             regions.push(right);
         }
     }
     streaming(&groups, t_end, epsilon, evaluations, max_evaluations)
+}
+
+/// The slack of a ray's segment ends and of its tails, gathered from the first pass over
+/// the pieces (the module's "Rounding"): a radial group's fold moves the segment's ends
+/// and the support edges by up to u·[`Group::segment_rounding`], where σ is at most the
+/// largest value at a piece end (σ peaks at the end nearest the closest approach); an
+/// unbounded ray's tails are taken at the last piece ends, with their own scales.
+///
+/// [`Group::segment_rounding`]: super::along::Group::segment_rounding
+struct EndSlack<'g, 'a> {
+    groups: &'g [Group<'a>],
+    t_end: f64,
+    peak: [f64; MAX_LAYERS],
+    scale: f64,
+}
+
+impl<'g, 'a> EndSlack<'g, 'a> {
+    fn new(groups: &'g [Group<'a>], t_end: f64) -> Self {
+        Self {
+            groups,
+            t_end,
+            peak: [0.0; MAX_LAYERS],
+            scale: 0.0,
+        }
+    }
+
+    fn piece(&mut self, group: &Group<'_>, p: &Piece, f_l: &Values, f_r: &Values) {
+        let sum = |f: &Values| f[..group.len()].iter().sum::<f64>();
+        self.peak[p.group] = self.peak[p.group].max(sum(f_l)).max(sum(f_r));
+        if self.t_end == f64::INFINITY {
+            for (i, (&shape, &value)) in p.shapes.iter().zip(f_r).take(group.len()).enumerate() {
+                // (A tail from a value below the level is within the pieces' slack.)
+                if shape != Shape::Absent && value >= group.underflow_level(i) {
+                    self.scale = self.scale.max(group.tail_scale(i, p.hi));
+                }
+            }
+        }
+    }
+
+    fn slack(&self) -> Slack {
+        let abs = self
+            .groups
+            .iter()
+            .zip(self.peak)
+            .map(|(g, peak)| g.segment_rounding(self.t_end, peak))
+            .sum();
+        Slack {
+            scale: self.scale,
+            abs,
+        }
+    }
 }
 
 /// The storage-free fallback: each pass cuts every piece into `m` equal regions and keeps
@@ -475,6 +742,8 @@ fn streaming(
     loop {
         let (mut lo, mut width) = (CompensatedSum::default(), CompensatedSum::default());
         let mut pieces = 0u64;
+        let mut slack = Slack::default();
+        let mut ends = EndSlack::new(groups, t_end);
         let tails = for_each_piece(
             groups,
             t_end,
@@ -484,15 +753,18 @@ fn streaming(
                 pieces += 1;
                 let h = (p.hi - p.lo) / m as f64;
                 let mut f_l = group.eval(p.lo);
+                ends.piece(group, &p, &f_l, &f_l);
                 evaluations += 1 + m;
                 for i in 0..m {
                     let l = p.lo + h * i as f64;
                     let r = if i + 1 == m { p.hi } else { l + h };
                     let f_r = group.eval(r);
                     let sub = Piece { lo: l, hi: r, ..p };
-                    let (region_lo, region_width) = bracket(group, &sub, &f_l, &f_r);
+                    let (region_lo, region_width, region_slack) = bracket(group, &sub, &f_l, &f_r);
                     lo.add(region_lo);
                     width.add(region_width);
+                    slack.scale = slack.scale.max(region_slack.scale);
+                    slack.abs += region_slack.abs;
                     f_l = f_r;
                 }
             },
@@ -507,12 +779,23 @@ fn streaming(
                 ..Bracket::INFINITE
             });
         }
+        let fixed = ends.slack();
+        let (scale, abs) = (slack.scale.max(fixed.scale), slack.abs + fixed.abs);
         let half = half_width(lo, width);
-        if half <= epsilon - ROUNDING {
+        let rounding = allowance(lo, width, scale, abs);
+        if half <= epsilon - rounding {
             return Ok(Bracket {
                 lo,
                 width,
+                rounding,
                 evaluations,
+            });
+        }
+        if rounding >= epsilon {
+            // Rounding alone is beyond ε: finer passes cannot help.
+            return Err(DepthError::EpsilonNotMet {
+                epsilon,
+                achieved: half + rounding,
             });
         }
         if half >= best {
@@ -520,7 +803,7 @@ fn streaming(
             // beyond what the brackets can resolve, and more passes would not help.
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
-                achieved: best + ROUNDING,
+                achieved: best + rounding,
             });
         }
         best = half;
@@ -530,7 +813,7 @@ fn streaming(
         if evaluations.saturating_add((m + 1).saturating_mul(pieces)) > max_evaluations {
             return Err(DepthError::EpsilonNotMet {
                 epsilon,
-                achieved: best + ROUNDING,
+                achieved: best + rounding,
             });
         }
     }
