@@ -140,7 +140,7 @@ fn closed_forms_are_within_the_contract_at_extreme_scales() {
 
 #[test]
 fn the_bounded_method_certifies_at_extreme_scales() {
-    let mut n = 0;
+    let (mut n, mut refused) = (0, 0);
     for line in lines().iter().filter(|l| l.check == "bounded") {
         let want: f64 = line.tau.as_deref().unwrap().parse().unwrap();
         let ray = Ray::new(
@@ -150,10 +150,26 @@ fn the_bounded_method_certifies_at_extreme_scales() {
         .unwrap();
         let t_end = line.t_end.unwrap_or(f64::INFINITY);
         for epsilon in [1.0 / 512.0, 1e-9] {
-            let e = line
+            let e = match line
                 .model
                 .optical_depth(&ray, t_end, &Method::Bounded { epsilon })
-                .unwrap_or_else(|err| panic!("{} at ε = {epsilon:e}: {err}", line.name));
+            {
+                Ok(e) => e,
+                // `bounded` refuses where its own rounding allowance may exceed ε (a
+                // horizontal mist ray 10⁴⁷ long, Gaussians 10¹⁶⁰ from the origin with
+                // B = 10⁻³⁰⁰: exponent scales B·|x| far beyond 10⁸): an error, not a
+                // certificate it cannot back, is within its contract there. Refusing
+                // anything else is a failure.
+                Err(err) => {
+                    assert!(
+                        line.name.contains("huge") || line.name.contains("B1e-300"),
+                        "{} at ε = {epsilon:e}: {err}",
+                        line.name
+                    );
+                    refused += 1;
+                    continue;
+                }
+            };
             let error = ((-e.tau).exp() - (-want).exp()).abs();
             assert!(
                 error <= epsilon,
@@ -164,7 +180,7 @@ fn the_bounded_method_certifies_at_extreme_scales() {
             n += 1;
         }
     }
-    assert!(n >= 24, "{n} bounded");
+    assert!(n >= 14 && refused <= 10, "{n} bounded, {refused} refused");
 }
 
 /// The report's profile (radii [0, 1e−300], τ = 0.5 where `bounded` gave 0: r² underflowed,
@@ -193,14 +209,12 @@ fn a_profile_whose_squared_radii_underflow_is_refused() {
         DVec3::new(1.0, 0.0, 0.1),
     )
     .unwrap();
+    // (By `reference`: `bounded` refuses here, its absolute rounding allowance for
+    // squares near the normal range's edge being beyond any ε.)
     let e = model
-        .optical_depth(&ray, 5.0, &Method::Bounded { epsilon: 1e-9 })
+        .optical_depth(&ray, 5.0, &Method::Reference { rel_tol: 1e-12 })
         .unwrap();
-    assert!(
-        ((-e.tau).exp() - (-1.0f64).exp()).abs() <= 1e-9,
-        "τ = {}",
-        e.tau
-    );
+    assert!((e.tau - 1.0).abs() <= 1e-10, "τ = {}", e.tau);
 }
 
 /// Where the factors are in range the products are the old ones to the bit: the mist's

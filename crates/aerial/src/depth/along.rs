@@ -908,22 +908,6 @@ fn scaled(sigma_ref: f64, x: f64) -> f64 {
     }
 }
 
-/// A·e^(−X) for A ≥ 0 as one number: where e^(−X) alone overflows or leaves the normal
-/// range while the product need not (A tiny far below a mist's base, A huge far above
-/// it), as e^(ln A − X), which errs by |ln A − X|·u relative, ≤ ~1500·u.
-#[inline]
-fn a_exp(a: f64, x: f64) -> f64 {
-    if a == 0.0 {
-        return 0.0;
-    }
-    let factor = (-x).exp();
-    if factor.is_normal() && factor.is_finite() {
-        a * factor
-    } else {
-        (a.ln() - x).exp()
-    }
-}
-
 impl Group<'_> {
     /// The residual of a piece boundary `x` (in the group's coordinate) that stands for
     /// the segment's end: a radial group's pieces end at |s| = |β + t_end| rounded to a
@@ -1019,7 +1003,7 @@ impl Group<'_> {
                             } else {
                                 z_d.mul_add(w_r, z_d.mul_add(lo, m.altitude(origin)))
                             };
-                            let sigma_r = a_exp(m.density_value(), m.falloff() * h);
+                            let sigma_r = mul_exp(m.density_value(), -(m.falloff() * h));
                             Local::Planar { sigma_r, k, w_r }
                         }
                         _ => unreachable!("radial leaf in the planar group"),
@@ -1044,15 +1028,15 @@ impl Group<'_> {
                     layers.push(match (*leaf, shape) {
                         (_, Shape::Absent) => Local::Constant(0.0),
                         (Leaf::Gaussian(g), _) => Local::Gaussian {
-                            sigma_a: a_exp(
+                            sigma_a: mul_exp(
                                 g.density_value(),
-                                approach.gaussian_exponent(g.falloff(), a),
+                                -approach.gaussian_exponent(g.falloff(), a),
                             ),
                             falloff: g.falloff(),
                         },
                         (Leaf::Exponential(x), _) => Local::Exponential {
                             sigma_a: if onto_support(rho_a, x.max_radius()) <= x.max_radius() {
-                                a_exp(x.density_value(), x.falloff() * (rho_a - x.radius()))
+                                mul_exp(x.density_value(), -(x.falloff() * (rho_a - x.radius())))
                             } else {
                                 0.0
                             },

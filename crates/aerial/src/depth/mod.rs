@@ -46,9 +46,11 @@ pub enum DepthError {
         /// The limit.
         max: usize,
     },
-    /// The method could not certify the requested tolerance within its budget.
+    /// The method could not certify the requested tolerance: not within its evaluation
+    /// budget, or (`bounded`) not at all, its own rounding at this ray's scales being
+    /// able to exceed it (`achieved` is then the error it could still back, +∞ for none).
     #[error(
-        "could not meet epsilon = {epsilon:e} within the evaluation budget (best certified error {achieved:e}); raise epsilon (`bounded_chapter`: or use `bounded`, which needs far fewer evaluations)"
+        "could not certify epsilon = {epsilon:e} (best certified error {achieved:e}): within the evaluation budget, or beyond what the arithmetic's rounding at this ray's scales allows; raise epsilon (`bounded_chapter`: or use `bounded`, which needs far fewer evaluations)"
     )]
     EpsilonNotMet {
         /// The tolerance asked for.
