@@ -62,11 +62,17 @@ pub enum StepRule {
     ///
     /// Per channel c the step's estimated share of the pixel's error is
     /// e_c = T_c·(exposure·|dC_fine − dC_coarse| + w_c·|dO_fine − dO_coarse|), with T_c the
-    /// transmittance before the step and w_c = max(1, exposure·max I_c of its three
-    /// samples). This is the first-order propagation of a step's errors (Δb, Δa) in
-    /// (dC, 1 − dO) to the pixel exposure·C + T·S: ΔP = T_(i−1)·(exposure·Δb + Δa·R), R
-    /// the pixel seen from the step's end, ≤ 1 for surfaces ≤ 1 and taken to be like the
-    /// local light in the air.
+    /// transmittance before the step and w_c = max(1, exposure·max(F_c, I_c of its three
+    /// samples)), F = 0 on a ray's first pass (see below). This is the first-order
+    /// propagation of a step's errors (Δb, Δa) in (dC, 1 − dO) to the pixel
+    /// exposure·C + T·S: ΔP = T_(i−1)·(exposure·Δb − Δa·R_i), where R_i =
+    /// (exposure·(C_N − C_i) + T_N·S)/T_i is the pixel seen from the step's end (C_i, T_i
+    /// after step i, N the last step). R_i is a convex combination of S and the exposed
+    /// σ-weighted lights of the steps behind, so R_i ≤ max(1, exposure·(the brightest light
+    /// behind)) for surfaces S in [0, 1]. The weight w takes R to be like the local light.
+    /// That fails where shadowed air lies in front of brightly lit air at high exposure
+    /// (w = 1, R ≈ exposure·I behind): by the first pass alone, pixels were off by up to
+    /// 3.9× `tolerance` at exposure 100 (`tests/adaptive_exposure.rs`).
     ///
     /// A step is accepted when e_c ≤ (`tolerance`/2)·T_c·dO_c for every channel: its share
     /// of the visible opacity, so these budgets sum to at most (`tolerance`/2)·(1 −
@@ -78,15 +84,37 @@ pub enum StepRule {
     /// Σ_j 1/(j·(j + 1)) = 1, so these allowances sum to at most `tolerance`/2 however
     /// many shadow edges the ray crosses.
     ///
-    /// **Contract.** The accepted estimates sum to at most `tolerance` per channel, so the
-    /// pixel exposure·C + T·S is within `tolerance` in every channel for surface colours
-    /// S ≤ 1, to the extent that each step's estimate bounds its error (asymptotically
+    /// **The check after a pass.** Over its accepted steps a pass also sums, per channel,
+    /// D = Σ T_(i−1)·exposure·|Δb_i| and W = Σ T_(i−1)·w_i·|Δa_i| (D + W = Σ e, the accepted
+    /// estimates), and E = Σ T_(i−1)·|Δa_i|·R_i at S = 1, the opacity errors as they
+    /// propagate. E needs C_N and T_N, known only at the end, and is kept in running
+    /// sums: with r_i = T_(i−1)·|Δa_i|/T_i, A = Σ r_i and B = Σ r_i·C_i,
+    /// E = (exposure·C_N + T_N)·A − exposure·B. A step that leaves T_i < 10⁻⁹ in a channel
+    /// (the quotient would scale rounding by 1/T_i, or be 0/0) counts with the bound
+    /// R_i ≤ max(1, exposure·(the brightest light of the pass's samples)) instead. Elsewhere
+    /// the sums' rounding is within about 10⁻⁷ of that bound. If in some channel E > W and
+    /// D + E > `tolerance`, the ray is marched again from its first sample, with F the
+    /// brightest light per channel among the samples so far. Then w_i ≥ R_i at every step,
+    /// unless the new pass samples brighter light than any before it. If it does and
+    /// breaks the check too, a third pass follows, and no fourth. A ray whose first pass
+    /// passes the check is marched once: the same samples and bits as without the check.
+    ///
+    /// **Contract.** The pass returned has D + E ≤ `tolerance` per channel (for E ≤ W,
+    /// because D + W ≤ `tolerance`; for E > W, by the check). There are two exceptions:
+    /// steps whose spacing has shrunk to `min_step` are accepted as they are, and a third
+    /// pass that finds brighter light still and breaks the check is returned anyway (no
+    /// test case takes a third pass). So the pixel exposure·C + T·S is within `tolerance`
+    /// in every channel for surface colours S in [0, 1], to first order in the steps'
+    /// errors, to the extent that each step's estimate bounds its error (asymptotically
     /// with the factor 3 to spare, exactly for one edge per step) and no feature narrower
     /// than `max_step` (`clear_step` outside the caller's shadow span) hides between
-    /// samples; steps whose spacing has shrunk to `min_step` are accepted as they are. The
-    /// early stop at opacity 1 − 10⁻⁹ adds at most 10⁻⁹·R. Tested against closed forms
-    /// (smooth, striped, random) and fine marches; BENCHMARKS.md shows where features
-    /// narrower than `max_step` break it (thin shafts of light in `godrays`).
+    /// samples. The early stop at opacity 1 − 10⁻⁹ adds at most 10⁻⁹·R, R the pixel seen
+    /// from there (the light beyond it unsampled). Tested against closed forms (smooth,
+    /// striped, random; shadowed-then-lit at exposures 25–100) and fine marches;
+    /// BENCHMARKS.md shows where features narrower than `max_step` break it (thin shafts of
+    /// light in `godrays`). A second pass costs its samples again: on shadowed-then-lit
+    /// mists it took 24–51 % more samples at exposures 16–100, and none more on rays lit
+    /// throughout or lit first; `godrays` never takes one, up to exposure 100.
     ///
     /// After a smooth step the next spacing is h·min(2, 0.9/√r), r = max_c e_c/budget_c
     /// (e ∝ h³ against a budget ∝ h), after a discontinuity the spacing tried before it,
@@ -297,7 +325,8 @@ pub struct Inscatter {
     pub color: Rgb,
     /// 1 − O per channel: the fraction of the surface (or background) colour that gets through.
     pub transmittance: Rgb,
-    /// Density evaluations spent: one per sample of [`SingleScattering::march`], two per
+    /// Density evaluations spent: one per sample of [`SingleScattering::march`] (over all
+    /// passes of [`StepRule::Adaptive`]), two per
     /// step of [`Sky::march`](super::Sky::march) (Rayleigh and Mie); the light rays'
     /// evaluations not counted.
     pub evaluations: u64,
@@ -357,6 +386,69 @@ struct Spacing {
     clear_step: f64,
     /// The span of t where objects may shadow the light.
     shadows: (f64, f64),
+}
+
+/// Passes [`StepRule::Adaptive`] takes at most over one ray (see there).
+const MAX_PASSES: u32 = 3;
+
+/// Transmittance after a step below which its R_i = X_i/T_i (see [`Audit`]) is bounded,
+/// not computed: the quotient multiplies X_i's absolute rounding by 1/T_i, here at most
+/// 10⁹·2⁻⁵³ ≈ 10⁻⁷ relative to the bound (and where T_i underflows to 0 it is 0/0).
+const CLEAR_ENOUGH: f64 = 1.0 - OPAQUE;
+
+/// What one pass of [`StepRule::Adaptive`] accounted for, per channel, summed over its
+/// accepted steps i: T_(i−1) and T_i the transmittance before and after the step, C_i the
+/// (unexposed) colour after it, Δa_i and Δb_i its estimated errors in dO and dC, w_i the
+/// weight of Δa_i.
+struct Audit {
+    /// D = Σ T_(i−1)·exposure·|Δb_i|.
+    colour: Rgb,
+    /// W = Σ T_(i−1)·w_i·|Δa_i|: what the accepted estimates allowed for opacity errors.
+    weighted: Rgb,
+    /// A = Σ r_i, r_i = T_(i−1)·|Δa_i|/T_i, over the steps with T_i ≥ [`CLEAR_ENOUGH`].
+    ratios: Rgb,
+    /// B = Σ r_i·C_i over the same steps.
+    ratios_colour: Rgb,
+    /// Σ T_(i−1)·|Δa_i| over the other steps (T_i < [`CLEAR_ENOUGH`]).
+    opaque: Rgb,
+    /// The largest light among the pass's samples.
+    brightest: Rgb,
+}
+
+impl Audit {
+    /// Adds an accepted step: `colour` = T_(i−1)·exposure·|Δb_i|, `weighted` =
+    /// T_(i−1)·w_i·|Δa_i|, `opacity` = T_(i−1)·|Δa_i|, `acc` after the step.
+    #[inline]
+    fn step(&mut self, colour: Rgb, weighted: Rgb, opacity: Rgb, acc: &Accumulator) {
+        self.colour += colour;
+        self.weighted += weighted;
+        let after = Rgb::ONE - acc.opacity;
+        let clear = after.cmpge(Rgb::splat(CLEAR_ENOUGH));
+        let r = Rgb::select(clear, opacity / after, Rgb::ZERO);
+        self.ratios += r;
+        self.ratios_colour += r * acc.color;
+        self.opaque += Rgb::select(clear, Rgb::ZERO, opacity);
+    }
+
+    /// E = Σ T_(i−1)·|Δa_i|·R_i, the opacity errors propagated to the pixel through the
+    /// pixel seen from each step's end, R_i = X_i/T_i with X_i = exposure·(C_N − C_i) +
+    /// T_N·S at S = 1 (its largest for surfaces ≤ 1), from `acc` at the end of the pass:
+    /// (exposure·C_N + T_N)·A − exposure·B over the clear steps, and R_i bounded by
+    /// max(1, exposure·`brightest`) over the others (R_i is a convex combination of S and
+    /// the exposed σ-weighted lights of the steps behind).
+    fn propagated(&self, exposure: f64, acc: &Accumulator) -> Rgb {
+        let seen_from_end = exposure * acc.color + (Rgb::ONE - acc.opacity);
+        let clear = (seen_from_end * self.ratios - exposure * self.ratios_colour).max(Rgb::ZERO);
+        clear + self.opaque * (exposure * self.brightest).max(Rgb::ONE)
+    }
+
+    /// Whether, in some channel, the propagated opacity error exceeds what the steps
+    /// allowed for and the estimated pixel error D + E exceeds `tolerance`.
+    fn breaks(&self, tolerance: f64, exposure: f64, acc: &Accumulator) -> bool {
+        let propagated = self.propagated(exposure, acc);
+        (propagated.cmpgt(self.weighted) & (self.colour + propagated).cmpgt(Rgb::splat(tolerance)))
+            .any()
+    }
 }
 
 /// The running front-to-back sums and the samples spent.
@@ -426,8 +518,9 @@ impl SingleScattering {
     /// Marches `ray` over [0, `t_end`] (`f64::INFINITY`: until the air ends or is opaque)
     /// through `model`, with `light(p)` the per-channel light reaching p (called for each
     /// sample: in no particular order along the ray, as the adaptive rule refines between
-    /// samples it has taken, and possibly more than once at a point; a `light` that keeps
-    /// state along the ray must not rely on the order).
+    /// samples it has taken, and possibly more than once at a point, the whole ray again
+    /// where the adaptive rule takes another pass; a `light` that keeps state along the
+    /// ray must not rely on the order).
     ///
     /// # Errors
     /// [`DepthError::BadParameter`] for parameters out of range ([`Self::validate`]) or a
@@ -545,19 +638,34 @@ impl SingleScattering {
                 min_step,
                 max_step,
                 clear_step,
-            } => self.adaptive(
-                &mut acc,
-                first,
-                t_out,
-                Spacing {
+            } => {
+                let limits = Spacing {
                     tolerance,
                     min_step,
                     max_step,
                     clear_step: clear_step.unwrap_or(max_step),
                     shadows,
-                },
-                &mut sample,
-            )?,
+                };
+                // First with w from each step's own samples; again, from scratch, with w
+                // at least exposure·(the brightest light seen so far) while the first
+                // pass's opacity errors, propagated through the pixel behind them, break
+                // the tolerance (see `StepRule::Adaptive`).
+                let mut floor = Rgb::ZERO;
+                for pass in 1..=MAX_PASSES {
+                    let audit =
+                        self.adaptive(&mut acc, first, t_out, limits, floor, &mut sample)?;
+                    let brighter = audit.brightest.cmpgt(floor).any();
+                    if pass == MAX_PASSES
+                        || !brighter
+                        || !audit.breaks(tolerance, self.exposure, &acc)
+                    {
+                        break;
+                    }
+                    floor = floor.max(audit.brightest);
+                    acc.color = Rgb::ZERO;
+                    acc.opacity = Rgb::ZERO;
+                }
+            }
         }
         Ok(Inscatter {
             color: self.exposure * acc.color,
@@ -566,15 +674,18 @@ impl SingleScattering {
         })
     }
 
-    /// The march of [`StepRule::Adaptive`] from sample `a` to `t_out`.
+    /// One march of [`StepRule::Adaptive`] from sample `a` to `t_out` into `acc`, each
+    /// step's opacity error weighted by w = max(1, exposure·max(`floor`, its samples'
+    /// light)); returns the sums that tell whether that weight was enough.
     fn adaptive(
         &self,
         acc: &mut Accumulator,
         mut a: Sample,
         t_out: f64,
         limits: Spacing,
+        floor: Rgb,
         sample: &mut impl FnMut(f64) -> Result<Sample, DepthError>,
-    ) -> Result<(), DepthError> {
+    ) -> Result<Audit, DepthError> {
         let Spacing {
             tolerance,
             min_step,
@@ -587,6 +698,15 @@ impl SingleScattering {
         let mut pending: ArrayVec<Sample, 64> = ArrayVec::new();
         let mut spacing = max_step;
         let mut edges = 0u32;
+        let mut audit = Audit {
+            colour: Rgb::ZERO,
+            weighted: Rgb::ZERO,
+            ratios: Rgb::ZERO,
+            ratios_colour: Rgb::ZERO,
+            opaque: Rgb::ZERO,
+            brightest: a.light,
+        };
+        let exposed_floor = self.exposure * floor;
         while a.t < t_out && !acc.opaque() {
             let mut b = match pending.pop() {
                 Some(b) => b,
@@ -606,7 +726,9 @@ impl SingleScattering {
                         break;
                     }
                     acc.count(min_step)?;
-                    sample(t_b)?
+                    let b = sample(t_b)?;
+                    audit.brightest = audit.brightest.max(b.light);
+                    b
                 }
             };
             let tried = 0.5 * (b.t - a.t);
@@ -624,13 +746,16 @@ impl SingleScattering {
                 }
                 acc.count(min_step)?;
                 let m = sample(t_m)?;
+                audit.brightest = audit.brightest.max(m.light);
                 let (o_c, c_c) = step(self.extinction, &a, &b);
                 let (o_1, c_1) = step(self.extinction, &a, &m);
                 let (o_2, c_2) = step(self.extinction, &m, &b);
                 let o_f = o_1 + (Rgb::ONE - o_1) * o_2;
                 let c_f = c_1 + (Rgb::ONE - o_1) * c_2;
                 let visible = Rgb::ONE - acc.opacity;
-                let behind = (self.exposure * a.light.max(m.light).max(b.light)).max(Rgb::ONE);
+                let behind = (self.exposure * a.light.max(m.light).max(b.light))
+                    .max(Rgb::ONE)
+                    .max(exposed_floor);
                 let error =
                     visible * (self.exposure * (c_f - c_c).abs() + behind * (o_f - o_c).abs());
                 let budget = share * visible * o_f;
@@ -656,6 +781,13 @@ impl SingleScattering {
                 match accepted {
                     Some(edge) => {
                         acc.add((o_f, c_f));
+                        let opacity_error = visible * (o_f - o_c).abs();
+                        audit.step(
+                            visible * (self.exposure * (c_f - c_c).abs()),
+                            behind * opacity_error,
+                            opacity_error,
+                            acc,
+                        );
                         spacing = if edge {
                             edges += 1;
                             tried
@@ -686,7 +818,7 @@ impl SingleScattering {
                 }
             }
         }
-        Ok(())
+        Ok(audit)
     }
 }
 
