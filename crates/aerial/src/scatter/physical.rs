@@ -17,6 +17,14 @@
 //! light are taken at its midpoint and integrated exactly as constants over the step
 //! (the in-scattered term S·(1 − e^(−κ·h))/κ, then T ← T·e^(−κ·h)), so the result
 //! conserves energy for any step count and converges at second order.
+//! The view ray is not error-controlled (unlike the light's path, below): measured against
+//! an independent integrator (`tests/physical_sky_reference.rs`, exact light path, 17
+//! views), the default 64 steps err in radiance by 0.006 % (horizontal at 10 km) to
+//! 0.05–0.55 % from the ground and 1.85 % 0.5° from a 30° sun; the error falls as 1/steps²
+//! (÷ 15.2–16.7 from 64 to 256 steps on 13 of the views; 7.6 on a limb through the ozone,
+//! not yet asymptotic at 64). Where the view ray crosses the edge of the planet's
+//! shadow (twilight) the light jumps and the convergence is only first order (1·10⁻⁴ –
+//! 3·10⁻⁴ at 1024 steps).
 //!
 //! **Light extinction.** τ toward the light of the Rayleigh and Mie species is
 //! [`DensityModel::optical_depth`] with [`Method::Bounded`] at the sky's `epsilon`
