@@ -506,10 +506,18 @@ fn per_kind<'a>(cell: &'a str, kind: &str) -> &'a str {
 
 /// Where a key's sensitivity cannot show in a tiny picture, with why. The test fails if
 /// the key does show (or if it is not a documented key with a default).
-const ALLOWLIST: &[(&str, &str)] = &[(
-    "atmosphere.scattering(physical).preset",
-    "`earth` is the only preset: no other valid value exists",
-)];
+const ALLOWLIST: &[(&str, &str)] = &[
+    (
+        "atmosphere.scattering(physical).preset",
+        "`earth` is the only preset: no other valid value exists",
+    ),
+    (
+        "atmosphere.method(reference).rel_tol",
+        "the reference integrator's first partition, cut at each layer's own scale, already \
+         gives the tiny scene's mist to far below a film rounding: even rel_tol = 0.1 \
+         leaves the film unchanged",
+    ),
+];
 
 /// The "clearly different" value of keys whose default halved (0 → 0.5 or 1, 1 → 2 for
 /// integers, component by component) would be invalid or invisible, and of keys whose
@@ -526,7 +534,6 @@ const DIFFERENT: &[(&str, &str)] = &[
     ("atmosphere.method(march).min_step", "0.5"),
     ("atmosphere.method(march).max_step", "0.05"),
     ("atmosphere.method(bounded).epsilon", "0.5"),
-    ("atmosphere.method(reference).rel_tol", "0.1"),
     ("atmosphere.scattering(haze).kind", "\"single_scattering\""),
     (
         "atmosphere.scattering(single_scattering).step",

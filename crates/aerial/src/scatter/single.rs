@@ -163,7 +163,9 @@ impl StepRule {
         min_step: 0.001,
         max_step: 1.0,
     };
-    /// Default tolerance of [`StepRule::Adaptive`]: 1/512, invisible in 8-bit output.
+    /// Default tolerance of [`StepRule::Adaptive`]: 1/512 of linear colour, about half a level
+    /// of 8-bit sRGB output at mid-grey (a few levels in the darkest tones, where sRGB is
+    /// steep).
     pub const DEFAULT_TOLERANCE: f64 = 1.0 / 512.0;
     /// Default `min_step` of [`StepRule::Adaptive`].
     pub const DEFAULT_ADAPTIVE_MIN_STEP: f64 = 1e-12;
