@@ -10,7 +10,8 @@
 //! approach, ~1/(2B·|s|) beyond; for a radial exponential ~√(2ρ/B) or 1/B there,
 //! ~ρ/(B·|s|) beyond), cuts at ℓ, 2ℓ, 4ℓ, … from that end. The first sub-piece is one
 //! scale long, so the 10-point rule resolves the densest part of every layer; the k-th
-//! holds a layer at most e^(−2^(k−1)) of its densest value, so a sub-piece that is long
+//! (k ≥ 2, [2^(k−2)·ℓ, 2^(k−1)·ℓ]) holds a mist at most e^(−2^(k−2)) of its densest value
+//! (the other layers fall at least as fast in their own scales), so a sub-piece that is long
 //! compared with the scale is one where the layer no longer counts. (A single rule on a
 //! segment 10⁶ scales long has no node within 10⁴ scales of its ends: a mist below one
 //! end was answered 0, and the steps of a profile inside it, or the near end of a

@@ -526,7 +526,8 @@ impl SingleScattering {
     ///
     /// # Errors
     /// [`DepthError::BadParameter`] for parameters out of range ([`Self::validate`]) or a
-    /// march that would exceed [`MAX_STEPS`] samples.
+    /// march that would exceed [`MAX_STEPS`] samples (counted over all passes, so a ray that
+    /// [`StepRule::Adaptive`] marches again can reach it where its first pass did not).
     pub fn march(
         &self,
         model: &DensityModel,
