@@ -232,6 +232,15 @@ fn onto_support(r: f64, r_max: f64) -> f64 {
     }
 }
 
+/// The sample interval [r_(j−1), r_j] of profile `p` that holds radius `r`: `Some(j)`,
+/// j ≥ 1, clamped to the last interval beyond the last radius; `None` at or below the
+/// first radius, where σ is constant.
+#[inline]
+fn sample_interval(p: &RadialProfile, r: f64) -> Option<usize> {
+    let radii = p.radii();
+    (r > radii[0]).then(|| radii.partition_point(|&ri| ri < r).min(radii.len() - 1))
+}
+
 impl Leaf<'_> {
     /// σ at ray coordinate |s| = `x` (radial leaves).
     #[inline]
@@ -300,12 +309,10 @@ impl Leaf<'_> {
             Leaf::Profile(p) => {
                 // σ linear in r with slope ≤ 0 between samples and ρ convex in s: f is
                 // concave on each piece (linear where r_c = 0), constant below r₀.
-                let r = c.radius(x);
-                let (radii, densities) = (p.radii(), p.densities());
-                if r <= radii[0] {
+                let densities = p.densities();
+                let Some(i) = sample_interval(p, c.radius(x)) else {
                     return Shape::Constant;
-                }
-                let i = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+                };
                 if densities[i] == densities[i - 1] {
                     Shape::Constant
                 } else {
@@ -359,12 +366,10 @@ impl Group<'_> {
         let rho = approach.radius(x);
         // dρ/ds = s/ρ (→ 1 at s = 0 when r_c = 0, where ρ = s).
         let drho = if rho > 0.0 { x / rho } else { 1.0 };
-        let r = approach.radius(inside);
         let (radii, densities) = (p.radii(), p.densities());
-        if r <= radii[0] {
+        let Some(j) = sample_interval(p, approach.radius(inside)) else {
             return 0.0;
-        }
-        let j = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+        };
         (densities[j] - densities[j - 1]) / (radii[j] - radii[j - 1]) * drho
     }
 
@@ -520,12 +525,10 @@ impl Group<'_> {
         else {
             return None;
         };
-        let r = approach.radius(inside);
         let (radii, densities) = (p.radii(), p.densities());
-        if r <= radii[0] {
+        let Some(j) = sample_interval(p, approach.radius(inside)) else {
             return Some(0.0);
-        }
-        let j = radii.partition_point(|&ri| ri < r).min(radii.len() - 1);
+        };
         let slope = (densities[j - 1] - densities[j]) / (radii[j] - radii[j - 1]);
         Some(8.0 * (slope * offset) + 5.0 * (slope * approach.radius(x)))
     }
@@ -1044,10 +1047,7 @@ impl Group<'_> {
                         },
                         (Leaf::Profile(p), _) => {
                             let (radii, densities) = (p.radii(), p.densities());
-                            if inside <= radii[0] {
-                                Local::Constant(densities[0])
-                            } else {
-                                let j = radii.partition_point(|&r| r < inside).min(radii.len() - 1);
+                            if let Some(j) = sample_interval(p, inside) {
                                 let slope =
                                     (densities[j] - densities[j - 1]) / (radii[j] - radii[j - 1]);
                                 // σ at ρ_a on the line through the interval's samples.
@@ -1060,6 +1060,8 @@ impl Group<'_> {
                                     lo: densities[j],
                                     hi: densities[j - 1],
                                 }
+                            } else {
+                                Local::Constant(densities[0])
                             }
                         }
                         _ => unreachable!("planar leaf in a radial group"),

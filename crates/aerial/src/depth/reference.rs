@@ -161,6 +161,30 @@ impl Ord for Interval {
     }
 }
 
+/// The intervals still open for bisection (ordered by their error) and the running sums
+/// of the refinement: τ over all intervals, the open ones' errors, τ over the final ones.
+#[derive(Default)]
+struct Open {
+    heap: BinaryHeap<Interval>,
+    total: f64,
+    error: f64,
+    settled: f64,
+}
+
+impl Open {
+    /// Counts `interval` (of a piece with fold weight `weight`) into the total, and into
+    /// the settled sum if it is final, else into the open intervals and their error.
+    fn file(&mut self, interval: Interval, weight: f64) {
+        self.total += weight * interval.value();
+        if interval.is_final(weight) {
+            self.settled += weight * interval.value();
+        } else {
+            self.error += interval.error;
+            self.heap.push(interval);
+        }
+    }
+}
+
 /// Calls `emit(from_end, w0, w1)` for the sub-pieces of the piece `p` of true length
 /// `length`: offsets [w0, w1] from its start (`from_end` false) or from its end (true,
 /// offsets ≤ 0), cut at ℓ·2ᵏ from the densest end of each layer of scale ℓ on it (see the
@@ -236,8 +260,7 @@ pub fn optical_depth_within(
     let mut evaluations = 0u64;
     // The anchored sub-pieces with their fold weights, and their intervals.
     let mut pieces: Vec<(Anchored, f64)> = Vec::new();
-    let mut heap = BinaryHeap::new();
-    let (mut total, mut error, mut settled) = (0.0, 0.0, 0.0);
+    let mut open = Open::default();
     let tails = for_each_piece(&groups, t_end, true, 750.0, &mut |group, p| {
         let (e_start, e_end) = (
             group.boundary_residual(p.lo, t_end),
@@ -256,26 +279,20 @@ pub fn optical_depth_within(
             let interval =
                 Interval::new(piece, (w0, w1), whole, (&f, p.weight), 0, &mut evaluations);
             pieces.push((f, p.weight));
-            total += p.weight * interval.value();
-            if interval.is_final(p.weight) {
-                settled += p.weight * interval.value();
-            } else {
-                error += interval.error;
-                heap.push(interval);
-            }
+            open.file(interval, p.weight);
         });
     });
     let Some(tails) = tails else {
         return Ok(INFINITE);
     };
-    if total == f64::INFINITY {
+    if open.total == f64::INFINITY {
         return Ok(Estimate {
             tau: f64::INFINITY,
             evaluations,
         });
     }
-    while error > rel_tol * total && evaluations + 40 <= max_evaluations {
-        let Some(interval) = heap.pop() else {
+    while open.error > rel_tol * open.total && evaluations + 40 <= max_evaluations {
+        let Some(interval) = open.heap.pop() else {
             break;
         };
         let (f, weight) = (&pieces[interval.piece].0, pieces[interval.piece].1);
@@ -299,22 +316,17 @@ pub fn optical_depth_within(
                 &mut evaluations,
             ),
         ];
-        total -= weight * interval.value();
-        error -= interval.error;
+        open.total -= weight * interval.value();
+        open.error -= interval.error;
         for half in halves {
-            total += weight * half.value();
-            if half.is_final(weight) {
-                settled += weight * half.value();
-            } else {
-                error += half.error;
-                heap.push(half);
-            }
+            open.file(half, weight);
         }
-        error = error.max(0.0);
+        open.error = open.error.max(0.0);
     }
     // The sum of positive terms, afresh (the running total is for the stopping test).
-    let tau = settled
-        + heap
+    let tau = open.settled
+        + open
+            .heap
             .iter()
             .map(|i| pieces[i.piece].1 * i.value())
             .sum::<f64>();
