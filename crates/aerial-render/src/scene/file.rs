@@ -115,12 +115,11 @@ impl Ctx<'_> {
                     .trim_start_matches('[');
                 let path = path.trim().trim_matches(['"', '\'']);
                 // An array of tables only if one is written so (`[[path]]` somewhere).
-                let array_too = self.src.lines().any(|line| {
-                    line.trim_start()
-                        .strip_prefix("[[")
-                        .and_then(|rest| rest.split("]]").next())
-                        .is_some_and(|name| name.trim().trim_matches(['"', '\'']) == path)
-                });
+                let array_too = self
+                    .src
+                    .lines()
+                    .filter_map(table_header)
+                    .any(|(array, written)| array && written == path);
                 if array_too {
                     format!("duplicate table `{path}`: `[{path}]` and `[[{path}]]` do not mix")
                 } else {
@@ -171,19 +170,10 @@ impl Ctx<'_> {
     /// header). Reads the headers' text only: for the parser's own errors, which come
     /// before any value exists.
     fn table_above(&self, offset: usize) -> String {
-        let header = |line: &str| -> Option<(bool, String)> {
-            let line = line.trim();
-            let (array, inner) = match line.strip_prefix("[[") {
-                Some(rest) => (true, rest.split("]]").next()?),
-                None => (false, line.strip_prefix('[')?.split(']').next()?),
-            };
-            let path: Vec<&str> = inner
-                .split('.')
-                .map(|part| part.trim().trim_matches(['"', '\'']))
-                .collect();
-            Some((array, path.join(".")))
-        };
-        let headers: Vec<(bool, String)> = self.src[..offset].lines().filter_map(header).collect();
+        let headers: Vec<(bool, String)> = self.src[..offset]
+            .lines()
+            .filter_map(table_header)
+            .collect();
         let Some((array, path)) = headers.last() else {
             return String::new();
         };
@@ -257,6 +247,22 @@ impl Ctx<'_> {
         let copy = value.clone();
         T::deserialize(ValueDeserializer::from(value)).map_err(|e| self.serde(e, key, Some(&copy)))
     }
+}
+
+/// A table header line as written, `[a.b]` or `[[a.b]]`: whether it is an array of
+/// tables, and its dotted path with each part's spaces and quotes dropped (`None` for any
+/// other line). From the text alone: for the parser's own errors, before any value exists.
+fn table_header(line: &str) -> Option<(bool, String)> {
+    let line = line.trim();
+    let (array, inner) = match line.strip_prefix("[[") {
+        Some(rest) => (true, rest.split("]]").next()?),
+        None => (false, line.strip_prefix('[')?.split(']').next()?),
+    };
+    let path: Vec<&str> = inner
+        .split('.')
+        .map(|part| part.trim().trim_matches(['"', '\'']))
+        .collect();
+    Some((array, path.join(".")))
 }
 
 /// `message` with every number written in more than 24 characters (Rust writes 1e300 as
